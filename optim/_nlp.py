@@ -64,30 +64,142 @@ def piece_states(c, h, fractions):
     return c.T @ basis, c.T @ d1, c.T @ d2
 
 
-class _Piece:
-    """One kind of piece as an SX function of its local decision variables.
+class _NodeDynamics:
+    """The dynamics of one kind of piece at one node, and its derivatives in x.
 
-    ``function``: (x local, constants) → outputs (energy first, then the rows the NLP
-    needs); ``hessian``: (x local, constants, one seed per output) → the dense
-    Hessian of Σ seedₖᵀ outputₖ with respect to x local.
+    ``out(x, c, f, w) = [τ(S(x, c, f)); h·w·e(S, τ)]`` (dof + 1): the torque at the
+    fraction f of the piece (S: its q, q̇, q̈ there) and its energy integrand times h·w.
+    The piece's energy is Σₖ outₖ[dof] over its quadrature nodes (w = the Gauss weights)
+    and its torque rows are τ / τ_max at its torque nodes (w = 0). ``jacobian``,
+    ``gradient`` (of μᵀ out) and ``hessian`` (of μᵀ out) are dense in x. They are the
+    whole cost of the NLP's derivatives, and depend only on the robot, the friction flag,
+    the energy model and the kind of piece, so with ``compile`` they are compiled to C
+    once and cached on disk (:mod:`optim._compiled`; the same bits as uncompiled).
     """
 
-    def __init__(self, name, x, consts, outputs):
+    def __init__(self, name, x, consts, c, h, rne, integrand, compile: bool):
+        f, w = ca.SX.sym("f"), ca.SX.sym("w")
+        q, qd, qdd = piece_states(c, h, f)
+        tau = rne(q, qd, qdd)
+        out = ca.vertcat(tau, h * w * integrand(q, qd, tau))
+        mu = ca.SX.sym("mu", out.shape[0])
+        weighted = ca.dot(mu, out)
+        args = [x, consts, f, w]
+        functions = [
+            ca.Function(f"{name}_node_jac", args, [ca.densify(ca.jacobian(out, x))]),
+            ca.Function(f"{name}_node_grad", [*args, mu], [ca.densify(ca.gradient(weighted, x))]),
+            ca.Function(f"{name}_node_hess", [*args, mu], [ca.densify(ca.hessian(weighted, x)[0])]),
+        ]
+        if compile:
+            from ._compiled import compiled
+
+            functions = [compiled(fn) for fn in functions]
+        self.jacobian, self.gradient, self.hessian = functions
+        self.n_out = out.shape[0]
+
+    def summed(self, which: str, count: int):
+        """``which`` mapped over ``count`` nodes (x, c shared), the results summed."""
+        fn = getattr(self, which)
+        shared = [True, True] + [False] * (fn.n_in() - 2)
+        return fn.map(count, shared, [True])
+
+    def each(self, count: int):
+        """The node Jacobians at ``count`` nodes, side by side (x, c shared)."""
+        return self.jacobian.map(count, [True, True, False, False], [False])
+
+
+@dataclass(frozen=True)
+class _NodeSets:
+    """Where a piece evaluates its dynamics: quadrature nodes, torque nodes, extra nodes.
+
+    ``energy`` / ``weights``: Gauss fractions and weights; ``torque``: the fixed torque
+    node fractions (empty without torque limits); ``extra_offset``: where the extra
+    node fractions start in the piece's constants (``slots`` of them, 0: none);
+    ``inv_torque``: 1 / τ_max (the torque rows are τ / τ_max).
+    """
+
+    energy: np.ndarray
+    weights: np.ndarray
+    torque: np.ndarray
+    extra_offset: int
+    slots: int
+    inv_torque: np.ndarray | None
+
+
+class _Piece:
+    """One kind of piece: its outputs as an SX function and their derivatives in x.
+
+    ``function``: (x local, constants) → outputs, in the order energy, kinematic rows,
+    (torque rows), (extra torque rows), then the kind's own (join accelerations and
+    jerks); ``jacobian``: → their dense Jacobians; ``gradient``: (x, constants, one seed
+    per output) → ∇ of Σ seedₖᵀ outputₖ; ``hessian``: (x, constants, seeds of all but
+    the energy) → its dense Hessian without the energy; ``energy_hessian``: (x,
+    constants, energy seed) → the energy's. The energy and torque parts are sums over
+    the piece's nodes of :class:`_NodeDynamics`; the rest is polynomial (SX, cheap).
+    """
+
+    def __init__(self, name, x, consts, outputs, nodes: _NodeSets, dynamics: _NodeDynamics):
         self.n_x = x.shape[0]
         self.n_out = len(outputs)
         self.function = ca.Function(name, [x, consts], outputs)
+        has_torque, has_extra = nodes.torque.size > 0, nodes.slots > 0
+        dynamic = [0] + [2] * has_torque + [2 + has_torque] * has_extra  # output indices
+        cheap = [k for k in range(len(outputs)) if k not in dynamic]
         seeds = [ca.SX.sym(f"seed{k}", o.shape[0]) for k, o in enumerate(outputs)]
-        gamma = sum(ca.dot(sd, o) for sd, o in zip(seeds, outputs, strict=True))
-        # the energy's Hessian apart: a minimum-time solve (energy seed 0) skips it
-        rest = sum(ca.dot(sd, o) for sd, o in zip(seeds[1:], outputs[1:], strict=True))
-        self.hessian = ca.Function(f"{name}_hess", [x, consts, *seeds[1:]],
-                                   [ca.densify(ca.hessian(rest, x)[0])])  # fmt: skip
-        energy = ca.densify(ca.hessian(seeds[0] * outputs[0], x)[0])
-        self.energy_hessian = ca.Function(f"{name}_energy_hess", [x, consts, seeds[0]], [energy])
-        self.gradient = ca.Function(f"{name}_grad", [x, consts, *seeds],
-                                    [ca.densify(ca.gradient(gamma, x))])  # fmt: skip
-        jacobians = [ca.densify(ca.jacobian(o, x)) for o in outputs]
-        self.jacobian = ca.Function(f"{name}_jac", [x, consts], jacobians)
+        cheap_sum = sum(ca.dot(seeds[k], outputs[k]) for k in cheap)
+        cheap_seeds = [seeds[k] for k in cheap]
+        cheap_jac = [ca.densify(ca.jacobian(outputs[k], x)) for k in cheap]
+        self._cheap_jacobian = ca.Function(f"{name}_cheap_jac", [x, consts], cheap_jac)
+        self._cheap_gradient = ca.Function(f"{name}_cheap_grad", [x, consts, *cheap_seeds],
+                                           [ca.densify(ca.gradient(cheap_sum, x))])  # fmt: skip
+        self._cheap_hessian = ca.Function(f"{name}_cheap_hess", [x, consts, *cheap_seeds],
+                                          [ca.densify(ca.hessian(cheap_sum, x)[0])])  # fmt: skip
+
+        X, C = ca.MX.sym("x", x.shape), ca.MX.sym("c", consts.shape)
+        dof = dynamics.n_out - 1
+        m_e, m_t = nodes.energy.size, nodes.torque.size
+        f_e, w_e = ca.DM(nodes.energy).T, ca.DM(nodes.weights).T
+        energy_seed = lambda s: ca.vertcat(ca.DM.zeros(dof), s)  # noqa: E731
+        groups = []  # (fractions 1 × m, m, output index) of the torque node sets
+        if has_torque:
+            groups.append((ca.DM(nodes.torque).T, m_t, 2))
+        if has_extra:
+            groups.append((C[nodes.extra_offset :].T, nodes.slots, dynamic[-1]))
+        inv = ca.DM(nodes.inv_torque) if nodes.inv_torque is not None else None
+
+        def torque_mu(seed, m):  # torque-row seeds (node-major) → node seeds (dof + 1, m)
+            return ca.vertcat(ca.diag(inv) @ ca.reshape(seed, dof, m), ca.DM.zeros(1, m))
+
+        # Jacobians
+        cheap_jac = self._cheap_jacobian(X, C)
+        cheap_jac = [cheap_jac] if isinstance(cheap_jac, ca.MX) else list(cheap_jac)
+        jac = [None] * len(outputs)
+        for k, J in zip(cheap, cheap_jac, strict=True):
+            jac[k] = J
+        jac[0] = dynamics.summed("jacobian", m_e)(X, C, f_e, w_e)[dof, :]
+        for fractions, m, k in groups:
+            J = dynamics.each(m)(X, C, fractions, ca.DM.zeros(1, m))[:dof, :]
+            J = ca.vertcat(*ca.horzsplit(J, self.n_x))  # node-major rows
+            jac[k] = ca.diag(ca.repmat(inv, m, 1)) @ J
+        self.jacobian = ca.Function(f"{name}_jac", [X, C], jac)
+
+        # gradient of Σ seedᵀ output
+        S = [ca.MX.sym(f"seed{k}", o.shape[0]) for k, o in enumerate(outputs)]
+        grad = self._cheap_gradient(X, C, *[S[k] for k in cheap])
+        grad += dynamics.summed("gradient", m_e)(X, C, f_e, w_e, energy_seed(S[0]))
+        for fractions, m, k in groups:
+            grad += dynamics.summed("gradient", m)(X, C, fractions, ca.DM.zeros(1, m),
+                                                   torque_mu(S[k], m))  # fmt: skip
+        self.gradient = ca.Function(f"{name}_grad", [X, C, *S], [grad])
+
+        # Hessians: everything but the energy, and the energy (skipped at minimum time)
+        hess = self._cheap_hessian(X, C, *[S[k] for k in cheap])
+        for fractions, m, k in groups:
+            hess += dynamics.summed("hessian", m)(X, C, fractions, ca.DM.zeros(1, m),
+                                                  torque_mu(S[k], m))  # fmt: skip
+        self.hessian = ca.Function(f"{name}_hess", [X, C, *S[1:]], [hess])
+        energy = dynamics.summed("hessian", m_e)(X, C, f_e, w_e, energy_seed(S[0]))
+        self.energy_hessian = ca.Function(f"{name}_energy_hess", [X, C, S[0]], [energy])
 
 
 class _PieceBuilder:
@@ -112,17 +224,35 @@ class _PieceBuilder:
                           self.p.hull_subdivisions, drop)  # fmt: skip
         out = [energy, rows]
         if self.torque_fractions is not None:
-            fractions = self.torque_fractions
-            if drop.get("torque_start", False):
-                fractions = fractions[1:]
-            q, qd, qdd = piece_states(c, h, fractions)
-            tau = self.rne.map(len(fractions))(q, qd, qdd)
+            q, qd, qdd = piece_states(c, h, self._torque_fractions(drop))
+            tau = self.rne.map(q.shape[1])(q, qd, qdd)
             out.append(self.p.torque_constraint.rows(tau))
         if extra is not None:
             q, qd, qdd = piece_states(c, h, extra)
             tau = self.rne.map(extra.shape[0])(q, qd, qdd)
             out.append(self.p.torque_constraint.rows(tau))
         return out
+
+    def _torque_fractions(self, drop: dict) -> np.ndarray:
+        if self.torque_fractions is None:
+            return np.zeros(0)
+        fractions = np.asarray(self.torque_fractions, dtype=float)
+        return fractions[1:] if drop.get("torque_start", False) else fractions
+
+    def piece(self, name, x, consts, c, h, outputs, drop, extra_offset: int) -> _Piece:
+        """The :class:`_Piece` of ``outputs`` (from :meth:`terms` plus the kind's own)."""
+        limit = self.p.torque_constraint
+        nodes = _NodeSets(
+            np.asarray(self.gl_nodes, dtype=float),
+            np.asarray(self.gl_weights, dtype=float),
+            self._torque_fractions(drop),
+            extra_offset,
+            self.slots,
+            None if limit is None else 1.0 / np.asarray(limit.limit_Nm, dtype=float),
+        )
+        dynamics = _NodeDynamics(name, x, consts, c, h, self.rne,
+                                 self.p.energy_objective.integrand, self.p.compiled)  # fmt: skip
+        return _Piece(name, x, consts, outputs, nodes, dynamics)
 
     def _extra(self, consts, offset: int):
         """The extra torque node fractions at the end of a piece's constants, or None."""
@@ -141,7 +271,8 @@ class _PieceBuilder:
         out = self.terms(c, h, True, drop, self._extra(consts, 2 * dof))
         acc_start = 2.0 * rows[2].T
         acc_end = (2.0 * rows[2] + 6.0 * rows[3] * h).T
-        return _Piece("cubic_piece", x, consts, [*out, acc_start, acc_end, 6.0 * rows[3].T])
+        outputs = [*out, acc_start, acc_end, 6.0 * rows[3].T]
+        return self.piece("cubic_piece", x, consts, c, h, outputs, drop, 2 * dof)
 
     def quintic(self, first: bool) -> _Piece:
         """x = [h, v, a] of the knot state; constants the other three end values.
@@ -158,11 +289,12 @@ class _PieceBuilder:
         else:  # constants q0, q1, v1, a1; starts at knot n-1 (v, a)
             rows = quintic_rows(h, k[0], v, a, k[1], k[2], k[3])
             drop = {1: (True, False), 2: (True, False), 3: (True, False), "torque_start": True}
-        out = self.terms(ca.vertcat(*rows), h, False, drop, self._extra(consts, 4 * dof))
+        c = ca.vertcat(*rows)
+        out = self.terms(c, h, False, drop, self._extra(consts, 4 * dof))
         jerk_start = 6.0 * rows[3].T
         jerk_end = (6.0 * rows[3] + 24.0 * rows[4] * h + 60.0 * rows[5] * h * h).T
-        return _Piece("quintic_first" if first else "quintic_last", x, consts,
-                      [*out, jerk_start, jerk_end])  # fmt: skip
+        return self.piece("quintic_first" if first else "quintic_last", x, consts, c, h,
+                          [*out, jerk_start, jerk_end], drop, 4 * dof)  # fmt: skip
 
 
 class PieceAssembly:
@@ -467,7 +599,7 @@ class HermiteNLP(PieceAssembly):
         drop = {order: (True, True) for order in range(r + 1)}
         drop["torque_start"] = True
         outputs = builder.terms(c, h, False, drop, consts if slots else None)
-        self.pieces = (_Piece("hermite_piece", x, consts, outputs),)
+        self.pieces = (builder.piece("hermite_piece", x, consts, c, h, outputs, drop, 0),)
         knot0 = P + width * np.arange(P)  # first entry of each piece's start knot
         self.indices = (np.vstack([np.arange(P)[None, :],
                                    knot0[None, :] + np.arange(2 * width)[:, None]]),)  # fmt: skip

@@ -140,8 +140,9 @@ class Hybrid535:
         return lower, upper
 
     def formulation(self, requested: str) -> str:
-        if requested == "auto":
-            return "lifted" if self.n_pieces >= LIFTED_MIN_SEGMENTS else "dense"
+        if requested == "auto":  # compiled node derivatives exist for the lifted NLP only
+            lifted = self.p.compiled or self.n_pieces >= LIFTED_MIN_SEGMENTS
+            return "lifted" if lifted else "dense"
         return requested
 
     def build(self, formulation: str, options: dict, lower, upper) -> BuiltNLP:

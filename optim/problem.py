@@ -199,6 +199,13 @@ class TimeEnergyProblem:
     energy_smoothing_W : float
         ``s`` (W) of the smooth max(·, 0) of the non-smooth models in the NLP (each
         ``max`` term overestimated by at most s/2 W); the reported values are exact.
+    compiled : bool
+        Evaluate the dynamics' derivatives at the nodes (the bulk of every IPOPT
+        iteration) as C code compiled once per robot model and kind of piece and cached
+        on disk (:mod:`optim._compiled`; needs a C compiler; the first build of a robot
+        compiles for a few seconds). The results are bit-identical to ``False``
+        (CasADi's virtual machine) for the same formulation; ``"auto"`` then picks the
+        lifted formulation, whose derivatives are the compiled ones.
     """
 
     def __init__(
@@ -227,6 +234,7 @@ class TimeEnergyProblem:
         ipopt_options: dict | None = None,
         energy: str = "torque_squared",
         energy_smoothing_W: float = DEFAULT_POWER_SMOOTHING_W,
+        compiled: bool = False,
     ) -> None:
         self.robot = _check_robot(robot)
         self.energy_objective = energy_objective(robot, energy, energy_smoothing_W)
@@ -293,6 +301,10 @@ class TimeEnergyProblem:
             references = _check_references(references)
         ipopt_options = _check_ipopt_options(ipopt_options)
 
+        if not isinstance(compiled, (bool, np.bool_)):
+            raise TypeError(f"compiled must be True or False, got {type(compiled).__name__} "
+                            f"{compiled!r}")  # fmt: skip
+        self.compiled = bool(compiled)
         self.family = make_family(family, self, int(via_points_per_segment))
         self.formulation = self.family.formulation(formulation)
         durations = self._initial_guess()

@@ -1,0 +1,106 @@
+"""CasADi functions compiled to C once and cached on disk, keyed by their source.
+
+Why
+---
+IPOPT spends most of a solve in the exact Hessian of the dynamics at the nodes of
+every piece. CasADi's virtual machine evaluates an SX function at about 5 ns per
+instruction; the same function compiled by a C compiler runs 6–12× faster (see
+``benchmarks/bench_compiled.py``). Compiling takes seconds, so the shared library is
+built once per generated source and kept in :func:`cache_dir`: the node functions of
+:mod:`optim._nlp` depend only on the robot model, the friction flag, the energy model
+and the kind of piece (not on waypoints, limits or durations), so every task of a robot
+reuses them.
+
+Same bits
+---------
+The generated C evaluates the same operations in the same order as the virtual
+machine; with ``-ffp-contract=off`` (no fused multiply–add) and without fast-math the
+results are bit-identical, so ``compiled=True`` changes speed only (tested in
+``tests/test_compiled.py``).
+
+Cache
+-----
+``$TIME_ENERGY_CACHE_DIR`` if set, else ``$XDG_CACHE_HOME/time-energy-opt`` (default
+``~/.cache/time-energy-opt``). A library is written under a temporary name and renamed
+into place, so concurrent processes never load a half-written file; deleting the folder
+is always safe. The compiler is ``$CC`` (default ``cc``).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+import casadi as ca
+
+__all__ = ["cache_dir", "compiled"]
+
+CACHE_ENV = "TIME_ENERGY_CACHE_DIR"
+# -O1: 12x the VM's speed on the node Hessian for a 4 s compile; -O2 compiles 3x longer
+# for no gain (measured in benchmarks/bench_compiled.py). No FMA contraction: same bits.
+COMPILER_FLAGS = ("-O1", "-ffp-contract=off", "-fPIC", "-shared")
+
+_LOADED: dict[Path, ca.Function] = {}
+
+
+def cache_dir() -> Path:
+    """The folder of the compiled libraries (created on first use)."""
+    if os.environ.get(CACHE_ENV):
+        return Path(os.environ[CACHE_ENV])
+    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(base) / "time-energy-opt"
+
+
+def _compiler() -> str:
+    cc = os.environ.get("CC", "cc")
+    if shutil.which(cc) is None:
+        raise RuntimeError(
+            f"compiled=True needs a C compiler, but {cc!r} was not found (set $CC, or "
+            "use compiled=False: the same results, evaluated by CasADi's virtual machine)"
+        )
+    return cc
+
+
+def compiled(function: ca.Function) -> ca.Function:
+    """``function`` as a compiled external of the same name and signature.
+
+    The first call for a given generated source compiles it (seconds) into
+    :func:`cache_dir`; later calls, in this or any process, load the library.
+    """
+    name = function.name()
+    generator = ca.CodeGenerator(f"{name}.c", {"with_header": False})
+    generator.add(function)
+    source = generator.dump()
+    cc = _compiler()
+    key = hashlib.sha256(
+        "\0".join([source, cc, *COMPILER_FLAGS, ca.__version__]).encode()
+    ).hexdigest()[:20]
+    folder = cache_dir()
+    library = folder / f"{name}_{key}.so"
+    if library in _LOADED:
+        return _LOADED[library]
+    if not library.exists():
+        folder.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryDirectory(dir=folder) as tmp:
+            c_file = Path(tmp) / f"{name}.c"
+            c_file.write_text(source)
+            built = Path(tmp) / f"{name}.so"
+            result = subprocess.run(
+                [cc, *COMPILER_FLAGS, str(c_file), "-o", str(built), "-lm"],
+                capture_output=True,
+                text=True,
+                check=False,
+            )
+            if result.returncode != 0:
+                raise RuntimeError(
+                    f"compiling {name} with {cc} failed (exit {result.returncode}): "
+                    f"{result.stderr.strip()[-2000:]}"
+                )
+            os.replace(built, library)  # atomic: other processes see all or nothing
+    external = ca.external(name, str(library))
+    _LOADED[library] = external
+    return external

@@ -1,0 +1,116 @@
+"""Node-assembled derivatives of the pieces, and the compiled (C) node functions.
+
+``optim._nlp`` assembles every piece's Jacobian, gradient and Hessian from per-node
+functions of its dynamics (:class:`optim._nlp._NodeDynamics`) plus the polynomial rest.
+The independent reference is CasADi's own AD of the piece's value function (the
+outputs the NLP's constraints and objective are made of). ``compiled=True`` must
+change speed only: the same bits as CasADi's virtual machine.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from kinematics.energy import gauss_legendre
+from optim import _compiled
+from optim._nlp import _PieceBuilder
+from studies.tasks import load_task
+
+
+def _builder(problem, slots):
+    gl_nodes, gl_weights = gauss_legendre(problem.quadrature_nodes)
+    torque = np.linspace(0.0, 1.0, problem.torque_nodes) if problem.torque_limits else None
+    rne = problem.robot.rne_casadi(friction=problem.friction)
+    return _PieceBuilder(problem, rne, gl_nodes, gl_weights, torque, slots)
+
+
+def _reference(piece):
+    """The Jacobian / gradient / Hessian of the piece's value function, by CasADi's AD."""
+    x = ca.SX.sym("x", piece.function.size1_in(0))
+    c = ca.SX.sym("c", piece.function.size1_in(1))
+    outputs = piece.function(x, c)
+    seeds = [ca.SX.sym(f"s{k}", o.shape[0]) for k, o in enumerate(outputs)]
+    total = sum(ca.dot(s, o) for s, o in zip(seeds, outputs, strict=True))
+    rest = sum(ca.dot(s, o) for s, o in zip(seeds[1:], outputs[1:], strict=True))
+    return (
+        ca.Function("j", [x, c], [ca.densify(ca.jacobian(o, x)) for o in outputs]),
+        ca.Function("g", [x, c, *seeds], [ca.gradient(total, x)]),
+        ca.Function("h", [x, c, *seeds[1:]], [ca.densify(ca.hessian(rest, x)[0])]),
+        ca.Function("e", [x, c, seeds[0]], [ca.densify(ca.hessian(seeds[0] * outputs[0], x)[0])]),
+    )
+
+
+def _pieces(problem, slots):
+    builder = _builder(problem, slots)
+    return [builder.cubic(), builder.quintic(True), builder.quintic(False)]
+
+
+@pytest.mark.parametrize("slots", [0, 2])
+def test_node_assembled_derivatives_equal_casadi_ad(slots, rng):
+    problem = load_task("pick_and_place").problem(formulation="lifted")
+    for piece in _pieces(problem, slots):
+        n_x, n_c = piece.function.size1_in(0), piece.function.size1_in(1)
+        x = np.concatenate([[0.4], rng.uniform(-1, 1, n_x - 1)])  # h, then knot rates
+        c = rng.uniform(-1, 1, n_c)
+        c[n_c - slots :] = rng.uniform(0.05, 0.95, slots)  # extra node fractions
+        seeds = [rng.normal(size=piece.function.size1_out(k)) for k in range(piece.n_out)]
+        jac, grad, hess, energy = _reference(piece)
+        for mine, ref in zip(piece.jacobian(x, c), jac(x, c), strict=True):
+            np.testing.assert_allclose(np.array(mine), np.array(ref), rtol=1e-11,
+                                       atol=1e-11 * np.abs(np.array(ref)).max())  # fmt: skip
+        for mine, ref in (
+            (piece.gradient(x, c, *seeds), grad(x, c, *seeds)),
+            (piece.hessian(x, c, *seeds[1:]), hess(x, c, *seeds[1:])),
+            (piece.energy_hessian(x, c, seeds[0]), energy(x, c, seeds[0])),
+        ):
+            ref = np.array(ref)
+            np.testing.assert_allclose(np.array(mine), ref, rtol=1e-10,
+                                       atol=1e-11 * np.abs(ref).max())  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def cache(tmp_path_factory):
+    """A fresh cache, compiled at -O0 (fast to build; the same bits as -O1)."""
+    folder = tmp_path_factory.mktemp("cache")
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv(_compiled.CACHE_ENV, str(folder))
+        mp.setattr(_compiled, "COMPILER_FLAGS", ("-O0", "-ffp-contract=off", "-fPIC", "-shared"))
+        yield folder
+
+
+def test_compiled_solves_are_bit_identical(cache):
+    task = load_task("paper_joints123")
+    plain = task.problem(formulation="lifted")
+    fast = task.problem(compiled=True)  # "auto" is lifted when compiled
+    assert fast.formulation == "lifted"
+    assert len(list(cache.glob("*.so"))) == 9  # 3 kinds × (Jacobian, gradient, Hessian)
+    for a, b in zip(plain.single_objective_optima(), fast.single_objective_optima(),
+                    strict=True):  # fmt: skip
+        assert a.success and b.success
+        assert (a.total_time_s, a.energy_N2m2s, a.iterations) == (
+            b.total_time_s, b.energy_N2m2s, b.iterations)  # fmt: skip
+        assert np.array_equal(a.durations_s, b.durations_s)
+    cap = 0.5 * sum(s.total_time_s for s in plain.single_objective_optima())
+    a, b = plain.solve_min_energy(cap), fast.solve_min_energy(cap)
+    assert a.energy_N2m2s == b.energy_N2m2s and np.array_equal(a.durations_s, b.durations_s)
+
+
+def test_cached_libraries_are_reused(cache):
+    task = load_task("paper_joints123")
+    task.problem(compiled=True)
+    before = {p: p.stat().st_mtime_ns for p in cache.glob("*.so")}
+    _compiled._LOADED.clear()  # as a new process would
+    task.problem(compiled=True)
+    assert {p: p.stat().st_mtime_ns for p in cache.glob("*.so")} == before
+    assert not list(cache.glob("tmp*"))  # no temporary build folder left behind
+
+
+def test_missing_compiler_is_a_clear_error(monkeypatch, tmp_path):
+    monkeypatch.setenv(_compiled.CACHE_ENV, str(tmp_path))
+    monkeypatch.setenv("CC", "no-such-compiler-xyz")
+    with pytest.raises(RuntimeError, match="'no-such-compiler-xyz' was not found"):
+        load_task("paper_joints123").problem(formulation="lifted", compiled=True)
+    with pytest.raises(TypeError, match="compiled must be True or False, got str 'yes'"):
+        load_task("paper_joints123").problem(compiled="yes")
