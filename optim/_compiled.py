@@ -29,6 +29,7 @@ is always safe. The compiler is ``$CC`` (default ``cc``).
 from __future__ import annotations
 
 import hashlib
+import logging
 import os
 import shutil
 import subprocess
@@ -37,14 +38,16 @@ from pathlib import Path
 
 import casadi as ca
 
-__all__ = ["cache_dir", "compiled"]
+__all__ = ["cache_dir", "compiled", "use_compiled"]
 
 CACHE_ENV = "TIME_ENERGY_CACHE_DIR"
+SWITCH_ENV = "TIME_ENERGY_COMPILE"  # "0" / "1": the default of compiled=None
 # -O1: 12x the VM's speed on the node Hessian for a 4 s compile; -O2 compiles 3x longer
 # for no gain (measured in benchmarks/bench_compiled.py). No FMA contraction: same bits.
 COMPILER_FLAGS = ("-O1", "-ffp-contract=off", "-fPIC", "-shared")
 
 _LOADED: dict[Path, ca.Function] = {}
+_log = logging.getLogger(__name__)
 
 
 def cache_dir() -> Path:
@@ -53,6 +56,23 @@ def cache_dir() -> Path:
         return Path(os.environ[CACHE_ENV])
     base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
     return Path(base) / "time-energy-opt"
+
+
+def use_compiled(requested: bool | None) -> bool:
+    """Whether to compile: ``requested`` if given, else ``$TIME_ENERGY_COMPILE`` ("0" or
+    "1") if set, else whether a C compiler is found. Speed only: the bits are the same.
+    """
+    if requested is not None:
+        if not isinstance(requested, bool):
+            raise TypeError(f"compiled must be True, False or None, got "
+                            f"{type(requested).__name__} {requested!r}")  # fmt: skip
+        return requested
+    switch = os.environ.get(SWITCH_ENV)
+    if switch is not None:
+        if switch not in ("0", "1"):
+            raise ValueError(f"${SWITCH_ENV} must be '0' or '1', got {switch!r}")
+        return switch == "1"
+    return shutil.which(os.environ.get("CC", "cc")) is not None
 
 
 def _compiler() -> str:
@@ -84,6 +104,7 @@ def compiled(function: ca.Function) -> ca.Function:
     if library in _LOADED:
         return _LOADED[library]
     if not library.exists():
+        _log.info("compiling %s into %s (once per robot model and kind of piece)", name, folder)
         folder.mkdir(parents=True, exist_ok=True)
         with tempfile.TemporaryDirectory(dir=folder) as tmp:
             c_file = Path(tmp) / f"{name}.c"

@@ -46,11 +46,6 @@ __all__ = ["FAMILIES", "FORMULATIONS"]
 
 FAMILIES = ("hybrid535", "quintic", "septic")
 FORMULATIONS = ("auto", "dense", "lifted")
-# From this many segments on, "auto" lifts the 5-3-5 NLP (optim._nlp). Measured on this
-# 2-core machine (build + anchors + 11-point front, first k segments of long_path):
-# 8 segments: dense 1.65 s / lifted 1.92 s; 10: 2.43 / 2.06 s, 12: 2.90 / 2.37 s,
-# 16: 5.50 / 3.38 s; 24 segments: build 2.2 s -> 0.9 s, Hessian 60 -> 16 ms per call.
-LIFTED_MIN_SEGMENTS = 10
 
 
 @dataclass(frozen=True)
@@ -140,10 +135,7 @@ class Hybrid535:
         return lower, upper
 
     def formulation(self, requested: str) -> str:
-        if requested == "auto":  # compiled node derivatives exist for the lifted NLP only
-            lifted = self.p.compiled or self.n_pieces >= LIFTED_MIN_SEGMENTS
-            return "lifted" if lifted else "dense"
-        return requested
+        return "lifted" if requested == "auto" else requested
 
     def build(self, formulation: str, options: dict, lower, upper) -> BuiltNLP:
         if formulation == "lifted":

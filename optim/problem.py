@@ -74,10 +74,13 @@ Two equivalent formulations of the 5-3-5 (``formulation=``)
 spline's tridiagonal solve). ``"lifted"`` (:mod:`optim._nlp`): the knot velocities
 (and the two join accelerations) are extra variables tied by the spline's own C²/C³
 equations, every piece depends only on its own variables, and the exact Hessian of the
-Lagrangian is assembled from small dense per-piece Hessians. Both have the same
-optimum; ``evaluate`` and ``bounds`` are over the durations only in both. ``"auto"``
-(default): lifted from :data:`optim.families.LIFTED_MIN_SEGMENTS` segments on (faster
-there), dense below. The quintic and septic families are always piece-assembled.
+Lagrangian is assembled from per-node Hessians of the dynamics (which ``compiled``
+turns into C code). Both have the same optimum; ``evaluate`` and ``bounds`` are over
+the durations only in both. ``"auto"`` (default) is lifted: compiled, a warm solve of
+pick_and_place costs 1.8 ms per Hessian against 18 ms dense (the dense NLP is
+differentiated by CasADi's virtual machine over the whole graph), and uncompiled the
+two are within 25 % (``benchmarks/bench_compiled.py``). The quintic and septic families
+are always piece-assembled.
 
 Energy in the NLP
 -----------------
@@ -113,6 +116,7 @@ from kinematics.energy import energy_metrics
 from kinematics.energy_models import DEFAULT_POWER_SMOOTHING_W, energy_values
 from planning import HybridSpline535, PiecewisePolynomial
 
+from ._compiled import use_compiled
 from .constraints import TorqueLimit, kinematic_constraints
 from .families import FORMULATIONS, Hybrid535, make_family
 from .lower_bound import time_lower_bound
@@ -199,13 +203,13 @@ class TimeEnergyProblem:
     energy_smoothing_W : float
         ``s`` (W) of the smooth max(·, 0) of the non-smooth models in the NLP (each
         ``max`` term overestimated by at most s/2 W); the reported values are exact.
-    compiled : bool
+    compiled : bool, optional
         Evaluate the dynamics' derivatives at the nodes (the bulk of every IPOPT
         iteration) as C code compiled once per robot model and kind of piece and cached
-        on disk (:mod:`optim._compiled`; needs a C compiler; the first build of a robot
-        compiles for a few seconds). The results are bit-identical to ``False``
-        (CasADi's virtual machine) for the same formulation; ``"auto"`` then picks the
-        lifted formulation, whose derivatives are the compiled ones.
+        on disk (:mod:`optim._compiled`; the first build for a robot compiles for about
+        15 s). ``False``: CasADi's virtual machine, 5–12× slower per iteration. The
+        results are bit-identical either way. Default: ``$TIME_ENERGY_COMPILE`` ("0" or
+        "1") if set, else True whenever a C compiler (``$CC``, default ``cc``) is found.
     """
 
     def __init__(
@@ -234,7 +238,7 @@ class TimeEnergyProblem:
         ipopt_options: dict | None = None,
         energy: str = "torque_squared",
         energy_smoothing_W: float = DEFAULT_POWER_SMOOTHING_W,
-        compiled: bool = False,
+        compiled: bool | None = None,
     ) -> None:
         self.robot = _check_robot(robot)
         self.energy_objective = energy_objective(robot, energy, energy_smoothing_W)
@@ -301,10 +305,7 @@ class TimeEnergyProblem:
             references = _check_references(references)
         ipopt_options = _check_ipopt_options(ipopt_options)
 
-        if not isinstance(compiled, (bool, np.bool_)):
-            raise TypeError(f"compiled must be True or False, got {type(compiled).__name__} "
-                            f"{compiled!r}")  # fmt: skip
-        self.compiled = bool(compiled)
+        self.compiled = use_compiled(compiled)
         self.family = make_family(family, self, int(via_points_per_segment))
         self.formulation = self.family.formulation(formulation)
         durations = self._initial_guess()
@@ -453,12 +454,21 @@ class TimeEnergyProblem:
     def single_objective_optima(self) -> tuple[Solution, Solution]:
         """(minimum-time, minimum-energy) solutions: the two ends of every front.
 
-        Solved once, deterministically (cold, then warm from the first), and cached;
-        they also give the default normalisers T_ref and E_ref.
+        Solved once, deterministically, and cached; they also give the default
+        normalisers T_ref and E_ref. The minimum time starts cold. The minimum energy is
+        solved from two starts, the minimum-time optimum and the initial guess, and the
+        lower NLP objective wins (the first on a tie): E is not convex in the durations,
+        and on the Puma 560 cycle the start from the minimum-time optimum ends in a
+        local minimum 0.6 % above the other (lifted formulation).
         """
         if self._optima is None:
             fastest = self.solve_min_time(warm_start=False)
             cheapest = self.solve_min_energy(None, warm_start=fastest)
+            cold = self.solve_min_energy(None, warm_start=False)
+            if cold.success and (
+                not cheapest.success or cold.nlp_objective_energy < cheapest.nlp_objective_energy
+            ):
+                cheapest = cold
             self._optima = (fastest, cheapest)
         return self._optima
 

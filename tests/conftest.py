@@ -9,6 +9,10 @@ import pytest
 from hypothesis import settings
 
 os.environ.setdefault("MPLBACKEND", "Agg")
+# The NLP's node derivatives by CasADi's virtual machine, not compiled C: the same bits
+# (tests/test_compiled.py checks that), without compiling every robot on a fresh machine
+# (about 15 s each). Subprocesses (the CLI tests) inherit it.
+os.environ.setdefault("TIME_ENERGY_COMPILE", "0")
 
 # CI runs reproducible property tests (same examples every run, failing input
 # printed); locally hypothesis keeps exploring new examples.

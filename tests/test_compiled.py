@@ -112,5 +112,16 @@ def test_missing_compiler_is_a_clear_error(monkeypatch, tmp_path):
     monkeypatch.setenv("CC", "no-such-compiler-xyz")
     with pytest.raises(RuntimeError, match="'no-such-compiler-xyz' was not found"):
         load_task("paper_joints123").problem(formulation="lifted", compiled=True)
-    with pytest.raises(TypeError, match="compiled must be True or False, got str 'yes'"):
+    with pytest.raises(TypeError, match="compiled must be True, False or None, got str 'yes'"):
         load_task("paper_joints123").problem(compiled="yes")
+
+
+def test_default_follows_the_switch_then_the_compiler(monkeypatch):
+    monkeypatch.setenv(_compiled.SWITCH_ENV, "1")
+    assert _compiled.use_compiled(None) and not _compiled.use_compiled(False)
+    monkeypatch.setenv(_compiled.SWITCH_ENV, "yes")
+    with pytest.raises(ValueError, match="TIME_ENERGY_COMPILE must be '0' or '1', got 'yes'"):
+        _compiled.use_compiled(None)
+    monkeypatch.delenv(_compiled.SWITCH_ENV)
+    monkeypatch.setenv("CC", "no-such-compiler-xyz")
+    assert not _compiled.use_compiled(None)
