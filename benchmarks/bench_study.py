@@ -40,7 +40,7 @@ from pathlib import Path
 import pandas as pd
 from tqdm.auto import tqdm
 
-from optim.pareto import epsilon_anchors, solve_point, sweep_parameters
+from optim.pareto import SPACINGS, epsilon_anchors, solve_point, sweep_parameters
 from studies import compare_nsga2
 from studies._cli import int_at_least, make_parser, positive_int, task_spec
 from studies._common import build_problem, fronts_with_progress
@@ -145,19 +145,26 @@ def bench_sweep(tasks, points: int) -> None:
 
 
 def bench_nsga2(task: str, generations: int, population: int, points: int) -> None:
+    """NSGA-II once; the framework at ``points`` and ``population`` points, ε caps even and
+    placed by hypervolume, each from a fresh problem (build included in its wall time)."""
     print(f"\n### NSGA-II ({generations} generations × {population}) vs framework on {task}\n")
     print(f"({_load()})\n")
-    print("| framework points | HV framework | HV NSGA-II | HV ratio | wall framework [s] "
-          "| wall NSGA-II [s] | wall ratio | NSGA-II E above front (median) |")  # fmt: skip
-    print("|---:|---:|---:|---:|---:|---:|---:|---:|")
-    for n_points in (points, population):
-        with tempfile.TemporaryDirectory() as out:
-            n = compare_nsga2.compare(task, generations, population, n_points, ("epsilon",),
-                                      Path(out))  # fmt: skip
-        print(f"| {n_points} | {n['hv_framework']:.6g} | {n['hv_nsga2']:.6g} | "
-              f"{n['hv_ratio']:.4f} | {n['wall_framework_s']:.2f} | {n['wall_nsga2_s']:.2f} | "
-              f"{n['wall_ratio']:.3f} | {n['nsga2_energy_excess_median_pct']:.3f} % |",
-              flush=True)  # fmt: skip
+    nsga2 = compare_nsga2.run_nsga2(compare_nsga2.nsga2_problem(load_task(task)), generations,
+                                    population)  # fmt: skip
+    print("| framework points | ε caps | derivatives | HV framework | HV NSGA-II | HV ratio "
+          "| wall framework [s] | wall NSGA-II [s] | wall ratio "
+          "| NSGA-II E above front (median) |")  # fmt: skip
+    print("|---:|---|---|---:|---:|---:|---:|---:|---:|---:|")
+    for n_points in sorted({points, 2 * points, population}):
+        for spacing in SPACINGS:
+            with tempfile.TemporaryDirectory() as out:
+                n = compare_nsga2.compare(task, generations, population, n_points, ("epsilon",),
+                                          Path(out), spacing=spacing, nsga2=nsga2)  # fmt: skip
+            derivatives = "compiled" if n["compiled"] else "CasADi VM"
+            print(f"| {n_points} | {spacing} | {derivatives} | {n['hv_framework']:.6g} "
+                  f"| {n['hv_nsga2']:.6g} | {n['hv_ratio']:.4f} | {n['wall_framework_s']:.2f} "
+                  f"| {n['wall_nsga2_s']:.2f} | {n['wall_ratio']:.3f} "
+                  f"| {n['nsga2_energy_excess_median_pct']:.3f} % |", flush=True)  # fmt: skip
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -49,6 +49,7 @@ __all__ = [
 ]
 
 METHODS = ("weighted", "epsilon")
+SPACINGS = ("even", "hypervolume")
 _DOMINANCE_RTOL = 1e-9  # pareto_front: differences below this x the objective's scale are ties
 
 
@@ -418,7 +419,9 @@ def flag_dominated(frame: pd.DataFrame) -> pd.DataFrame:
     return frame
 
 
-def pareto_front(problem, points: int = 21, method: str = "weighted") -> pd.DataFrame:
+def pareto_front(
+    problem, points: int = 21, method: str = "weighted", *, spacing: str = "even"
+) -> pd.DataFrame:
     """Sweep a time–energy front of one problem (built once, re-solved warm).
 
     The two single-objective optima are computed first (deterministically); the
@@ -439,6 +442,13 @@ def pareto_front(problem, points: int = 21, method: str = "weighted") -> pd.Data
         sum crowds points where the front is flat; the caps space them evenly in T).
         ``"both"``: the weighted rows, then the epsilon rows (``points`` each;
         ``dominated``/``on_front`` flagged per method), as ``python -m studies.pareto``.
+    spacing : {"even", "hypervolume"}
+        ε caps only. ``"even"``: the fixed grid of :func:`sweep_parameters`, solved as
+        the chains of :func:`front_chains`. ``"hypervolume"``: both ends first, then each
+        new cap bisects the gap between neighbouring points whose staircase leaves the
+        largest area undominated, (ΔT/T_span)·(ΔE/E_span), warm from the faster
+        neighbour (:func:`_hypervolume_parameters`); serial, and deterministic: the caps
+        depend only on the problem and ``points``.
 
     Returns
     -------
@@ -449,9 +459,13 @@ def pareto_front(problem, points: int = 21, method: str = "weighted") -> pd.Data
         (successful and non-dominated). Failed points are kept with ``success=False``
         and their status and message.
     """
+    if spacing not in SPACINGS:
+        raise ValueError(f"spacing must be one of {SPACINGS}, got {spacing!r}")
     if method == "both":
-        parts = [pareto_front(problem, points, m) for m in ("weighted", "epsilon")]
+        parts = [pareto_front(problem, points, m, spacing=spacing) for m in METHODS]
         return pd.concat(parts, ignore_index=True)
+    if spacing == "hypervolume" and method != "epsilon":
+        raise ValueError(f"spacing='hypervolume' places ε caps; method {method!r} has none")
     parameters = sweep_parameters(method, points)
     try:
         anchors = epsilon_anchors(problem)
@@ -468,6 +482,8 @@ def pareto_front(problem, points: int = 21, method: str = "weighted") -> pd.Data
             for p in parameters
         ]
         return flag_dominated(pd.DataFrame(rows))
+    if spacing == "hypervolume":
+        return flag_dominated(pd.DataFrame(_hypervolume_parameters(problem, points, anchors)))
     by_parameter = {}
     for chain in front_chains(method, points):
         state = None
@@ -476,3 +492,39 @@ def pareto_front(problem, points: int = 21, method: str = "weighted") -> pd.Data
             by_parameter[parameter] = row
     rows = [by_parameter[float(p)] for p in parameters]
     return flag_dominated(pd.DataFrame(rows))
+
+
+def _hypervolume_parameters(problem, points: int, anchors) -> list[dict[str, Any]]:
+    """ε rows placed greedily where the front's staircase loses the most hypervolume.
+
+    The ends (f = 0 and 1) first, each warm from its anchor; then, ``points`` − 2 times,
+    the gap between neighbours (sorted by f) with the largest normalised rectangle
+    (ΔT / T_span)·(ΔE / E_span) (a gap next to a failed point counts as Δf²) gets the
+    point at its middle f, warm-started from the primal-dual point of the faster
+    neighbour (its T is below the new cap, so it is feasible). Ties go to the faster
+    gap. Returns the rows sorted by f.
+    """
+    first = solve_link(problem, "epsilon", 0.0, anchors, 0)
+    if points == 1:
+        return [first[0]]
+    solved = [(0.0, *first), (1.0, *solve_link(problem, "epsilon", 1.0, anchors, 1))]
+    span_t = max(anchors[1].total_time_s - anchors[0].total_time_s, 0.0)
+    span_e = max(anchors[0].energy_N2m2s - anchors[1].energy_N2m2s, 0.0)
+
+    def area(left, right) -> float:
+        (fa, a, _), (fb, b, _) = left, right
+        if not (a["success"] and b["success"]) or span_t <= 0 or span_e <= 0:
+            return (fb - fa) ** 2
+        return (
+            (b["total_time_s"] - a["total_time_s"])
+            / span_t
+            * ((a["energy_N2m2s"] - b["energy_N2m2s"]) / span_e)
+        )
+
+    while len(solved) < points:
+        gaps = [area(solved[i], solved[i + 1]) for i in range(len(solved) - 1)]
+        i = int(np.argmax(gaps))
+        f = 0.5 * (solved[i][0] + solved[i + 1][0])
+        row, state = solve_link(problem, "epsilon", f, anchors, 0, solved[i][2])
+        solved.insert(i + 1, (f, row, state))
+    return [row for _, row, _ in solved]

@@ -44,11 +44,18 @@ class _Ticking:
 
 
 def fronts_with_progress(
-    problem, points: int, methods, name: str, timings: dict | None = None, progress: bool = True
+    problem,
+    points: int,
+    methods,
+    name: str,
+    timings: dict | None = None,
+    progress: bool = True,
+    spacing: str = "even",
 ) -> list[pd.DataFrame]:
     """:func:`optim.pareto_front` for each method, with a tqdm bar over the points.
 
-    The wall time of each sweep goes to ``timings[f"sweep_{method}_s"]`` when given.
+    The wall time of each sweep goes to ``timings[f"sweep_{method}_s"]`` when given;
+    ``spacing`` is passed on for the ε method.
     """
     from tqdm.auto import tqdm
 
@@ -58,7 +65,8 @@ def fronts_with_progress(
         ticking = _Ticking(problem, bar)
         for method in methods:
             t0 = time.perf_counter()
-            frames.append(pareto_front(ticking, points=points, method=method))
+            options = {"spacing": spacing} if method == "epsilon" else {}
+            frames.append(pareto_front(ticking, points=points, method=method, **options))
             if timings is not None:
                 timings[f"sweep_{method}_s"] = time.perf_counter() - t0
     return frames

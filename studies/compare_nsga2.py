@@ -12,7 +12,8 @@ that imply the velocity, acceleration and jerk limits everywhere, with the same 
 relative tolerance the optimiser's own success check allows: IPOPT's solutions sit
 ~1e-8 above the bound, inside its constraint tolerance), box bounds
 ``problem.bounds``. NSGA-II evaluates its whole population per generation in one
-vectorised call. The framework's front points are re-evaluated through
+vectorised call, through the dense formulation's ``evaluate`` (:func:`nsga2_problem`,
+the faster one; not compiled to C). The framework's front points are re-evaluated through
 ``problem.evaluate`` too, so both fronts are measured with the same function.
 
 Hypervolume reference point (common to both fronts): from the union U of the two
@@ -34,6 +35,7 @@ import numpy as np
 import pandas as pd
 
 from optim import hypervolume_2d, non_dominated_mask
+from optim.pareto import SPACINGS
 from studies._cli import int_at_least, make_parser, output_dir, positive_int, task_spec
 from studies._common import build_problem, fronts_with_progress, write_atomic, write_frame_atomic
 from studies.tasks import load_task
@@ -48,6 +50,13 @@ def reference_point(*fronts: np.ndarray, margin: float = 0.1) -> np.ndarray:
     union = np.vstack([f for f in fronts if len(f)])
     ideal, nadir = union.min(axis=0), union.max(axis=0)
     return nadir + margin * np.maximum(nadir - ideal, 1e-12 * np.abs(nadir))
+
+
+def nsga2_problem(task):
+    """The problem NSGA-II evaluates: the dense formulation, whose ``evaluate`` is the
+    faster of the two (about 20 % on pick_and_place_fast; the same function to 1e-10,
+    tests/test_optim_lifted.py), evaluated by CasADi's virtual machine."""
+    return build_problem(task, formulation="dense")
 
 
 def run_nsga2(problem, generations: int, population: int, seed: int = 1, progress: bool = True):
@@ -90,13 +99,26 @@ def run_nsga2(problem, generations: int, population: int, seed: int = 1, progres
     return F[feasible], X[feasible], wall
 
 
-def compare(task_spec: str, generations: int, population: int, points: int, methods, out: Path):
-    """Run both optimisers, write CSV/PNG/summary, return the numbers (dict)."""
+def compare(
+    task_spec: str,
+    generations: int,
+    population: int,
+    points: int,
+    methods,
+    out: Path,
+    spacing: str = "even",
+    nsga2: tuple | None = None,
+):
+    """Run both optimisers, write CSV/PNG/summary, return the numbers (dict).
+
+    ``spacing``: of the framework's ε caps (:func:`optim.pareto_front`); ``nsga2``: a
+    result of :func:`run_nsga2` on this task to reuse (default: run it here).
+    """
     task = load_task(task_spec)
     start = time.perf_counter()
     problem = build_problem(task)
     print(f"{task.name}: framework front, then NSGA-II; writing to {out}/", flush=True)
-    frames = fronts_with_progress(problem, points, methods, task.name)
+    frames = fronts_with_progress(problem, points, methods, task.name, spacing=spacing)
     ours_wall = time.perf_counter() - start
     front = pd.concat(frames, ignore_index=True)
     front = front[front["success"].astype(bool)]
@@ -105,7 +127,9 @@ def compare(task_spec: str, generations: int, population: int, points: int, meth
     F_ours = np.column_stack([ev.total_time_s, ev.energy_N2m2s])
     F_ours = F_ours[(np.asarray(ev.worst_limit_ratio) <= 1.0 + LIMIT_TOLERANCE)]
 
-    F_nsga, _, nsga_wall = run_nsga2(problem, generations, population)
+    if nsga2 is None:
+        nsga2 = run_nsga2(nsga2_problem(task), generations, population)
+    F_nsga, _, nsga_wall = nsga2
 
     nd_ours = F_ours[non_dominated_mask(F_ours[:, 0], F_ours[:, 1])]
     nd_nsga = F_nsga[non_dominated_mask(F_nsga[:, 0], F_nsga[:, 1])] if len(F_nsga) else F_nsga
@@ -119,6 +143,8 @@ def compare(task_spec: str, generations: int, population: int, points: int, meth
     excess = 100.0 * (nd_nsga[inside, 1] - chord) / chord
     numbers = {
         "task": task.name,
+        "spacing": spacing,
+        "compiled": problem.compiled,
         "nsga2_energy_excess_median_pct": float(np.median(excess)) if excess.size else np.nan,
         "nsga2_points_below_framework_chord": int(np.sum(excess < 0)),
         "generations": generations,
@@ -193,6 +219,8 @@ def _markdown(n: dict) -> str:
             f"| wall time [s] | {n['wall_framework_s']:.2f} | {n['wall_nsga2_s']:.2f} | "
             f"{n['wall_ratio']:.4f} |",
             f"| front points | {n['framework_points']} | {n['nsga2_feasible_nondominated']} | |",
+            f"| framework ε caps / derivatives | {n['spacing']} / "
+            f"{'compiled' if n['compiled'] else 'CasADi VM'} | | |",
             f"| min T [s] | {n['T_min_framework_s']:.4f} | {n['T_min_nsga2_s']:.4f} | |",
             f"| min E [(N·m)²·s] | {n['E_min_framework']:.6g} | {n['E_min_nsga2']:.6g} | |",
             f"| NSGA-II energy above the framework front at equal T (median) | | "
@@ -230,12 +258,20 @@ def main(argv: list[str] | None = None) -> int:
         help="framework sweep(s)",
     )
     parser.add_argument(
+        "--spacing",
+        choices=SPACINGS,
+        default="even",
+        help="framework ε caps: evenly in T, or each bisecting the gap that leaves the most "
+        "hypervolume (optim.pareto_front)",
+    )
+    parser.add_argument(
         "--out", type=output_dir, help="output folder (default results/compare_nsga2/<task>)"
     )
     args = parser.parse_args(argv)
     methods = ("weighted", "epsilon") if args.method == "both" else (args.method,)
     out = args.out or Path("results/compare_nsga2") / load_task(args.task).name
-    numbers = compare(args.task, args.generations, args.population, args.points, methods, out)
+    numbers = compare(args.task, args.generations, args.population, args.points, methods, out,
+                      spacing=args.spacing)  # fmt: skip
     print(_markdown(numbers))
     print(f"wrote {out}/nsga2_comparison.csv, nsga2_comparison.png, nsga2_summary.md")
     return 0

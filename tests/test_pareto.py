@@ -284,3 +284,33 @@ def test_each_chain_point_starts_from_the_last_converged_one_before_it():
         0.25: fake.produced[0.0],
     }
     np.testing.assert_array_equal(front["weight"], [1.0, 0.75, 0.5, 0.25, 0.0])
+
+
+def test_hypervolume_spacing_beats_even_caps_on_the_analytic_front():
+    fake = AnalyticProblem()
+    even = pareto_front(fake, points=7, method="epsilon")
+    greedy = pareto_front(fake, points=7, method="epsilon", spacing="hypervolume")
+    assert len(greedy) == 7 and greedy["success"].all() and greedy["on_front"].all()
+    f = greedy["parameter"].to_numpy()
+    assert f[0] == 0.0 and f[-1] == 1.0 and np.all(np.diff(f) > 0)
+    assert np.all((f * 2**6) % 1 == 0)  # each cap bisects a gap
+    # the front is steepest at the minimum-time end: the caps crowd there
+    assert np.diff(f)[0] < np.diff(f)[-1]
+    T = np.concatenate([even["total_time_s"], greedy["total_time_s"]])
+    E = np.concatenate([even["energy_N2m2s"], greedy["energy_N2m2s"]])
+    reference = np.array([T.max() + 0.1 * np.ptp(T), E.max() + 0.1 * np.ptp(E)])
+
+    def hv(front):
+        return hypervolume_2d(front[["total_time_s", "energy_N2m2s"]].to_numpy(), reference)
+
+    assert hv(greedy) > hv(even) * 1.001
+    again = pareto_front(AnalyticProblem(), points=7, method="epsilon", spacing="hypervolume")
+    pd.testing.assert_frame_equal(greedy.drop(columns="wall_time_s"),
+                                  again.drop(columns="wall_time_s"))  # fmt: skip
+
+
+def test_spacing_is_checked():
+    with pytest.raises(ValueError, match="spacing must be one of"):
+        pareto_front(AnalyticProblem(), points=3, method="epsilon", spacing="log")
+    with pytest.raises(ValueError, match="spacing='hypervolume' places ε caps; method 'weighted'"):
+        pareto_front(AnalyticProblem(), points=3, method="weighted", spacing="hypervolume")

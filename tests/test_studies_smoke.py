@@ -103,7 +103,7 @@ def test_compare_nsga2_small(tmp_path):
     from studies import compare_nsga2
 
     args = ["--task", TASK, "--generations", "5", "--population", "12", "--points", "3",
-            "--out", str(tmp_path)]  # fmt: skip
+            "--spacing", "hypervolume", "--out", str(tmp_path)]  # fmt: skip
     assert compare_nsga2.main(args) == 0
     table = pd.read_csv(tmp_path / "nsga2_comparison.csv")
     assert (
@@ -112,6 +112,7 @@ def test_compare_nsga2_small(tmp_path):
     )
     summary = (tmp_path / "nsga2_summary.md").read_text()
     assert "hypervolume" in summary and (tmp_path / "nsga2_comparison.png").is_file()
+    assert "| framework ε caps / derivatives | hypervolume / CasADi VM |" in summary
 
 
 def test_reference_point_and_common_hypervolume():
