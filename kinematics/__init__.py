@@ -21,6 +21,7 @@ from .energy_models import (
     EnergyValues,
     energy_integrand,
     energy_integrand_casadi,
+    energy_metrics_and_values,
     energy_values,
 )
 from .errors import (
@@ -58,6 +59,7 @@ __all__ = [
     "energy_integrand",
     "energy_integrand_casadi",
     "energy_metrics",
+    "energy_metrics_and_values",
     "energy_values",
     "gauss_legendre",
     "load_robot",

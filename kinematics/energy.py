@@ -22,6 +22,7 @@ A trajectory is anything with
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import Any, Protocol
 
@@ -73,8 +74,8 @@ def gauss_legendre(n: int) -> tuple[np.ndarray, np.ndarray]:
     """
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
         raise ValueError(f"number of Gauss-Legendre nodes must be an integer >= 1, got {n!r}")
-    x, w = np.polynomial.legendre.leggauss(int(n))
-    return (x + 1.0) / 2.0, w / 2.0
+    x, w = _gauss_legendre_unit(int(n))
+    return x.copy(), w.copy()
 
 
 def _check_breakpoints(breakpoints) -> np.ndarray:
@@ -141,6 +142,15 @@ def torque_squared_integral(tau_Nm, weights_s) -> float:
             f"tau_Nm must be (K, n_joints) and weights_s (K,), got {tau.shape} and {w.shape}"
         )
     return float(w @ np.sum(tau * tau, axis=1))
+
+
+@functools.lru_cache(maxsize=32)
+def _gauss_legendre_unit(n: int) -> tuple[np.ndarray, np.ndarray]:
+    x, w = np.polynomial.legendre.leggauss(n)
+    x, w = (x + 1.0) / 2.0, w / 2.0
+    x.setflags(write=False)
+    w.setflags(write=False)
+    return x, w
 
 
 @dataclass(frozen=True)
@@ -222,15 +232,13 @@ def _evaluate(trajectory: Any, t: np.ndarray, n: int, orders=(0, 1, 2)):
     return states
 
 
-def _illinois_steps(lo, hi, f_lo, f_hi, iterations: int = 30):
+def _illinois_steps(lo, hi, f_lo, f_hi, iterations: int = 30, xtol: float = 1e-10):
     """Roots in the brackets [lo, hi] (f_lo·f_hi < 0), all refined together (a generator).
 
     Illinois variant of regula falsi: it keeps the bracket and converges superlinearly
-    on smooth functions; it stops once no root moves by 1e-10 s (an integral's error
-    from a misplaced kink is second order in that). It yields the trial times (one per
-    bracket) and is sent the function of bracket k at trial k; it returns the roots.
-    As a generator, its function evaluations can share one dynamics call with other
-    refinements (:func:`_lockstep`).
+    on smooth functions; it stops once no root moves by ``xtol`` (s). It yields the
+    trial times (one per bracket) and is sent the function of bracket k at trial k; it
+    returns the roots.
     """
     side = np.zeros(lo.size, dtype=int)  # which end moved last: -1 lo, +1 hi
     mid = previous = 0.5 * (lo + hi)
@@ -244,7 +252,7 @@ def _illinois_steps(lo, hi, f_lo, f_hi, iterations: int = 30):
         lo, f_lo = np.where(left, mid, lo), np.where(left, f_mid, f_lo)
         hi, f_hi = np.where(left, hi, mid), np.where(left, f_hi, f_mid)
         side = np.where(left, -1, 1)
-        if np.all((hi - lo < 1e-12) | (f_mid == 0.0) | (np.abs(mid - previous) < 1e-10)):
+        if np.all((hi - lo < 1e-12) | (f_mid == 0.0) | (np.abs(mid - previous) < xtol)):
             break
         previous = mid
     return mid
@@ -260,27 +268,98 @@ def _run(steps, fun):
         return stop.value
 
 
-def _requests(steps, joint, value):
-    """Turn a generator of trial times into one of (times, joints) torque requests.
+#: A root is accepted when the function changes sign across root ± this, s.
+ROOT_TOLERANCE_S = 1e-10
+#: Relative round-off of a kink function: |f| ≤ this × its largest |value| counts as 0.
+_ROUND_OFF = 1e-13
+#: Interior probes of a bracket (Chebyshev–Lobatto points of [0, 1] with its two ends).
+_PROBES = 0.5 - 0.5 * np.cos(np.pi * np.arange(1, 4) / 4.0)
+_PROBE_POWERS = np.concatenate([[0.0], _PROBES, [1.0]])[:, None] ** np.arange(5)[None, :]
+_TO_POWER_BASIS = np.linalg.inv(_PROBE_POWERS)  # values at the 5 points → coefficients
 
-    It is sent (τ, q̇) of ``joint[k]`` at trial k and passes ``value(τ, q̇)`` on.
+
+def _roots(lo, hi, f_lo, f_hi, floor):
+    """Roots of f in the brackets [lo, hi] (f_lo·f_hi < 0), each within ``ROOT_TOLERANCE_S``.
+
+    A generator of requests ``(t, k)``: it is sent f of bracket ``k[i]`` at ``t[i]`` and
+    returns the roots. Round 1 samples f at three interior Chebyshev–Lobatto points of
+    every bracket; the root of the quartic through these and the two ends is found by
+    Illinois steps on the polynomial (no evaluation of f). Round 2 checks it: f must
+    change sign across root ± ``ROOT_TOLERANCE_S``, or be at most ``floor`` (per bracket,
+    its round-off) in magnitude on one side. Where it does not (f not smooth enough
+    there), Illinois steps on f itself continue from the smaller confirmed bracket.
+    Two rounds suffice where the quartic's error on the bracket (of order
+    h⁵·max|f⁽⁵⁾|/(5!·2⁸), h ≤ 2 ms) is below |f′|·``ROOT_TOLERANCE_S``.
     """
+    m = lo.size
+    if m == 0:
+        return np.empty(0)
+    every = np.arange(m)
+    h = hi - lo
+    probe = lo[:, None] + h[:, None] * _PROBES[None, :]
+    f_probe = yield probe.ravel(), np.repeat(every, _PROBES.size)
+    t_all = np.column_stack([lo, probe, hi])
+    f_all = np.column_stack([f_lo, np.reshape(f_probe, probe.shape), f_hi])
+    # the first sub-bracket with a sign change, or with a zero at its right end
+    change = (f_all[:, :-1] * f_all[:, 1:] < 0.0) | (f_all[:, 1:] == 0.0)
+    i = np.argmax(change, axis=1)
+    a, z, f_a, f_z = t_all[every, i], t_all[every, i + 1], f_all[every, i], f_all[every, i + 1]
+    coef = f_all @ _TO_POWER_BASIS.T  # quartic in s = (t - lo) / h
+
+    def quartic(t):
+        return np.polynomial.polynomial.polyval((t - lo) / h, coef.T, tensor=False)
+
+    root = _run(_illinois_steps(a, z, f_a, f_z, iterations=60, xtol=1e-3 * ROOT_TOLERANCE_S),
+                quartic)  # fmt: skip
+    root = np.where(f_z == 0.0, z, root)
+    left = np.maximum(root - ROOT_TOLERANCE_S, a)
+    right = np.minimum(root + ROOT_TOLERANCE_S, z)
+    f_check = yield np.concatenate([left, right]), np.concatenate([every, every])
+    f_left, f_right = f_check[:m], f_check[m:]
+    noise = np.minimum(np.abs(f_left), np.abs(f_right)) <= floor
+    bad = np.nonzero((f_z != 0.0) & (f_left * f_right > 0.0) & ~noise)[0]
+    if bad.size:  # the smaller confirmed bracket: [a, left] or [right, z]
+        low = np.sign(f_left[bad]) == np.sign(f_a[bad])
+        b_lo = np.where(low, right[bad], a[bad])
+        b_hi = np.where(low, z[bad], left[bad])
+        fb_lo = np.where(low, f_right[bad], f_a[bad])
+        fb_hi = np.where(low, f_z[bad], f_left[bad])
+        steps = _illinois_steps(b_lo, b_hi, fb_lo, fb_hi, iterations=60)
+        root[bad] = yield from _indexed(steps, bad)
+    return root
+
+
+def _indexed(steps, which):
+    """Turn a generator of trial times (one per bracket ``which``) into one of (t, k)."""
     try:
         t = next(steps)
         while True:
-            tau, qd = yield t, joint
-            t = steps.send(value(tau, qd))
+            t = steps.send((yield t, which))
     except StopIteration as stop:
         return stop.value
 
 
-def _lockstep(torque_at, tasks) -> list:
+def _on_column(steps, columns, column):
+    """A root generator of requests (t, k) as a dynamics task for :func:`_lockstep`.
+
+    The task yields times and is sent (q̇, τ) there (all joints); bracket ``k`` is
+    column ``column[k]`` of ``columns(q̇, τ)``.
+    """
+    try:
+        t, k = next(steps)
+        while True:
+            qd, tau = yield t
+            t, k = steps.send(columns(qd, tau)[np.arange(t.size), column[k]])
+    except StopIteration as stop:
+        return stop.value
+
+
+def _lockstep(state, tasks) -> list:
     """Run generator tasks together with one dynamics evaluation per round.
 
-    Each task yields requests (times, joints) and is sent (τ, q̇) of joint[k] at
-    time[k]; ``torque_at(t, joint)`` answers all requests of a round at once (RNEA
-    costs ~1 ms of Python overhead per call whatever its size). Returns the tasks'
-    return values, in order.
+    Each task yields times and is sent (q̇, τ) there (all joints); ``state(t)`` answers
+    all requests of a round at once (RNEA costs ~1 ms of Python overhead per call
+    whatever its size). Returns the tasks' return values, in order.
     """
     results: list = [None] * len(tasks)
     requests: dict = {}
@@ -296,25 +375,22 @@ def _lockstep(torque_at, tasks) -> list:
         advance(i, None)
     while requests:
         keys = list(requests)
-        tau, qd = torque_at(
-            np.concatenate([requests[i][0] for i in keys]),
-            np.concatenate([requests[i][1] for i in keys]),
-        )
-        bounds = np.cumsum([0] + [requests[i][0].size for i in keys])
+        qd, tau = state(np.concatenate([requests[i] for i in keys]))
+        bounds = np.cumsum([0] + [requests[i].size for i in keys])
         for i, a, z in zip(keys, bounds[:-1], bounds[1:], strict=True):
-            advance(i, (tau[a:z], qd[a:z]))
+            advance(i, (qd[a:z], tau[a:z]))
     return results
 
 
 def _brackets(segment, values):
-    """(grid index k, joint) of every strict sign change of ``values`` (grid × joint)
+    """(grid index k, column) of every strict sign change of ``values`` (grid × column)
     between grid points k and k + 1 of the same segment (never across a breakpoint)."""
     same = segment[1:] == segment[:-1]
     return np.nonzero((values[1:] * values[:-1] < 0.0) & same[:, None])
 
 
 def _per_joint(t, values, joint, roots, *, run_ends_only: bool = False) -> list[np.ndarray]:
-    """Per joint: the exact zeros of ``values`` on the grid ``t`` and the refined roots.
+    """Per column: the exact zeros of ``values`` on the grid ``t`` and the refined roots.
 
     With ``run_ends_only``, a zero whose two grid neighbours are zeros too is dropped:
     a run of exact zeros (a joint at rest, q̇ ≡ 0) keeps only its ends, since an
@@ -329,24 +405,10 @@ def _per_joint(t, values, joint, roots, *, run_ends_only: bool = False) -> list[
     return [np.concatenate([t[zero[:, j]], roots[joint == j]]) for j in range(values.shape[1])]
 
 
-def _sign_changes(t, segment, values, fun, *, run_ends_only: bool = False) -> list[np.ndarray]:
-    """Per joint, where ``values`` (grid × joint) changes sign, refined by Illinois.
-
-    Exact zeros on the grid count too (see :func:`_per_joint` for ``run_ends_only``);
-    brackets never straddle a breakpoint. ``fun(t, joint)`` evaluates column
-    ``joint[k]`` at ``t[k]`` (one vectorised call per step).
-    """
-    k, joint = _brackets(segment, values)
-    roots = np.empty(0)
-    if k.size:
-        steps = _illinois_steps(t[k], t[k + 1], values[k, joint], values[k + 1, joint])
-        roots = _run(steps, lambda x: fun(x, joint))
-    return _per_joint(t, values, joint, roots, run_ends_only=run_ends_only)
-
-
 def _gauss_on_cuts(cuts: np.ndarray, nodes_per_segment: int):
     """Gauss–Legendre nodes and weights (s) on every interval between sorted ``cuts``."""
-    x, w = gauss_legendre(nodes_per_segment)
+    gauss_legendre(nodes_per_segment)  # checks the count
+    x, w = _gauss_legendre_unit(int(nodes_per_segment))
     h = np.diff(cuts)
     keep = h > 0.0
     times = (cuts[:-1, None] + h[:, None] * x[None, :])[keep].ravel()
@@ -381,8 +443,8 @@ def _refined_torque_maxima(t, abs_tau, near):
     (the first vertex is off by O(Δt²), the second by O(Δt⁴)). At a jump (Coulomb
     friction) the steps close in on the jump from the larger side.
 
-    A generator for :func:`_lockstep`: it yields its two rounds of torque requests
-    (times, joints), is sent (τ, q̇) for each, and returns the :class:`TorquePeaks`.
+    A generator for :func:`_lockstep`: it yields its two rounds of times, is sent
+    (q̇, τ) there for each, and returns the :class:`TorquePeaks`.
     """
     a = abs_tau
     last = t.size - 1
@@ -401,18 +463,206 @@ def _refined_torque_maxima(t, abs_tau, near):
     delta = np.minimum(1e-5, 0.25 * (hi - lo))
     centre = np.clip(vertex, lo + delta, hi - delta)
     probe = np.concatenate([vertex, centre - delta, centre, centre + delta])
-    tau, _ = yield probe, np.tile(joint, 4)
-    values = np.abs(tau).reshape(4, -1)
+    _, tau = yield probe
+    values = np.abs(tau[np.arange(probe.size), np.tile(joint, 4)]).reshape(4, -1)
     second = _parabola_vertex(centre, delta, delta, values[1], values[2], values[3], lo, hi)
     probe = np.concatenate([probe.reshape(4, -1), second[None, :]])
-    tau, _ = yield second, joint
-    values = np.concatenate([values, np.abs(tau)[None, :]])
+    _, tau = yield second
+    values = np.concatenate([values, np.abs(tau[np.arange(second.size), joint])[None, :]])
     pick = np.argmax(values, axis=0)
     cols = np.arange(idx.size)
     better = values[pick, cols] > best_a
     best_t = np.where(better, probe[pick, cols], best_t)
     best_a = np.maximum(best_a, values[pick, cols])
     return TorquePeaks(best_t, joint, best_a)
+
+
+def _power(qd, tau):
+    """Joint powers τⱼ q̇ⱼ, W (the kink functions of the mechanical work)."""
+    return tau * qd
+
+
+@dataclass(frozen=True)
+class _Rule:
+    """One Gauss–Legendre rule on the kink-split pieces, with the states at its nodes."""
+
+    weights_s: np.ndarray
+    qd: np.ndarray
+    tau: np.ndarray
+
+
+@dataclass(frozen=True)
+class _Pass:
+    """What one pass over a trajectory found (see :func:`_analysis`)."""
+
+    metrics: EnergyMetrics
+    cuts: np.ndarray  # breakpoints and every kink (q̇ⱼ, τⱼq̇ⱼ, the extra columns), s
+    rules: dict  # nodes per piece -> _Rule on ``cuts``
+    state: Any  # t -> (q̇, τ), for further rules
+
+
+def _analysis(
+    trajectory, robot, *, friction: bool, torque_limits_Nm, nodes_per_segment: int,
+    kink_columns=None, rules=(),
+) -> _Pass:  # fmt: skip
+    """The one pass behind :func:`energy_metrics` and :func:`kinematics.energy_values`.
+
+    It evaluates the trajectory on the dense grid (2 ms), finds every zero of q̇ⱼ (no
+    dynamics), and then calls the dynamics four times in all: (1) the dense grid, the
+    quadrature nodes of E and both sides of every velocity reversal; (2, 3) the two
+    rounds that refine the torque maxima and every root of τⱼ q̇ⱼ and of the columns of
+    ``kink_columns(q̇, τ)`` (K, m), together (:func:`_roots`); (4) the work nodes that the
+    E nodes do not cover and the nodes of every rule in ``rules`` (nodes per piece) on
+    the pieces between the breakpoints and all those roots. The roots of the extra
+    columns are bracketed on the dense grid and both sides of every velocity reversal,
+    so no bracket straddles a Coulomb jump (a sign change across the jump itself is the
+    reversal). A refinement that needs more than two rounds adds rounds.
+    """
+    n = robot.n_joints
+    b = _check_breakpoints(trajectory.breakpoints)
+    limits = robot.limits.torque if torque_limits_Nm is None else torque_limits_Nm
+    if limits is not None:
+        limits = as_finite_array(limits, "torque_limits_Nm", last_dims=(n,))
+
+    def state(t):  # q̇ and τ of every joint at t
+        q, qd, qdd = _evaluate(trajectory, t, n)
+        return qd, rne(robot, q, qd, qdd, friction=friction)
+
+    # -- the states: dense grid, then every zero of q̇ⱼ (no dynamics needed) --
+    t_dense, seg_dense = _dense_grid(b)
+    q_dense, qd_dense, qdd_dense = _evaluate(trajectory, t_dense, n)
+    k_vel, j_vel = _brackets(seg_dense, qd_dense)
+    # Illinois steps on q̇ alone (cheap rounds without dynamics). Near a rest-to-rest
+    # end q̇ is round-off and its "zeros" there depend on the root finder: keep this one.
+    t_vel = np.empty(0)
+    if k_vel.size:
+        t_vel = _run(
+            _illinois_steps(t_dense[k_vel], t_dense[k_vel + 1], qd_dense[k_vel, j_vel],
+                            qd_dense[k_vel + 1, j_vel]),
+            lambda t: _evaluate(trajectory, t, n, (1,))[0][np.arange(t.size), j_vel],
+        )  # fmt: skip
+    cuts, reversals = b, np.empty(0)
+    if friction and _has_coulomb(robot):
+        reversals = np.unique(np.concatenate(_per_joint(t_dense, qd_dense, j_vel, t_vel)))
+        cuts = np.unique(np.concatenate([b, reversals]))
+    times, weights = _gauss_on_cuts(cuts, nodes_per_segment)
+    sides = np.clip(np.concatenate([reversals - 1e-9, reversals + 1e-9]), b[0], b[-1])
+
+    # -- one dynamics evaluation: dense grid, quadrature nodes, both sides of reversals --
+    q, qd, qdd = _evaluate(trajectory, np.concatenate([times, sides]), n)
+    tau = rne(robot, np.concatenate([q_dense, q]), np.concatenate([qd_dense, qd]),
+              np.concatenate([qdd_dense, qdd]), friction=friction)  # fmt: skip
+    tau_dense = tau[: t_dense.size]
+    tau_nodes, qd_nodes = tau[t_dense.size : t_dense.size + times.size], qd[: times.size]
+    energy = torque_squared_integral(tau_nodes, weights)
+
+    # -- peaks: dense grid ∪ quadrature nodes ∪ both sides of every reversal, refined --
+    t_all = np.concatenate([t_dense, times, sides])
+    order = np.argsort(t_all, kind="stable")
+    abs_tau = np.abs(tau)[order]
+    sampled = np.max(abs_tau, axis=0)
+    near = 0.99 * (sampled if limits is None else np.minimum(sampled, limits))
+    tasks = [_refined_torque_maxima(t_all[order], abs_tau, near)]
+
+    # -- power roots, the kinks of |τⱼ q̇ⱼ|. In a bracket exactly one factor changes
+    # -- sign; where it is q̇ⱼ, the root is the zero of q̇ⱼ found above (with Coulomb
+    # -- friction a reversal, where a root search on the product would crawl) --
+    power = _power(qd_dense, tau_dense)
+    k_pow, j_pow = _brackets(seg_dense, power)
+    at_velocity = qd_dense[k_pow, j_pow] * qd_dense[k_pow + 1, j_pow] < 0.0
+    roots_pow = np.empty(k_pow.size)
+    found = np.searchsorted(k_vel * n + j_vel, k_pow[at_velocity] * n + j_pow[at_velocity])
+    roots_pow[at_velocity] = t_vel[found]
+    k, j = k_pow[~at_velocity], j_pow[~at_velocity]
+    floor = _ROUND_OFF * np.max(np.abs(power), axis=0, initial=0.0)
+    tasks.append(_on_column(
+        _roots(t_dense[k], t_dense[k + 1], power[k, j], power[k + 1, j], floor[j]), _power, j
+    ))  # fmt: skip
+
+    # -- the extra kink functions, bracketed on the dense grid and the reversal sides --
+    if kink_columns is not None:
+        t_aug = np.concatenate([t_dense, sides])
+        order = np.argsort(t_aug, kind="stable")
+        t_aug = t_aug[order]
+        seg_aug = np.clip(np.searchsorted(b, t_aug, side="right") - 1, 0, b.size - 2)
+        seg_aug[order < t_dense.size] = seg_dense[order[order < t_dense.size]]
+        extra = kink_columns(
+            np.concatenate([qd_dense, qd[times.size :]]),
+            np.concatenate([tau_dense, tau[t_dense.size + times.size :]]),
+        )
+        extra = extra[order]  # fmt: skip
+        k_x, j_x = _brackets(seg_aug, extra)
+        # a bracket from one reversal's left side to its right side: the jump is the root
+        r = order - t_dense.size  # index into sides, < 0 for the grid
+        n_rev = reversals.size
+        jump = (r[k_x] >= 0) & (r[k_x] < n_rev) & (r[k_x + 1] == r[k_x] + n_rev)
+        roots_x = np.empty(k_x.size)
+        roots_x[jump] = reversals[r[k_x[jump]]]
+        k, j = k_x[~jump], j_x[~jump]
+        floor = _ROUND_OFF * np.max(np.abs(extra), axis=0, initial=0.0)
+        tasks.append(_on_column(
+            _roots(t_aug[k], t_aug[k + 1], extra[k, j], extra[k + 1, j], floor[j]),
+            kink_columns, j,
+        ))  # fmt: skip
+    peaks, torque_roots, *extra_roots = _lockstep(state, tasks)
+    roots_pow[~at_velocity] = torque_roots
+    peak = sampled.copy()
+    np.maximum.at(peak, peaks.joint, peaks.abs_torque_Nm)
+
+    # -- mechanical work, split at every kink of |τⱼ q̇ⱼ|: per joint its own pieces --
+    power_roots = _per_joint(t_dense, power, j_pow, roots_pow, run_ends_only=True)
+    node_t, node_w, node_j = [], [], []
+    for j in range(n):
+        t_j, w_j = _gauss_on_cuts(np.unique(np.concatenate([cuts, power_roots[j]])),
+                                  nodes_per_segment)  # fmt: skip
+        node_t.append(t_j)
+        node_w.append(w_j)
+        node_j.append(np.full(t_j.size, j))
+    t_work, w_work, j_work = (np.concatenate(a) for a in (node_t, node_w, node_j))
+    # a piece that no power root splits is a piece of the energy quadrature: its nodes
+    # are the same floats, whose τ and q̇ are known; only the split pieces need dynamics
+    pos = np.minimum(np.searchsorted(times, t_work), times.size - 1)
+    unknown = np.nonzero(times[pos] != t_work)[0]
+    tau_w, qd_w = tau_nodes[pos, j_work], qd_nodes[pos, j_work]
+
+    # -- the finer pieces for ``rules``: breakpoints, q̇ⱼ zeros, power and extra roots --
+    fine = b
+    if rules:
+        kinks = [*_per_joint(t_dense, qd_dense, j_vel, t_vel, run_ends_only=True), *power_roots]
+        if kink_columns is not None:
+            roots_x[~jump] = extra_roots[0]
+            kinks += _per_joint(t_aug, extra, j_x, roots_x, run_ends_only=True)
+        fine = np.unique(np.concatenate([b, *kinks]))
+    rule_nodes = {m: _gauss_on_cuts(fine, m) for m in rules}
+
+    # -- one dynamics evaluation for the work nodes left and every rule's nodes --
+    rule_states = {}
+    final = [t_work[unknown], *(t for t, _ in rule_nodes.values())]
+    if sum(t.size for t in final):
+        qd_f, tau_f = state(np.concatenate(final))
+        u = unknown.size
+        tau_w[unknown] = tau_f[np.arange(u), j_work[unknown]]
+        qd_w[unknown] = qd_f[np.arange(u), j_work[unknown]]
+        start = u
+        for m, (t_m, w_m) in rule_nodes.items():
+            rows = slice(start, start + t_m.size)
+            rule_states[m] = _Rule(w_m, qd_f[rows], tau_f[rows])
+            start += t_m.size
+    work = float(w_work @ np.abs(tau_w * qd_w))
+
+    for array in (peak, peaks.time_s, peaks.joint, peaks.abs_torque_Nm):
+        array.setflags(write=False)
+    ratio = np.full(n, np.nan) if limits is None else peak / limits
+    ratio.setflags(write=False)
+    metrics = EnergyMetrics(
+        torque_squared_N2m2s=energy,
+        mechanical_work_J=work,
+        peak_torque_Nm=peak,
+        peak_torque_ratio=ratio,
+        duration_s=float(b[-1] - b[0]),
+        torque_peaks=peaks,
+    )
+    return _Pass(metrics, fine, rule_states, state)
 
 
 def energy_metrics(
@@ -449,11 +699,12 @@ def energy_metrics(
     Notes
     -----
     * :math:`E = \\int\\sum_j\\tau_j^2\\,dt`. The integrand is smooth between the
-      breakpoints except where Coulomb friction jumps, at the zeros of each q̇ⱼ. With
-      Coulomb friction these zeros are located on the dense grid below and refined by
-      Illinois regula falsi to 1e-10 s; every segment is split there and each smooth
-      piece gets ``nodes_per_segment`` Gauss–Legendre nodes, so the rule converges as
-      for a smooth integrand (without the split it stalls near 1e-3 relative).
+      breakpoints except where Coulomb friction jumps, at the zeros of each q̇ⱼ. These
+      zeros are located on the dense grid below and refined to ``ROOT_TOLERANCE_S``
+      (1e-10 s, checked by a sign change, :func:`_roots`); with Coulomb friction every
+      segment is split there and each smooth piece gets ``nodes_per_segment``
+      Gauss–Legendre nodes, so the rule converges as for a smooth integrand (without
+      the split it stalls near 1e-3 relative).
     * :math:`W = \\int\\sum_j|\\tau_j\\dot q_j|\\,dt`: the integrand also has kinks
       where a joint power changes sign; they are found the same way and split likewise
       (two sign changes closer than the grid spacing are not split; their contribution
@@ -465,112 +716,14 @@ def energy_metrics(
       reversal; then every local maximum within 1 % of the joint's sampled peak or of
       its torque limit is refined by two parabolic steps (:class:`TorquePeaks`). Two
       maxima closer than one grid step count as one.
-    * Cost: one :func:`~kinematics.dynamics.rne` call for the dense grid, the
-      quadrature nodes and the reversal sides together; then one per refinement round
-      (the two parabolic steps of the peaks share theirs with the power-root
-      iterations); one for the work nodes.
+    * Cost: four :func:`~kinematics.dynamics.rne` calls in all (see :func:`_analysis`,
+      which :func:`kinematics.energy_metrics_and_values` shares with the exact energy
+      models).
     """
-    n = robot.n_joints
-    b = _check_breakpoints(trajectory.breakpoints)
-    limits = robot.limits.torque if torque_limits_Nm is None else torque_limits_Nm
-    if limits is not None:
-        limits = as_finite_array(limits, "torque_limits_Nm", last_dims=(n,))
-
-    def torque_at(t, joint):  # τ and q̇ of joint[k] at t[k]
-        q, qd, qdd = _evaluate(trajectory, t, n)
-        rows = np.arange(t.size)
-        return rne(robot, q, qd, qdd, friction=friction)[rows, joint], qd[rows, joint]
-
-    def velocity_zeros(k, joint):  # the zero of q̇_joint[i] between grid points k[i], k[i]+1
-        if k.size == 0:
-            return np.empty(0)
-        rows = lambda x: _evaluate(trajectory, x, n, (1,))[0][np.arange(x.size), joint]  # noqa: E731
-        bracket = (t_dense[k], t_dense[k + 1], qd_dense[k, joint], qd_dense[k + 1, joint])
-        return _run(_illinois_steps(*bracket), rows)
-
-    # -- the states: dense grid, then the velocity reversals (no dynamics needed) --
-    t_dense, seg_dense = _dense_grid(b)
-    q_dense, qd_dense, qdd_dense = _evaluate(trajectory, t_dense, n)
-    cuts, reversals = b, np.empty(0)
-    k_rev, j_rev, t_rev = np.empty(0, int), np.empty(0, int), np.empty(0)
-    if friction and _has_coulomb(robot):
-        k_rev, j_rev = _brackets(seg_dense, qd_dense)
-        t_rev = velocity_zeros(k_rev, j_rev)
-        reversals = np.unique(np.concatenate(_per_joint(t_dense, qd_dense, j_rev, t_rev)))
-        cuts = np.unique(np.concatenate([b, reversals]))
-    times, weights = _gauss_on_cuts(cuts, nodes_per_segment)
-    sides = np.clip(np.concatenate([reversals - 1e-9, reversals + 1e-9]), b[0], b[-1])
-
-    # -- one dynamics evaluation: dense grid, quadrature nodes, both sides of reversals --
-    q, qd, qdd = _evaluate(trajectory, np.concatenate([times, sides]), n)
-    tau = rne(robot, np.concatenate([q_dense, q]), np.concatenate([qd_dense, qd]),
-              np.concatenate([qdd_dense, qdd]), friction=friction)  # fmt: skip
-    tau_dense = tau[: t_dense.size]
-    tau_nodes, qd_nodes = tau[t_dense.size : t_dense.size + times.size], qd[: times.size]
-    energy = torque_squared_integral(tau_nodes, weights)
-
-    # -- peaks: dense grid ∪ quadrature nodes ∪ both sides of every reversal, refined;
-    # -- power roots: the kinks of |τⱼ q̇ⱼ| (mechanical work); both refined together --
-    t_all = np.concatenate([t_dense, times, sides])
-    order = np.argsort(t_all, kind="stable")
-    abs_tau = np.abs(tau)[order]
-    sampled = np.max(abs_tau, axis=0)
-    near = 0.99 * (sampled if limits is None else np.minimum(sampled, limits))
-    tasks = [_refined_torque_maxima(t_all[order], abs_tau, near)]
-    power = tau_dense * qd_dense
-    k_pow, j_pow = _brackets(seg_dense, power)
-    # In a bracket of τⱼ q̇ⱼ exactly one factor changes sign. Where it is q̇ⱼ, the root
-    # is a zero of q̇ⱼ, found without dynamics (with Coulomb friction it is a reversal
-    # found above; regula falsi on the product would crawl there, at the jump of τⱼ).
-    at_velocity = qd_dense[k_pow, j_pow] * qd_dense[k_pow + 1, j_pow] < 0.0
-    at_torque = ~at_velocity
-    roots_pow = np.empty(k_pow.size)
-    if k_rev.size:  # the reversal brackets, in the same (row-major) order, include them
-        found = np.searchsorted(k_rev * n + j_rev, k_pow[at_velocity] * n + j_pow[at_velocity])
-        roots_pow[at_velocity] = t_rev[found]
-    else:
-        roots_pow[at_velocity] = velocity_zeros(k_pow[at_velocity], j_pow[at_velocity])
-    if np.any(at_torque):
-        k, j = k_pow[at_torque], j_pow[at_torque]
-        steps = _illinois_steps(t_dense[k], t_dense[k + 1], power[k, j], power[k + 1, j])
-        tasks.append(_requests(steps, j, np.multiply))
-    peaks, *torque_roots = _lockstep(torque_at, tasks)
-    if torque_roots:
-        roots_pow[at_torque] = torque_roots[0]
-    peak = sampled.copy()
-    np.maximum.at(peak, peaks.joint, peaks.abs_torque_Nm)
-
-    # -- mechanical work, split at every kink of |τⱼ q̇ⱼ| --
-    power_roots = _per_joint(t_dense, power, j_pow, roots_pow, run_ends_only=True)
-    node_t, node_w, node_j = [], [], []
-    for j in range(n):
-        t_j, w_j = _gauss_on_cuts(np.unique(np.concatenate([cuts, power_roots[j]])),
-                                  nodes_per_segment)  # fmt: skip
-        node_t.append(t_j)
-        node_w.append(w_j)
-        node_j.append(np.full(t_j.size, j))
-    t_work, w_work, j_work = (np.concatenate(a) for a in (node_t, node_w, node_j))
-    # a piece that no power root splits is a piece of the energy quadrature: its nodes
-    # are the same floats, whose τ and q̇ are known; only the split pieces need dynamics
-    pos = np.minimum(np.searchsorted(times, t_work), times.size - 1)
-    known = times[pos] == t_work
-    tau_w, qd_w = tau_nodes[pos, j_work], qd_nodes[pos, j_work]
-    if not np.all(known):
-        tau_w[~known], qd_w[~known] = torque_at(t_work[~known], j_work[~known])
-    work = float(w_work @ np.abs(tau_w * qd_w))
-
-    for array in (peak, peaks.time_s, peaks.joint, peaks.abs_torque_Nm):
-        array.setflags(write=False)
-    ratio = np.full(n, np.nan) if limits is None else peak / limits
-    ratio.setflags(write=False)
-    return EnergyMetrics(
-        torque_squared_N2m2s=energy,
-        mechanical_work_J=work,
-        peak_torque_Nm=peak,
-        peak_torque_ratio=ratio,
-        duration_s=float(b[-1] - b[0]),
-        torque_peaks=peaks,
-    )
+    return _analysis(
+        trajectory, robot, friction=friction, torque_limits_Nm=torque_limits_Nm,
+        nodes_per_segment=nodes_per_segment,
+    ).metrics  # fmt: skip
 
 
 def _has_coulomb(robot) -> bool:

@@ -53,8 +53,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ._validation import as_finite_array, optional_positive
-from .dynamics import rne
-from .energy import _check_breakpoints, _dense_grid, _evaluate, _gauss_on_cuts, _sign_changes
+from .energy import EnergyMetrics, _analysis, _gauss_on_cuts
 from .errors import RobotModelError
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -67,6 +66,7 @@ __all__ = [
     "EnergyValues",
     "energy_integrand",
     "energy_integrand_casadi",
+    "energy_metrics_and_values",
     "energy_values",
 ]
 
@@ -364,55 +364,81 @@ def energy_values(
     Returns
     -------
     EnergyValues
+        The second result of :func:`energy_metrics_and_values` (which computes the
+        :class:`~kinematics.energy.EnergyMetrics` as well, in the same pass).
 
     Notes
     -----
     Kinks and jumps are located on the dense grid of :func:`kinematics.energy_metrics`
-    (≤ 2 ms, per segment) and refined by Illinois regula falsi to 1e-10 s: zeros of each
-    :math:`\\dot q_j` (Coulomb jumps), of each :math:`\\tau_j \\dot q_j`, of each
-    :math:`P_j` and of the bus sum :math:`\\sum_j a_j(P_j) + P_0` (the last two only
-    for the electrical models). Every piece between them gets the same Gauss–Legendre
-    rule, 16 nodes first, doubled until the largest relative change is ≤ ``rtol``
-    (values below 1e-9 J or N²·m²·s count as 0).
+    (≤ 2 ms, per segment, and both sides of every velocity reversal) and refined to
+    1e-10 s (checked by a sign change): zeros of each :math:`\\dot q_j` (Coulomb
+    jumps), of each :math:`\\tau_j \\dot q_j`, of each :math:`P_j` and of the bus sum
+    :math:`\\sum_j a_j(P_j) + P_0` (the last two only for the electrical models).
+    Every piece between them gets the same Gauss–Legendre rule, 16 nodes first,
+    doubled until the largest relative change is ≤ ``rtol`` (values below 1e-9 J or
+    N²·m²·s count as 0).
+    """
+    return energy_metrics_and_values(
+        trajectory, robot, models, friction=friction, rtol=rtol,
+        max_nodes_per_piece=max_nodes_per_piece,
+    )[1]  # fmt: skip
+
+
+def energy_metrics_and_values(
+    trajectory,
+    robot,
+    models=None,
+    *,
+    friction: bool = True,
+    torque_limits_Nm=None,
+    nodes_per_segment: int = 16,
+    rtol: float = 1e-6,
+    max_nodes_per_piece: int = 256,
+) -> tuple[EnergyMetrics, EnergyValues]:
+    """:func:`kinematics.energy_metrics` and :func:`energy_values` in one pass.
+
+    The two share the dense grid, the velocity reversals, the power roots and the
+    dynamics calls (four :func:`~kinematics.dynamics.rne` calls in all when the rule
+    converges with 32 nodes per piece, see :func:`kinematics.energy._analysis`); the
+    results equal those of the two functions called apart.
+
+    Parameters
+    ----------
+    trajectory, robot, models, friction, rtol, max_nodes_per_piece
+        As :func:`energy_values`.
+    torque_limits_Nm, nodes_per_segment
+        As :func:`kinematics.energy_metrics`.
+
+    Returns
+    -------
+    metrics : EnergyMetrics
+    values : EnergyValues
     """
     models = _check_models(_supported(robot) if models is None else models)
     coefs = {m: _coefficients(robot, m) for m in models}
     rtol = float(rtol)
     if not (0.0 < rtol <= 1e-2):
         raise ValueError(f"rtol must be in (0, 1e-2], got {rtol}")
-    n = robot.n_joints
-    b = _check_breakpoints(trajectory.breakpoints)
-    electrical = any(m in _ELECTRICAL for m in models)
     coef = next((c for c in coefs.values() if c is not None), None)
     exact = _positive_part(_NUMPY, None)
 
-    def state(t):
-        q, qd, qdd = _evaluate(trajectory, t, n)
-        return qd, rne(robot, q, qd, qdd, friction=friction)
+    def electrical_kinks(qd, tau):  # (K, n + 1): every P_j and the bus sum
+        power = tau * qd + np.asarray(coef.copper) * tau * tau
+        return np.column_stack([power, _bus_power(list(power.T), coef, exact)])
 
-    def kink_functions(t):  # (K, m) columns whose sign changes are kinks or jumps
-        qd, tau = state(t)
-        columns = [qd, tau * qd]
-        if electrical:
-            power = tau * qd + np.asarray(coef.copper) * tau * tau
-            columns += [power, np.asarray(_bus_power(list(power.T), coef, exact))[:, None]]
-        return np.concatenate(columns, axis=1)
-
-    t_dense, seg_dense = _dense_grid(b)
-    values = kink_functions(t_dense)
-    # a function that is zero over a stretch (a joint at rest) has no kink inside it
-    roots = _sign_changes(
-        t_dense,
-        seg_dense,
-        values,
-        lambda t, j: kink_functions(t)[np.arange(t.size), j],
-        run_ends_only=True,
-    )
-    cuts = np.unique(np.concatenate([b, *roots]))
+    found = _analysis(
+        trajectory, robot, friction=friction, torque_limits_Nm=torque_limits_Nm,
+        nodes_per_segment=nodes_per_segment,
+        kink_columns=None if coef is None else electrical_kinks, rules=(16, 32),
+    )  # fmt: skip
 
     def integrate(nodes: int) -> dict[str, float]:
-        times, weights = _gauss_on_cuts(cuts, nodes)
-        qd, tau = state(times)
+        rule = found.rules.get(nodes)
+        if rule is None:
+            times, weights = _gauss_on_cuts(found.cuts, nodes)
+            qd, tau = found.state(times)
+        else:
+            weights, qd, tau = rule.weights_s, rule.qd, rule.tau
         cols_qd, cols_tau = list(qd.T), list(tau.T)
         return {
             m: float(weights @ np.broadcast_to(_integrand(m, cols_qd, cols_tau, coefs[m], exact),
@@ -437,10 +463,11 @@ def energy_values(
             )
         previous = current
     fields = {f"{m}_{ENERGY_MODEL_UNITS[m]}": current.get(m) for m in ENERGY_MODELS}
-    return EnergyValues(
+    values = EnergyValues(
         **fields,
-        duration_s=float(b[-1] - b[0]),
-        pieces=int(cuts.size - 1),
+        duration_s=found.metrics.duration_s,
+        pieces=int(found.cuts.size - 1),
         nodes_per_piece=nodes,
         relative_change=float(change),
     )
+    return found.metrics, values
