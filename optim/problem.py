@@ -109,8 +109,7 @@ import casadi as ca
 import numpy as np
 
 from kinematics import JointLimits, Robot
-from kinematics.energy import energy_metrics
-from kinematics.energy_models import DEFAULT_POWER_SMOOTHING_W, energy_values
+from kinematics.energy_models import DEFAULT_POWER_SMOOTHING_W, energy_metrics_and_values
 from planning import HybridSpline535, PiecewisePolynomial
 
 from .constraints import TorqueLimit, kinematic_constraints
@@ -772,7 +771,8 @@ class TimeEnergyProblem:
         limits = self.limits
         # every limit's own exact check (optim.constraints): position range, rates
         ratios = {k.name: k.ratio(trajectory) for k in self.constraints}
-        metrics = energy_metrics(
+        # one pass: the dense torque check and the exact value of every energy model
+        metrics, exact = energy_metrics_and_values(
             trajectory, self.robot, friction=self.friction, torque_limits_Nm=limits.torque
         )
         torque_ratio = TorqueLimit.ratio(metrics)
@@ -834,20 +834,23 @@ class TimeEnergyProblem:
             lower_bound_s=self.lower_bound_s,
             energy_model=objective.model,
             nlp_objective_energy=nlp_energy,
+            energy_values=_energy_value_dict(exact),
         )
         return solution, violations
 
     def _with_energy_values(self, solution: Solution) -> Solution:
         """``solution`` with the exact value of every energy model the robot supports.
 
-        Done once per solve, on the returned solution, not on every torque round (on
-        pick_and_place it takes about 0.03 s, the rest of the verification 0.026 s).
+        :meth:`_verified` computes them in the same pass as the torque check
+        (:func:`kinematics.energy_metrics_and_values`); this is for a solution without.
         """
-        if solution.trajectory is None:
+        if solution.trajectory is None or solution.energy_values is not None:
             return solution
-        exact = energy_values(solution.trajectory, self.robot, friction=self.friction)
-        values = {f"energy_{k}": v for k, v in exact.to_dict().items() if k != "duration_s"}
-        return dataclasses.replace(solution, energy_values=values)
+        _, exact = energy_metrics_and_values(
+            solution.trajectory, self.robot, friction=self.friction,
+            torque_limits_Nm=self.limits.torque,
+        )  # fmt: skip
+        return dataclasses.replace(solution, energy_values=_energy_value_dict(exact))
 
     def _failed(self, status, message, weight, max_time_s, start, iterations=0) -> Solution:
         nan = np.full(self.dof, np.nan)
@@ -874,6 +877,11 @@ class TimeEnergyProblem:
             lower_bound_s=self.lower_bound_s,
             energy_model=self.energy_model,
         )
+
+
+def _energy_value_dict(values) -> dict[str, float]:
+    """``Solution.energy_values`` from an :class:`kinematics.EnergyValues`."""
+    return {f"energy_{k}": v for k, v in values.to_dict().items() if k != "duration_s"}
 
 
 def _as_real_array(value, name: str) -> np.ndarray:
