@@ -2,30 +2,36 @@
 
 Run:  PYTHONPATH=. python benchmarks/bench_verify.py [--before REV ...] [--repeats 7] [--points 5]
 
-Each previous version is checked out from git (``--before``; default ``062210c``, main
-before issue 13, and ``cddd503``, main with rne's per-robot constants cached but the old
-``energy_metrics``) into a temporary worktree and imported as its own package
-(``kinematics_before_0``, …: its ``energy.py`` *and* ``dynamics.py``), for timing only;
-the worktrees are removed at the end. Two cases:
+Each previous version is checked out from git (``--before``; default ``2be4e7b``, main
+before the single pass, where ``energy_metrics`` and ``energy_values`` each did their own
+dense grid, roots and quadrature; earlier: ``062210c``, main before issue 13) into a
+temporary worktree and imported as its own package (``kinematics_before_0``, …: its
+``energy.py``, ``energy_models.py`` *and* ``dynamics.py``), for timing only; the
+worktrees are removed at the end. Three cases:
 
 * ``pick_and_place`` (GSK RB08A3, no Coulomb friction), the weighted solution at w = 0.5;
+* the task ``puma560_pick_and_place`` (Coulomb friction), w = 0.5;
 * a Puma 560 cycle through 6 seeded random waypoints, Coulomb + viscous friction on (many
   velocity reversals), w = 0.5.
 
 For each case and previous version it prints before | after | after/before, best of
 ``--repeats`` interleaved runs (all versions in turn):
 
-* ``energy_metrics`` of the solution's trajectory;
-* the work of ``TimeEnergyProblem._verified`` through the public API: exact extrema of
-  q, q̇, q̈, q⃛ (``peak_abs``, ``value_range``), ``energy_metrics`` with the torque limits,
-  and ``problem.evaluate`` (the NLP's own T and E);
+* ``energy_metrics`` + ``energy_values`` of the solution's trajectory (before: the two
+  calls; after: ``energy_metrics_and_values``, one pass);
+* the work of ``TimeEnergyProblem._verified`` and ``_with_energy_values`` through the
+  public API: exact extrema of q, q̇, q̈, q⃛ (``peak_abs``, ``value_range``), the energy
+  metrics with the torque limits, the exact value of every energy model, and
+  ``problem.evaluate`` (the NLP's own T and E);
 * the warm solve per point (IPOPT + verification; ``solve(w)`` starts from the nearer
   single-objective optimum, so every run does the same iterations) over ``--points``
-  weights, median, with ``optim.problem.energy_metrics`` swapped for the previous one;
+  weights, median, with ``optim.problem.energy_metrics_and_values`` swapped for the
+  previous two functions;
 
 and the largest relative difference of every result (E, W, peak torques and ratios,
-refined peaks; the durations, energies, work and torque ratios of the warm solves)
-between the versions. The machine load (``uptime``) is printed before and after.
+refined peaks, every energy model; the durations, energies, work, torque ratios and
+energy values of the warm solves) between the versions. The machine load (``uptime``)
+is printed before and after.
 """
 
 from __future__ import annotations
@@ -47,13 +53,13 @@ import numpy as np  # noqa: E402
 
 import kinematics  # noqa: E402
 import optim.problem  # noqa: E402
-from kinematics.energy import energy_metrics  # noqa: E402
+from kinematics.energy_models import energy_metrics_and_values  # noqa: E402
 from optim import TimeEnergyProblem  # noqa: E402
 from studies._cli import int_at_least, make_parser  # noqa: E402
 from studies.tasks import load_task  # noqa: E402
 
-#: main before issue 13; main with rne's constants cached (energy_metrics unchanged)
-BEFORE = ("062210c", "cddd503")
+#: main before the single pass of energy_metrics and energy_values
+BEFORE = ("2be4e7b",)
 REPO = Path(__file__).resolve().parents[1]
 
 
@@ -93,14 +99,26 @@ def puma_problem() -> TimeEnergyProblem:
     return TimeEnergyProblem(robot, waypoints, friction=True)
 
 
-def verification(problem, x, metrics_fn) -> None:
-    """What ``_verified`` computes for one solution, through the public API."""
+def separate_calls(module):
+    """``energy_metrics_and_values`` of a previous version: its two functions in turn."""
+
+    def both(trajectory, robot, *, friction=True, torque_limits_Nm=None):
+        metrics = module.energy.energy_metrics(
+            trajectory, robot, friction=friction, torque_limits_Nm=torque_limits_Nm
+        )
+        return metrics, module.energy_models.energy_values(trajectory, robot, friction=friction)
+
+    return both
+
+
+def verification(problem, x, energy_fn) -> None:
+    """What ``_verified`` + ``_with_energy_values`` compute for one solution (public API)."""
     trajectory = problem.trajectory(x)
     for order in (1, 2, 3):
         trajectory.peak_abs(order)
     trajectory.value_range(0)
-    metrics_fn(trajectory, problem.robot, friction=problem.friction,
-               torque_limits_Nm=problem.limits.torque)  # fmt: skip
+    energy_fn(trajectory, problem.robot, friction=problem.friction,
+              torque_limits_Nm=problem.limits.torque)  # fmt: skip
     problem.evaluate(x)
 
 
@@ -122,8 +140,12 @@ def rel(a, b) -> float:
     return float(np.max(np.where(both_nan, 0.0, np.abs(a - b) / scale), initial=0.0))
 
 
-def metrics_difference(old, new) -> float:
-    diffs = [
+def metrics_difference(old_pair, new_pair) -> float:
+    (old, old_values), (new, new_values) = old_pair, new_pair
+    a, b = old_values.to_dict(), new_values.to_dict()
+    if set(a) != set(b):
+        return np.inf
+    diffs = [rel(a[k], b[k]) for k in a] + [
         rel(getattr(old, f), getattr(new, f))
         for f in ("torque_squared_N2m2s", "mechanical_work_J", "peak_torque_Nm",
                   "peak_torque_ratio", "duration_s")
@@ -135,29 +157,31 @@ def metrics_difference(old, new) -> float:
 
 
 @contextlib.contextmanager
-def optimiser_energy_metrics(fn):
-    """Let ``TimeEnergyProblem._verified`` call ``fn`` instead of ``energy_metrics``."""
-    if getattr(optim.problem, "energy_metrics", None) is not energy_metrics:
-        raise RuntimeError("optim.problem no longer calls kinematics.energy.energy_metrics")
-    optim.problem.energy_metrics = fn
+def optimiser_energy_pass(fn):
+    """Let ``TimeEnergyProblem._verified`` call ``fn`` instead of the single pass."""
+    name = "energy_metrics_and_values"
+    if getattr(optim.problem, name, None) is not energy_metrics_and_values:
+        raise RuntimeError(f"optim.problem no longer calls kinematics.{name}")
+    setattr(optim.problem, name, fn)
     try:
         yield
     finally:
-        optim.problem.energy_metrics = energy_metrics
+        setattr(optim.problem, name, energy_metrics_and_values)
 
 
 def bench_case(name, problem, olds, repeats, points) -> list[dict]:
-    """One row per previous version (``olds``: its energy_metrics functions)."""
+    """One row per previous version (``olds``: its metrics-and-values functions)."""
     print(f"{name}: solving w = 0.5 ...", flush=True)
     solution = problem.solve(0.5)
     if not solution.success:
         raise RuntimeError(f"{name}: the w = 0.5 solve failed: {solution.message}")
     x, trajectory, robot = solution.durations_s, solution.trajectory, problem.robot
-    new_metrics = energy_metrics(trajectory, robot)
-    diff = [metrics_difference(old(trajectory, robot), new_metrics) for old in olds]
-    versions = [*olds, energy_metrics]
+    new_result = energy_metrics_and_values(trajectory, robot)
+    diff = [metrics_difference(old(trajectory, robot), new_result) for old in olds]
+    versions = [*olds, energy_metrics_and_values]
 
-    print(f"{name}: timing energy_metrics and the verification ({repeats} runs) ...", flush=True)
+    print(f"{name}: timing the energy pass and the verification ({repeats} runs) ...",
+          flush=True)  # fmt: skip
     em = best_of(repeats, *(lambda f=f: f(trajectory, robot) for f in versions))
     ver = best_of(repeats, *(lambda f=f: verification(problem, x, f) for f in versions))
 
@@ -165,10 +189,14 @@ def bench_case(name, problem, olds, repeats, points) -> list[dict]:
     problem.single_objective_optima()
     solve_s: list[list[float]] = [[] for _ in versions]
     fields = ("durations_s", "energy_N2m2s", "mechanical_work_J", "peak_torque_ratio")
+
+    def values(solution):
+        return np.array([solution.energy_values[k] for k in sorted(solution.energy_values)])
+
     for w in np.linspace(0.9, 0.1, points):
         solutions = []
         for fn in olds:
-            with optimiser_energy_metrics(fn):
+            with optimiser_energy_pass(fn):
                 solutions.append(problem.solve(w))
         solutions.append(problem.solve(w))
         new = solutions[-1]
@@ -177,7 +205,8 @@ def bench_case(name, problem, olds, repeats, points) -> list[dict]:
             if old.success != new.success or old.iterations != new.iterations:
                 raise RuntimeError(f"{name} w={w}: runs differ ({old.status}, {new.status})")
             if i < len(olds):
-                diff[i] = max(diff[i], *(rel(getattr(old, f), getattr(new, f)) for f in fields))
+                diff[i] = max(diff[i], *(rel(getattr(old, f), getattr(new, f)) for f in fields),
+                              rel(values(old), values(new)))  # fmt: skip
     solve = [float(np.median(v)) for v in solve_s]
     return [
         {"case": name, "em": (em[i], em[-1]), "ver": (ver[i], ver[-1]),
@@ -197,16 +226,18 @@ def main(argv: list[str] | None = None) -> None:
     load = subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
     print(f"load before: {load}", flush=True)
     with previous_kinematics(args.before) as befores:
-        olds = [module.energy.energy_metrics for module in befores]
+        olds = [separate_calls(module) for module in befores]
         print("building pick_and_place and the Puma 560 problem ...", flush=True)
         cases = [("pick_and_place (RB08A3)", load_task("pick_and_place").problem()),
+                 ("puma560_pick_and_place", load_task("puma560_pick_and_place").problem()),
                  ("Puma 560, friction", puma_problem())]  # fmt: skip
         rows = [row for name, problem in cases
                 for row in bench_case(name, problem, olds, args.repeats, args.points)]  # fmt: skip
     load_after = subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
 
-    print("\nbefore = the revision's kinematics/energy.py + dynamics.py, after = this tree")
-    print("| case | before | energy_metrics ms before / after (×) "
+    print("\nbefore = the revision's kinematics (energy, energy_models, dynamics), "
+          "after = this tree")  # fmt: skip
+    print("| case | before | energy metrics + values ms before / after (×) "
           "| verification ms before / after (×) | warm solve per point s before / after (×) "
           "| max rel. difference |")  # fmt: skip
     print("|---|---|---|---|---|---|")
