@@ -635,11 +635,14 @@ def _analysis(
         fine = np.unique(np.concatenate([b, *kinks]))
     rule_nodes = {m: _gauss_on_cuts(fine, m) for m in rules}
 
-    # -- one dynamics evaluation for the work nodes left and every rule's nodes --
+    # -- one dynamics evaluation for the work nodes left and every rule's nodes (a work
+    # -- piece that is also a rule's piece has the same node floats: evaluated once) --
     rule_states = {}
     final = [t_work[unknown], *(t for t, _ in rule_nodes.values())]
     if sum(t.size for t in final):
-        qd_f, tau_f = state(np.concatenate(final))
+        distinct, inverse = np.unique(np.concatenate(final), return_inverse=True)
+        qd_f, tau_f = state(distinct)
+        qd_f, tau_f = qd_f[inverse], tau_f[inverse]
         u = unknown.size
         tau_w[unknown] = tau_f[np.arange(u), j_work[unknown]]
         qd_w[unknown] = qd_f[np.arange(u), j_work[unknown]]
