@@ -28,6 +28,7 @@ is always safe. The compiler is ``$CC`` (default ``cc``).
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import logging
 import os
@@ -42,9 +43,11 @@ __all__ = ["cache_dir", "compiled", "use_compiled"]
 
 CACHE_ENV = "TIME_ENERGY_CACHE_DIR"
 SWITCH_ENV = "TIME_ENERGY_COMPILE"  # "0" / "1": the default of compiled=None
-# -O1: 12x the VM's speed on the node Hessian for a 4 s compile; -O2 compiles 3x longer
-# for no gain (measured in benchmarks/bench_compiled.py). No FMA contraction: same bits.
-COMPILER_FLAGS = ("-O1", "-ffp-contract=off", "-fPIC", "-shared")
+LEVEL_ENV = "TIME_ENERGY_COMPILE_LEVEL"  # the optimisation flag, default -O1
+# -O1: 12x the VM's speed on a node Hessian (RB08A3) for a 4 s compile; -O0: 6x for
+# 0.8 s; -O2 compiles 3x longer than -O1 for no gain. No FMA contraction: same bits.
+_LEVELS = ("-O0", "-O1", "-O2")
+_FLAGS = ("-ffp-contract=off", "-fPIC", "-shared")
 
 _LOADED: dict[Path, ca.Function] = {}
 _log = logging.getLogger(__name__)
@@ -75,6 +78,15 @@ def use_compiled(requested: bool | None) -> bool:
     return shutil.which(os.environ.get("CC", "cc")) is not None
 
 
+def compiler_flags() -> tuple[str, ...]:
+    """The C compiler's flags: ``$TIME_ENERGY_COMPILE_LEVEL`` (default ``-O1``) and the
+    ones that keep the bits (no contraction into fused multiply–adds)."""
+    level = os.environ.get(LEVEL_ENV, "-O1")
+    if level not in _LEVELS:
+        raise ValueError(f"${LEVEL_ENV} must be one of {', '.join(_LEVELS)}, got {level!r}")
+    return (level, *_FLAGS)
+
+
 def _compiler() -> str:
     cc = os.environ.get("CC", "cc")
     if shutil.which(cc) is None:
@@ -95,33 +107,55 @@ def compiled(function: ca.Function) -> ca.Function:
     generator = ca.CodeGenerator(f"{name}.c", {"with_header": False})
     generator.add(function)
     source = generator.dump()
-    cc = _compiler()
-    key = hashlib.sha256(
-        "\0".join([source, cc, *COMPILER_FLAGS, ca.__version__]).encode()
-    ).hexdigest()[:20]
+    cc, flags = _compiler(), compiler_flags()
+    key = hashlib.sha256("\0".join([source, cc, *flags, ca.__version__]).encode()).hexdigest()
     folder = cache_dir()
-    library = folder / f"{name}_{key}.so"
+    library = folder / f"{name}_{key[:20]}.so"
     if library in _LOADED:
         return _LOADED[library]
     if not library.exists():
-        _log.info("compiling %s into %s (once per robot model and kind of piece)", name, folder)
         folder.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryDirectory(dir=folder) as tmp:
-            c_file = Path(tmp) / f"{name}.c"
-            c_file.write_text(source)
-            built = Path(tmp) / f"{name}.so"
-            result = subprocess.run(
-                [cc, *COMPILER_FLAGS, str(c_file), "-o", str(built), "-lm"],
-                capture_output=True,
-                text=True,
-                check=False,
-            )
-            if result.returncode != 0:
-                raise RuntimeError(
-                    f"compiling {name} with {cc} failed (exit {result.returncode}): "
-                    f"{result.stderr.strip()[-2000:]}"
-                )
-            os.replace(built, library)  # atomic: other processes see all or nothing
+        with _locked(folder / f"{name}_{key[:20]}.lock"):
+            if not library.exists():  # another process may have built it meanwhile
+                _log.info("compiling %s into %s (once per robot and kind of piece)", name, folder)
+                _build(source, name, cc, flags, folder, library)
     external = ca.external(name, str(library))
     _LOADED[library] = external
     return external
+
+
+@contextlib.contextmanager
+def _locked(path: Path):
+    """An exclusive lock on ``path`` (POSIX ``flock``; none elsewhere): processes that
+    need the same library wait for the one compiling it instead of compiling it too."""
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - not POSIX
+        yield
+        return
+    with open(path, "w") as handle:
+        fcntl.flock(handle, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
+
+
+def _build(source: str, name: str, cc: str, flags, folder: Path, library: Path) -> None:
+    """Compile ``source`` into ``library``, written under a temporary name first."""
+    with tempfile.TemporaryDirectory(dir=folder) as tmp:
+        c_file = Path(tmp) / f"{name}.c"
+        c_file.write_text(source)
+        built = Path(tmp) / f"{name}.so"
+        result = subprocess.run(
+            [cc, *flags, str(c_file), "-o", str(built), "-lm"],
+            capture_output=True,
+            text=True,
+            check=False,
+        )
+        if result.returncode != 0:
+            raise RuntimeError(
+                f"compiling {name} with {cc} failed (exit {result.returncode}): "
+                f"{result.stderr.strip()[-2000:]}"
+            )
+        os.replace(built, library)  # atomic: other processes see all or nothing

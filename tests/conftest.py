@@ -9,10 +9,10 @@ import pytest
 from hypothesis import settings
 
 os.environ.setdefault("MPLBACKEND", "Agg")
-# The NLP's node derivatives by CasADi's virtual machine, not compiled C: the same bits
-# (tests/test_compiled.py checks that), without compiling every robot on a fresh machine
-# (about 15 s each). Subprocesses (the CLI tests) inherit it.
-os.environ.setdefault("TIME_ENERGY_COMPILE", "0")
+# Compiled node derivatives (the default where a C compiler is found) at -O0: 5 s of
+# compiling per robot on a fresh machine instead of 15 s, the same bits (tests/
+# test_compiled.py). Subprocesses (the CLI tests) inherit it.
+os.environ.setdefault("TIME_ENERGY_COMPILE_LEVEL", "-O0")
 
 # CI runs reproducible property tests (same examples every run, failing input
 # printed); locally hypothesis keeps exploring new examples.

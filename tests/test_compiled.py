@@ -49,7 +49,7 @@ def _pieces(problem, slots):
 
 @pytest.mark.parametrize("slots", [0, 2])
 def test_node_assembled_derivatives_equal_casadi_ad(slots, rng):
-    problem = load_task("pick_and_place").problem(formulation="lifted")
+    problem = load_task("pick_and_place").problem(compiled=False)
     for piece in _pieces(problem, slots):
         n_x, n_c = piece.function.size1_in(0), piece.function.size1_in(1)
         x = np.concatenate([[0.4], rng.uniform(-1, 1, n_x - 1)])  # h, then knot rates
@@ -76,15 +76,14 @@ def cache(tmp_path_factory):
     folder = tmp_path_factory.mktemp("cache")
     with pytest.MonkeyPatch.context() as mp:
         mp.setenv(_compiled.CACHE_ENV, str(folder))
-        mp.setattr(_compiled, "COMPILER_FLAGS", ("-O0", "-ffp-contract=off", "-fPIC", "-shared"))
+        mp.setenv(_compiled.LEVEL_ENV, "-O0")
         yield folder
 
 
 def test_compiled_solves_are_bit_identical(cache):
     task = load_task("paper_joints123")
-    plain = task.problem(formulation="lifted")
-    fast = task.problem(compiled=True)  # "auto" is lifted when compiled
-    assert fast.formulation == "lifted"
+    plain, fast = task.problem(compiled=False), task.problem(compiled=True)
+    assert fast.formulation == plain.formulation == "lifted"
     assert len(list(cache.glob("*.so"))) == 9  # 3 kinds × (Jacobian, gradient, Hessian)
     for a, b in zip(plain.single_objective_optima(), fast.single_objective_optima(),
                     strict=True):  # fmt: skip
@@ -105,6 +104,12 @@ def test_cached_libraries_are_reused(cache):
     task.problem(compiled=True)
     assert {p: p.stat().st_mtime_ns for p in cache.glob("*.so")} == before
     assert not list(cache.glob("tmp*"))  # no temporary build folder left behind
+
+
+def test_compiler_level_is_checked(monkeypatch):
+    monkeypatch.setenv(_compiled.LEVEL_ENV, "-O3")
+    with pytest.raises(ValueError, match="TIME_ENERGY_COMPILE_LEVEL must be one of -O0, -O1"):
+        _compiled.compiler_flags()
 
 
 def test_missing_compiler_is_a_clear_error(monkeypatch, tmp_path):
