@@ -10,6 +10,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from optim._compiled import use_compiled
+
 from studies import pareto as pareto_study
 from studies.tasks import load_task
 
@@ -112,7 +114,8 @@ def test_compare_nsga2_small(tmp_path):
     )
     summary = (tmp_path / "nsga2_summary.md").read_text()
     assert "hypervolume" in summary and (tmp_path / "nsga2_comparison.png").is_file()
-    assert "| framework ε caps / derivatives | hypervolume / CasADi VM |" in summary
+    derivatives = "compiled" if use_compiled(None) else "CasADi VM"
+    assert f"| framework ε caps / derivatives | hypervolume / {derivatives} |" in summary
 
 
 def test_reference_point_and_common_hypervolume():
