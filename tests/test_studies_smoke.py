@@ -11,7 +11,6 @@ import pandas as pd
 import pytest
 
 from optim._compiled import use_compiled
-
 from studies import pareto as pareto_study
 from studies.tasks import load_task
 
