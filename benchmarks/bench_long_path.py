@@ -1,11 +1,17 @@
-"""Long paths: build, minimum time and a warm solve against the waypoint count, before vs after.
+"""Long paths: build, minimum time and a warm solve against the waypoint count, three versions.
 
 Run: ``python benchmarks/bench_long_path.py [--quick] [--waypoints 8 50 200] [--before REF]``.
 
-For each code version (``--before REF``, default the commit before issue 13's long-path
-work, checked out into a temporary ``git worktree``; and this checkout) a worker process
-builds the 5-3-5 :class:`optim.TimeEnergyProblem` of the RB08A3 (nominal limits, torque
-limits on) through a seeded random walk of each waypoint count, and measures:
+Three versions, each in its own worker process, one after the other on the same machine:
+**before** (``--before REF``, default the commit before issue 13's long-path work,
+checked out into a temporary ``git worktree``), **VM** (this checkout,
+``compiled=False``: CasADi's virtual machine) and **compiled** (this checkout,
+``compiled=True``; both ``formulation="lifted"``, so that they solve the same NLP
+at every waypoint count, and must agree to the bit; its node functions compiled into
+a fresh temporary cache, ``TIME_ENERGY_CACHE_DIR``, by a warm-up build first, so the
+timed builds load them).
+Each builds the 5-3-5 :class:`optim.TimeEnergyProblem` of the RB08A3 (nominal limits,
+torque limits on) through a seeded random walk of each waypoint count, and measures:
 
 * the build (s, wall and CPU of the worker);
 * the cold minimum-time solve (``solve_min_time``, with its torque refinement rounds);
@@ -18,17 +24,15 @@ The random walk (seed ``--seed``) starts at the first waypoint of the ``long_pat
 and steps every joint by U(-0.35, 0.35) rad, clipped to the middle 80 % of its range,
 like ``long_path``'s tour. A solve that exceeds ``--max-solve-s`` (IPOPT's
 ``max_wall_time``) is reported as such. Progress goes to stderr; the markdown table,
-the machine load (``uptime``) before and after, and the wall time go to stdout. The
-versions run one after the other on the same machine: the load is printed because the
-2-core machine is shared. ``--waypoints 8 50 200 --max-solve-s 150`` took 481 s on 2
-shared cores (load 4.6-6.6), most of it the old build and solve at 200 waypoints.
+the machine load (``uptime``) before and after, and the wall time go to stdout (the
+2-core machine is shared). ``--waypoints 8 50 200 --max-solve-s 150`` (before and
+VM only) took 481 s on 2 shared cores (load 4.6-6.6), most of it the old build and
+solve at 200 waypoints.
 """
 
 from __future__ import annotations
 
-import json
 import os
-import subprocess
 import sys
 import tempfile
 import time
@@ -38,8 +42,8 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np
+from _common import ROOT, checkout, run_worker, uptime
 
-ROOT = Path(__file__).resolve().parents[1]
 # the last commit before the long-path work of issue 13 (lifted NLP expanded to one SX
 # graph, CasADi's own Jacobian of it)
 BEFORE = "08cf954"
@@ -74,22 +78,37 @@ def _timed(fn):
     return result, time.perf_counter() - t0, time.process_time() - c0
 
 
-def _worker(root: str, counts: list[int], seed: int, max_solve_s: float) -> None:
-    """Measure the optimiser under ``root``; one JSON line per waypoint count on stdout."""
-    sys.path.insert(0, root)
+def _problem(task, waypoints, max_solve_s, compiled):
+    """The task's problem through ``waypoints``; ``compiled`` None: neither it nor the
+    formulation is passed (the version's defaults), else the lifted NLP (the one with
+    compiled derivatives, whatever the waypoint count)."""
     import optim
+
+    options = {} if compiled is None else {"compiled": compiled, "formulation": "lifted"}
+    return optim.TimeEnergyProblem(
+        task.robot, waypoints, task.limits, torque_limits=True,
+        ipopt_options={"max_wall_time": max_solve_s}, **task.boundary_kwargs(), **options,
+    )  # fmt: skip
+
+
+def _warm_up(seed: int):
+    """Build a 4-waypoint problem with ``compiled=True`` (compiles into the cache)."""
     from studies.tasks import load_task
 
-    assert optim.__file__.startswith(root), optim.__file__
+    task = load_task("long_path")
+    W = random_walk(task.waypoints_rad[0], task.limits.position, 4, seed)
+    _, build_s, _ = _timed(lambda: _problem(task, W, 1.0, True))
+    yield {"compile_build_s": build_s}
+
+
+def _worker(counts: list[int], seed: int, max_solve_s: float, compiled: bool | None):
+    """Measure the optimiser of the worker's tree; one row per waypoint count."""
+    from studies.tasks import load_task
+
     task = load_task("long_path")
     for n in counts:
         W = random_walk(task.waypoints_rad[0], task.limits.position, n, seed)
-        problem, build_s, build_cpu_s = _timed(
-            lambda W=W: optim.TimeEnergyProblem(
-                task.robot, W, task.limits, torque_limits=True,
-                ipopt_options={"max_wall_time": max_solve_s}, **task.boundary_kwargs(),
-            )
-        )  # fmt: skip
+        problem, build_s, build_cpu_s = _timed(lambda W=W: _problem(task, W, max_solve_s, compiled))
         row = {"waypoints": n, "build_s": build_s, "build_cpu_s": build_cpu_s,
                "formulation": problem.formulation}  # fmt: skip
         fastest, row["t_min_s"], row["t_min_cpu_s"] = _timed(problem.solve_min_time)
@@ -106,60 +125,52 @@ def _worker(root: str, counts: list[int], seed: int, max_solve_s: float) -> None
             row["warm_status"] = warm.status
             row["warm_energy"] = warm.energy_N2m2s
             row["warm_ipopt"] = _ipopt_shares(problem)
-        print(json.dumps(row), flush=True)
+        yield row
 
 
-def _run_version(label: str, root: Path, args) -> list[dict]:
-    print(f"[{label}] {root}: {' '.join(map(str, args.waypoints))} waypoints ...",
+def _run_version(label: str, tree: Path, args, compiled, env=None) -> list[dict]:
+    print(f"[{label}] {tree}: {' '.join(map(str, args.waypoints))} waypoints ...",
           file=sys.stderr, flush=True)  # fmt: skip
-    command = [sys.executable, __file__, "--worker", str(root), "--seed", str(args.seed),
-               "--max-solve-s", str(args.max_solve_s), "--waypoints",
-               *map(str, args.waypoints)]  # fmt: skip
-    rows = []
-    with subprocess.Popen(command, stdout=subprocess.PIPE, text=True, cwd=root) as proc:
-        for line in proc.stdout:
-            row = json.loads(line)
-            rows.append(row)
-            print(f"[{label}] {row['waypoints']:4d} waypoints: build {row['build_s']:.1f} s, "
-                  f"T_min {row['t_min_s']:.1f} s ({row['t_min_status']}), "
-                  f"warm {row.get('warm_s', float('nan')):.1f} s", file=sys.stderr,
-                  flush=True)  # fmt: skip
-    if proc.returncode:
-        raise SystemExit(f"[{label}] worker failed with exit status {proc.returncode}")
-    return rows
+
+    def progress(row):
+        print(f"[{label}] {row['waypoints']:4d} waypoints: build {row['build_s']:.1f} s, "
+              f"T_min {row['t_min_s']:.1f} s ({row['t_min_status']}), "
+              f"warm {row.get('warm_s', float('nan')):.1f} s", file=sys.stderr,
+              flush=True)  # fmt: skip
+
+    return run_worker(tree, _worker, env=env, on_row=progress, counts=args.waypoints,
+                      seed=args.seed, max_solve_s=args.max_solve_s, compiled=compiled)  # fmt: skip
 
 
-def _uptime() -> str:
-    try:
-        return subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
-    except OSError:
-        return "uptime unavailable"
-
-
-def _table(before: list[dict], after: list[dict]) -> str:
-    head = ("| waypoints | build s (before → after) | T_min solve s | T_min iters | "
-            "Hessian share | warm solve s | warm iters | T_min s (after) | E same |\n"
-            "|---:|---:|---:|---:|---:|---:|---:|---:|:---:|")  # fmt: skip
+def _table(versions: list[list[dict]]) -> str:
+    """One row per waypoint count; cells "before → VM → compiled"."""
+    head = ("| waypoints | build s (before → VM → compiled) | T_min solve s | T_min iters | "
+            "Hessian share | warm solve s | warm iters | T_min s (VM) | E same before/VM | "
+            "compiled = VM (T_min, E) |\n"
+            "|---:|---:|---:|---:|---:|---:|---:|---:|:---:|:---:|")  # fmt: skip
     lines = [head]
-    old = {r["waypoints"]: r for r in before}
-    for r in after:
-        b = old.get(r["waypoints"], {})
+    by_n = [{r["waypoints"]: r for r in rows} for rows in versions]
+    for n, vm in by_n[1].items():
+        rows = [v.get(n, {}) for v in by_n]
 
-        def pair(key, fmt="{:.2f}", b=b, r=r):
-            left = fmt.format(b[key]) if key in b else "–"
-            right = fmt.format(r[key]) if key in r else "–"
-            return f"{left} → {right}"
+        def cell(get, fmt="{:.2f}", rows=rows):
+            return " → ".join("–" if (x := get(r)) is None else fmt.format(x) for r in rows)
 
-        share = " → ".join(
-            f"{x['t_min_ipopt']['hess_share']:.0%}" if "t_min_ipopt" in x else "–" for x in (b, r)
-        )
+        share = cell(lambda r: r.get("t_min_ipopt", {}).get("hess_share"), "{:.0%}")
+        before, compiled = rows[0], rows[2]
         same = "–"
-        if "warm_energy" in b and "warm_energy" in r:
-            same = "yes" if abs(b["warm_energy"] / r["warm_energy"] - 1) < 1e-5 else "no"
+        if "warm_energy" in before and "warm_energy" in vm:
+            same = "yes" if abs(before["warm_energy"] / vm["warm_energy"] - 1) < 1e-5 else "no"
+        bits = "–"
+        if compiled:
+            keys = ("T_min_s", "warm_energy")
+            bits = "exact" if all(compiled.get(k) == vm.get(k) for k in keys) else "DIFFERENT"
         lines.append(
-            f"| {r['waypoints']} | {pair('build_s')} | {pair('t_min_s')} | "
-            f"{pair('t_min_iterations', '{:d}')} | {share} | {pair('warm_s')} | "
-            f"{pair('warm_iterations', '{:d}')} | {r['T_min_s']:.4f} | {same} |"
+            f"| {n} | {cell(lambda r: r.get('build_s'))} | {cell(lambda r: r.get('t_min_s'))} | "
+            f"{cell(lambda r: r.get('t_min_iterations'), '{:d}')} | {share} | "
+            f"{cell(lambda r: r.get('warm_s'))} | "
+            f"{cell(lambda r: r.get('warm_iterations'), '{:d}')} | {vm['T_min_s']:.4f} | "
+            f"{same} | {bits} |"
         )
     return "\n".join(lines)
 
@@ -177,37 +188,29 @@ def main(argv=None) -> None:
     parser.add_argument("--seed", type=int, default=0, help="seed of the random walk")
     parser.add_argument("--max-solve-s", type=positive_float, default=300.0,
                         help="IPOPT max_wall_time of every solve, s")  # fmt: skip
-    parser.add_argument("--worker", help=argparse_suppress())
     args = parser.parse_args(argv)
     if args.quick:
         args.waypoints = list(QUICK)
-    if args.worker:
-        _worker(args.worker, args.waypoints, args.seed, args.max_solve_s)
-        return
     start = time.perf_counter()
-    print(f"load before: {_uptime()}")
-    with tempfile.TemporaryDirectory(prefix="bench_long_path_") as tmp:
-        old_root = Path(tmp) / "before"
-        subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", "-q",
-                        str(old_root), args.before], check=True)  # fmt: skip
-        try:
-            before = _run_version(f"before {args.before}", old_root, args)
-        finally:
-            subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force",
-                            str(old_root)], check=False)  # fmt: skip
-    after = _run_version("after", ROOT, args)
+    print(f"load before: {uptime()}")
+    with checkout(args.before) as old_root:
+        before = _run_version(f"before {args.before}", old_root, args, None)
+    vm = _run_version("VM", ROOT, args, False)
+    with tempfile.TemporaryDirectory(prefix="bench_long_path_cache_") as cache:
+        env = {"TIME_ENERGY_CACHE_DIR": cache}
+        (warm,) = run_worker(ROOT, _warm_up, env=env, seed=args.seed)
+        libraries = len(list(Path(cache).glob("*.so")))
+        print(f"[compiled] warm-up build (compiles {libraries} libraries into {cache}): "
+              f"{warm['compile_build_s']:.1f} s", file=sys.stderr, flush=True)  # fmt: skip
+        compiled = _run_version("compiled", ROOT, args, True, env)
     print(f"\nRB08A3 random walk (seed {args.seed}), torque limits on; before = {args.before}, "
-          "after = this checkout; Hessian share = t_wall_nlp_hess_l / all t_wall_nlp_* of the "
-          "last IPOPT call of the minimum-time solve.\n")  # fmt: skip
-    print(_table(before, after))
-    print(f"\nload after: {_uptime()}")
+          "VM = this checkout with compiled=False, compiled = compiled=True, both lifted "
+          f"(libraries compiled first: {warm['compile_build_s']:.1f} s for {libraries}); "
+          "Hessian share = t_wall_nlp_hess_l / all t_wall_nlp_* of the last IPOPT call of "
+          "the minimum-time solve.\n")  # fmt: skip
+    print(_table([before, vm, compiled]))
+    print(f"\nload after: {uptime()}")
     print(f"wall time: {time.perf_counter() - start:.0f} s")
-
-
-def argparse_suppress():
-    import argparse
-
-    return argparse.SUPPRESS
 
 
 if __name__ == "__main__":

@@ -25,16 +25,13 @@ cores (load 4), ``--quick`` 13 s.
 from __future__ import annotations
 
 import argparse
-import json
-import subprocess
+import contextlib
 import sys
-import tempfile
 import time
-from pathlib import Path
 
 import numpy as np
+from _common import ROOT, checkout, run_worker, uptime
 
-ROOT = Path(__file__).resolve().parents[1]
 # last commit whose planning/scurve.py bisected the peak speed (64 steps)
 BEFORE = "bff5900"
 
@@ -88,18 +85,17 @@ def _best_time(fn, repeat):
     return wall, cpu, result
 
 
-def _worker(args) -> None:
-    """Measure the planning package under ``args.planning_root``; print one JSON line."""
-    sys.path.insert(0, str(args.planning_root))
+def _worker(cases: int, objects: int, repeat: int, waypoints: int):
+    """Worker (:func:`_common.run_worker`): measure the planning package of its tree."""
     import planning
     from planning import SCurve, scurve_durations
 
-    cases = random_feasible_cases(args.cases)
+    cases = random_feasible_cases(cases)
     n = len(cases[0])
-    t_batch, _, ours = _best_time(lambda: scurve_durations(*cases), args.repeat)
-    first = zip(*(c[: args.objects] for c in cases), strict=True)
+    t_batch, _, ours = _best_time(lambda: scurve_durations(*cases), repeat)
+    first = zip(*(c[:objects] for c in cases), strict=True)
     sub = [tuple(float(x) for x in c) for c in first]
-    t_obj, cpu_obj, _ = _best_time(lambda: [SCurve(*c).duration for c in sub], args.repeat)
+    t_obj, cpu_obj, _ = _best_time(lambda: [SCurve(*c).duration for c in sub], repeat)
     out = {
         "planning": planning.__file__,
         "cases": n,
@@ -109,38 +105,19 @@ def _worker(args) -> None:
         "object_cpu_us": 1e6 * cpu_obj / len(sub),
     }
     try:
-        t_rk, _, theirs = _best_time(lambda: ruckig_durations(cases), args.repeat)
+        t_rk, _, theirs = _best_time(lambda: ruckig_durations(cases), repeat)
     except ImportError:
         pass
     else:
         out["ruckig_rate"] = n / t_rk
         out["max_rel_vs_ruckig"] = float(np.max(np.abs(ours - theirs) / theirs))
     # blended Cartesian path through a seeded random walk: build, then 2 ms samples
-    walk = np.cumsum(np.random.default_rng(1).uniform(-0.2, 0.2, (args.waypoints, 3)), axis=0)
-    t_build, _, path = _best_time(
-        lambda: planning.blended_path(walk, 0.05, 0.3, 0.5, 2.0), args.repeat
-    )
+    walk = np.cumsum(np.random.default_rng(1).uniform(-0.2, 0.2, (waypoints, 3)), axis=0)
+    t_build, _, path = _best_time(lambda: planning.blended_path(walk, 0.05, 0.3, 0.5, 2.0), repeat)
     t = np.arange(0.0, path.duration, 0.002)
-    t_eval, _, _ = _best_time(lambda: (path.position(t), path.sample(t)), args.repeat)
+    t_eval, _, _ = _best_time(lambda: (path.position(t), path.sample(t)), repeat)
     out |= {"blend_build_ms": 1e3 * t_build, "blend_eval_ms": 1e3 * t_eval, "samples": t.size}
-    np.save(args.save, ours)
-    print(json.dumps(out))
-
-
-def _run_worker(root: Path, args, save: Path) -> dict:
-    cmd = [sys.executable, __file__, "--worker", "--planning-root", str(root)]
-    cmd += ["--cases", str(args.cases), "--objects", str(args.objects)]
-    cmd += ["--repeat", str(args.repeat), "--save", str(save)]
-    cmd += ["--waypoints", str(args.waypoints)]
-    done = subprocess.run(cmd, check=True, capture_output=True, text=True)
-    return json.loads(done.stdout.strip().splitlines()[-1])
-
-
-def _uptime() -> str:
-    try:
-        return subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
-    except OSError:
-        return "load " + Path("/proc/loadavg").read_text().strip()
+    yield out | {"durations": ours.tolist()}  # JSON floats round-trip exactly
 
 
 def main(argv=None) -> None:
@@ -156,62 +133,41 @@ def main(argv=None) -> None:
     parser.add_argument("--repeat", type=int, default=3, help="best of, within a worker")
     parser.add_argument("--waypoints", type=int, default=None, help="blended path, default 200")
     parser.add_argument("--before", default=BEFORE, help="git ref, or 'none' to skip")
-    parser.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
-    parser.add_argument("--planning-root", type=Path, default=ROOT, help=argparse.SUPPRESS)
-    parser.add_argument("--save", type=Path, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     args.cases = args.cases or (2000 if args.quick else 10_000)
     args.objects = args.objects or (300 if args.quick else 1000)
     args.rounds = args.rounds or (2 if args.quick else 3)
     args.waypoints = args.waypoints or (50 if args.quick else 200)
-    if args.worker:
-        _worker(args)
-        return
 
     t_start = time.perf_counter()
-    load_before = _uptime()
+    load_before = uptime()
 
     def progress(msg):
         print(f"[{time.perf_counter() - t_start:6.1f} s] {msg}", file=sys.stderr, flush=True)
 
-    with tempfile.TemporaryDirectory(prefix="bench_planning_") as tmp:
+    sizes = {"cases": args.cases, "objects": args.objects, "repeat": args.repeat,
+             "waypoints": args.waypoints}  # fmt: skip
+    with contextlib.ExitStack() as stack:
         versions = {"after (this checkout)": ROOT}
         if args.before != "none":
-            before_dir = Path(tmp) / "before"
-            progress(f"git worktree add {before_dir} {args.before}")
-            subprocess.run(
-                ["git", "-C", str(ROOT), "worktree", "add", "--detach", "-q", str(before_dir),
-                 args.before],
-                check=True,
-            )  # fmt: skip
+            progress(f"git worktree add {args.before}")
+            before_dir = stack.enter_context(checkout(args.before))
             versions = {f"before ({args.before})": before_dir} | versions
-        try:
-            best: dict[str, dict] = {}
-            for r in range(args.rounds):
-                for name, root in versions.items():
-                    progress(f"round {r + 1}/{args.rounds}: {name}, {args.cases} cases")
-                    res = _run_worker(root, args, Path(tmp) / f"{len(best)}_{r}.npy")
-                    res["durations"] = np.load(Path(tmp) / f"{len(best)}_{r}.npy")
-                    old = best.get(name)
-                    if old is None:
-                        best[name] = res
-                    else:
-                        for key in ("batch_rate", "ruckig_rate"):
-                            if key in res:
-                                old[key] = max(old[key], res[key])
-                        for key in (
-                            "object_us",
-                            "object_cpu_us",
-                            "blend_build_ms",
-                            "blend_eval_ms",
-                        ):
-                            old[key] = min(old[key], res[key])
-        finally:
-            if args.before != "none":
-                subprocess.run(
-                    ["git", "-C", str(ROOT), "worktree", "remove", "--force", str(before_dir)],
-                    check=False,
-                )  # fmt: skip
+        best: dict[str, dict] = {}
+        for r in range(args.rounds):
+            for name, root in versions.items():
+                progress(f"round {r + 1}/{args.rounds}: {name}, {args.cases} cases")
+                (res,) = run_worker(root, _worker, **sizes)
+                res["durations"] = np.array(res["durations"])
+                old = best.get(name)
+                if old is None:
+                    best[name] = res
+                else:
+                    for key in ("batch_rate", "ruckig_rate"):
+                        if key in res:
+                            old[key] = max(old[key], res[key])
+                    for key in ("object_us", "object_cpu_us", "blend_build_ms", "blend_eval_ms"):
+                        old[key] = min(old[key], res[key])
 
     first = next(iter(best.values()))
     n, rest = first["cases"], first["rest_to_rest"]
@@ -239,7 +195,7 @@ def main(argv=None) -> None:
     for name, res in best.items():
         print(f"| {name} | {res['blend_build_ms']:.1f} | {res['blend_eval_ms']:.1f} |")
     print(f"\nplanning imported from: {', '.join(r['planning'] for r in best.values())}")
-    print(f"load before: {load_before}\nload after:  {_uptime()}")
+    print(f"load before: {load_before}\nload after:  {uptime()}")
     print(f"wall time: {time.perf_counter() - t_start:.1f} s")
 
 

@@ -37,13 +37,11 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 
 import contextlib  # noqa: E402
 import importlib.util  # noqa: E402
-import subprocess  # noqa: E402
 import sys  # noqa: E402
-import tempfile  # noqa: E402
 import time  # noqa: E402
-from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
+from _common import checkout, uptime  # noqa: E402
 
 import kinematics  # noqa: E402
 import optim.problem  # noqa: E402
@@ -54,24 +52,15 @@ from studies.tasks import load_task  # noqa: E402
 
 #: main before issue 13; main with rne's constants cached (energy_metrics unchanged)
 BEFORE = ("062210c", "cddd503")
-REPO = Path(__file__).resolve().parents[1]
 
 
 @contextlib.contextmanager
 def previous_kinematics(revs):
     """Import ``kinematics`` of each git revision as ``kinematics_before_<i>``; yield them."""
-    git = ["git", "-C", str(REPO)]
-    with (
-        tempfile.TemporaryDirectory(prefix="bench_verify_") as tmp,
-        contextlib.ExitStack() as stack,
-    ):
+    with contextlib.ExitStack() as stack:
         modules = []
         for i, rev in enumerate(revs):
-            tree = Path(tmp) / f"before_{i}"
-            subprocess.run([*git, "worktree", "add", "--detach", "--quiet", str(tree), rev],
-                           check=True)  # fmt: skip
-            stack.callback(subprocess.run, [*git, "worktree", "remove", "--force", str(tree)],
-                           check=True)  # fmt: skip
+            tree = stack.enter_context(checkout(rev))
             name = f"kinematics_before_{i}"
             root = tree / "kinematics"
             spec = importlib.util.spec_from_file_location(
@@ -194,7 +183,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--points", type=int_at_least(1), default=5, help="warm-solve weights")
     args = parser.parse_args(argv)
     start = time.perf_counter()
-    load = subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
+    load = uptime()
     print(f"load before: {load}", flush=True)
     with previous_kinematics(args.before) as befores:
         olds = [module.energy.energy_metrics for module in befores]
@@ -203,7 +192,7 @@ def main(argv: list[str] | None = None) -> None:
                  ("Puma 560, friction", puma_problem())]  # fmt: skip
         rows = [row for name, problem in cases
                 for row in bench_case(name, problem, olds, args.repeats, args.points)]  # fmt: skip
-    load_after = subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
+    load_after = uptime()
 
     print("\nbefore = the revision's kinematics/energy.py + dynamics.py, after = this tree")
     print("| case | before | energy_metrics ms before / after (×) "
