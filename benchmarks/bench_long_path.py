@@ -25,8 +25,9 @@ and steps every joint by U(-0.35, 0.35) rad, clipped to the middle 80 % of its r
 like ``long_path``'s tour. A solve that exceeds ``--max-solve-s`` (IPOPT's
 ``max_wall_time``) is reported as such. Progress goes to stderr; the markdown table,
 the machine load (``uptime``) before and after, and the wall time go to stdout (the
-2-core machine is shared). ``--waypoints 8 50 200 --max-solve-s 150`` (before and
-VM only) took 481 s on 2 shared cores (load 4.6-6.6), most of it the old build and
+2-core machine is shared). ``--quick`` (three versions, 23 s of it the compile) took
+123 s on 2 shared cores (load 3.0-4.6); ``--waypoints 8 50 200 --max-solve-s 150``
+(before and VM only, earlier) took 481 s (load 4.6-6.6), most of it the old build and
 solve at 200 waypoints.
 """
 

@@ -35,7 +35,8 @@ compiled, VM dense being what ``formulation="auto"`` gave below 10 segments befo
 
 Progress (with the elapsed time) goes to stderr; the tables, the machine load
 (``uptime``) before and after and the total wall time to stdout. Measured on the shared
-2-core machine: a full run took ... s (load ...), ``--quick`` ... s (load ...).
+2-core machine (load 3.1-3.7, under ``nice -n 5``): a full run took 162 s and 214 s,
+``--quick`` 108 s; about 25 s of each task is the compile into a fresh cache.
 """
 
 from __future__ import annotations
