@@ -9,6 +9,10 @@ import pytest
 from hypothesis import settings
 
 os.environ.setdefault("MPLBACKEND", "Agg")
+# Compiled node derivatives (the default where a C compiler is found) at -O0: 5 s of
+# compiling per robot on a fresh machine instead of 15 s, the same bits (tests/
+# test_compiled.py). Subprocesses (the CLI tests) inherit it.
+os.environ.setdefault("TIME_ENERGY_COMPILE_LEVEL", "-O0")
 
 # CI runs reproducible property tests (same examples every run, failing input
 # printed); locally hypothesis keeps exploring new examples.
