@@ -254,10 +254,10 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--before", default=BEFORE, help="git revision of the 'before' version")
     parser.add_argument("--quick", action="store_true",
                         help=f"{QUICK['caps']} caps, {QUICK['points']}-point fronts")  # fmt: skip
-    parser.add_argument("--caps", type=int_at_least(1), help=f"warm ε caps (default "
-                        f"{FULL['caps']})")  # fmt: skip
-    parser.add_argument("--points", type=int_at_least(2), help=f"points per front (default "
-                        f"{FULL['points']})")  # fmt: skip
+    parser.add_argument("--caps", type=int_at_least(1), help=f"warm ε caps (default: "
+                        f"{FULL['caps']}, --quick {QUICK['caps']})")  # fmt: skip
+    parser.add_argument("--points", type=int_at_least(2), help=f"points per front (default: "
+                        f"{FULL['points']}, --quick {QUICK['points']})")  # fmt: skip
     args = parser.parse_args(argv)
     sizes = QUICK if args.quick else FULL
     caps, points = args.caps or sizes["caps"], args.points or sizes["points"]
