@@ -2,14 +2,15 @@
 
 Why
 ---
-IPOPT spends most of a solve in the exact Hessian of the dynamics at the nodes of
-every piece. CasADi's virtual machine evaluates an SX function at about 5 ns per
-instruction; the same function compiled by a C compiler runs 6–12× faster (see
-``benchmarks/bench_compiled.py``). Compiling takes seconds, so the shared library is
-built once per generated source and kept in :func:`cache_dir`: the node functions of
-:mod:`optim._nlp` depend only on the robot model, the friction flag, the energy model
-and the kind of piece (not on waypoints, limits or durations), so every task of a robot
-reuses them.
+IPOPT spends most of a solve in the exact derivatives of the dynamics at the nodes of
+every piece. CasADi's virtual machine evaluates an SX function at about 3–5 ns per
+instruction; the same function compiled by a C compiler runs 6–12× faster (the
+break-even is measured by ``benchmarks/bench_optim.py``). Compiling takes seconds, so
+each shared library is built once per generated source and kept in :func:`cache_dir`.
+The node functions of :mod:`optim._nlp` do not depend on waypoints, limits or
+durations: the joint-space dynamics only on the robot model, the friction flag and
+the energy model (at -O1 about 4 s per robot), the chain rule only on the kind of
+piece (about 1 s each, 4 s for the septic's), so every task of a robot reuses them.
 
 Same bits
 ---------
@@ -44,8 +45,8 @@ __all__ = ["cache_dir", "compiled", "use_compiled"]
 CACHE_ENV = "TIME_ENERGY_CACHE_DIR"
 SWITCH_ENV = "TIME_ENERGY_COMPILE"  # "0" / "1": the default of compiled=None
 LEVEL_ENV = "TIME_ENERGY_COMPILE_LEVEL"  # the optimisation flag, default -O1
-# -O1: 12x the VM's speed on a node Hessian (RB08A3) for a 4 s compile; -O0: 6x for
-# 0.8 s; -O2 compiles 3x longer than -O1 for no gain. No FMA contraction: same bits.
+# -O1: 12x the VM's speed on the joint-space Hessian (RB08A3) for a 4 s compile; -O0:
+# 6x for 0.8 s; -O2 compiles 3x longer than -O1 for no gain. No FMA contraction: same bits.
 _LEVELS = ("-O0", "-O1", "-O2")
 _FLAGS = ("-ffp-contract=off", "-fPIC", "-shared")
 
@@ -69,6 +70,8 @@ def use_compiled(requested: bool | None) -> bool:
         if not isinstance(requested, bool):
             raise TypeError(f"compiled must be True, False or None, got "
                             f"{type(requested).__name__} {requested!r}")  # fmt: skip
+        if requested:
+            _compiler()  # raises now, naming the compiler, rather than at the first solve
         return requested
     switch = os.environ.get(SWITCH_ENV)
     if switch is not None:
@@ -117,7 +120,7 @@ def compiled(function: ca.Function) -> ca.Function:
         folder.mkdir(parents=True, exist_ok=True)
         with _locked(folder / f"{name}_{key[:20]}.lock"):
             if not library.exists():  # another process may have built it meanwhile
-                _log.info("compiling %s into %s (once per robot and kind of piece)", name, folder)
+                _log.info("compiling %s into %s (once per robot or kind of piece)", name, folder)
                 _build(source, name, cc, flags, folder, library)
     external = ca.external(name, str(library))
     _LOADED[library] = external

@@ -30,6 +30,7 @@ piece equals the end coefficient of the previous one.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import casadi as ca
@@ -65,47 +66,107 @@ def piece_states(c, h, fractions):
 
 
 class _NodeDynamics:
-    """The dynamics of one kind of piece at one node, and its derivatives in x.
+    r"""The dynamics of one kind of piece at its nodes, and their derivatives in x.
 
     ``out(x, c, f, w) = [τ(S(x, c, f)); h·w·e(S, τ)]`` (dof + 1): the torque at the
-    fraction f of the piece (S: its q, q̇, q̈ there) and its energy integrand times h·w.
+    fraction f of the piece (S = (q, q̇, q̈) there) and its energy integrand times h·w.
     The piece's energy is Σₖ outₖ[dof] over its quadrature nodes (w = the Gauss weights)
-    and its torque rows are τ / τ_max at its torque nodes (w = 0). ``jacobian``,
-    ``gradient`` (of μᵀ out) and ``hessian`` (of μᵀ out) are dense in x. They are the
-    whole cost of the NLP's derivatives, and depend only on the robot, the friction flag,
-    the energy model and the kind of piece, so with ``compile`` they are compiled to C
-    once and cached on disk (:mod:`optim._compiled`; the same bits as uncompiled).
+    and its torque rows are τ / τ_max at its torque nodes (w = 0).
+
+    The dynamics are differentiated once, in the joint state s = (q, q̇, q̈), by two
+    functions that depend only on the robot, the friction flag and the energy model
+    (``node_first``: [τ; e] and its Jacobian in s; ``node_second``: the Hessian in s of
+    μᵀτ + ρe), so every kind of piece and every family shares them, and ``compile``
+    compiles them to C once per robot and model (:mod:`optim._compiled`; the same bits).
+    The chain rule to the piece's variables x is polynomial (SX): with J = ∂S/∂x,
+    ρ = μ_e·w·h and g = ∂τ/∂sᵀ μ_τ + ρ ∂e/∂sᵀ,
+
+    .. math::
+
+        \nabla^2_x(\mu^T out) = J^T H_s J + \sum_i g_i \nabla^2_x S_i
+            + \mu_e w (e_h\, \gamma^T + \gamma\, e_h^T), \quad \gamma = J^T \nabla_s e,
+
+    e_h the unit vector of h = x[0] (every kind has h first).
     """
 
     def __init__(self, name, x, consts, c, h, rne, integrand, compile: bool):
+        dof = c.shape[1]
+        n_s = 3 * dof
         f, w = ca.SX.sym("f"), ca.SX.sym("w")
         q, qd, qdd = piece_states(c, h, f)
-        tau = rne(q, qd, qdd)
-        out = ca.vertcat(tau, h * w * integrand(q, qd, tau))
-        mu = ca.SX.sym("mu", out.shape[0])
-        weighted = ca.dot(mu, out)
-        args = [x, consts, f, w]
-        functions = [
-            ca.Function(f"{name}_node_jac", args, [ca.densify(ca.jacobian(out, x))]),
-            ca.Function(f"{name}_node_grad", [*args, mu], [ca.densify(ca.gradient(weighted, x))]),
-            ca.Function(f"{name}_node_hess", [*args, mu], [ca.densify(ca.hessian(weighted, x)[0])]),
+        state = ca.vertcat(q, qd, qdd)
+        self._state = ca.Function(f"{name}_state", [x, consts, f], [state])
+
+        s = ca.SX.sym("s", n_s)
+        tau = rne(s[:dof], s[dof : 2 * dof], s[2 * dof :])
+        v = ca.vertcat(tau, integrand(s[:dof], s[dof : 2 * dof], tau))
+        mu_tau, rho = ca.SX.sym("mu_tau", dof), ca.SX.sym("rho")
+        weighted = ca.dot(mu_tau, tau) + rho * v[dof]
+        g_s, de_s = ca.gradient(weighted, s), ca.gradient(v[dof], s)
+        node = [
+            ca.Function("node_first", [s], [v, ca.densify(ca.jacobian(v, s))]),
+            ca.Function("node_vjp", [s, mu_tau, rho], [v[dof], ca.densify(g_s)]),
+            ca.Function("node_second", [s, mu_tau, rho],
+                        [ca.densify(ca.hessian(weighted, s)[0]), ca.densify(g_s),
+                         ca.densify(de_s)]),
+        ]  # fmt: skip
+
+        # the chain rule to x (cheap polynomial SX), given the s-space results
+        mu, value = ca.SX.sym("mu", dof + 1), ca.SX.sym("v", dof + 1)
+        J, H_s = ca.SX.sym("J", dof + 1, n_s), ca.SX.sym("H", n_s, n_s)
+        e, g, de = ca.SX.sym("e"), ca.SX.sym("g", n_s), ca.SX.sym("de", n_s)
+        J_x = ca.jacobian(state, x)
+        e_h = ca.DM.zeros(x.shape[0], 1)
+        e_h[0] = 1.0
+        jac = ca.vertcat(J[:dof, :] @ J_x, w * (h * J[dof, :] @ J_x + value[dof] * e_h.T))
+        grad = J_x.T @ g + mu[dof] * w * e * e_h
+        gamma = J_x.T @ de
+        hess = (J_x.T @ H_s @ J_x + ca.hessian(ca.dot(g, state), x)[0]  # g: a constant here
+                + mu[dof] * w * (e_h @ gamma.T + gamma @ e_h.T))  # fmt: skip
+        base = [x, consts, f, w]
+        chain = [
+            self._state,
+            ca.Function(f"{name}_jac_x", [*base, value, J], [ca.densify(jac)]),
+            ca.Function(f"{name}_grad_x", [*base, mu, e, g], [ca.densify(grad)]),
+            ca.Function(f"{name}_hess_x", [*base, mu, g, de, H_s], [ca.densify(hess)]),
         ]
-        if compile:
+        functions = node + chain
+        if compile:  # node_*: per robot and energy model; the chain: per kind of piece
             from ._compiled import compiled
 
             functions = [compiled(fn) for fn in functions]
-        self.jacobian, self.gradient, self.hessian = functions
-        self.n_out = out.shape[0]
+        (self._first, self._vjp, self._second,
+         self._state, self._jac, self._grad, self._hess) = functions  # fmt: skip
+        self.n_out, self.n_x, self.n_c = dof + 1, x.shape[0], consts.shape[0]
 
-    def summed(self, which: str, count: int):
-        """``which`` mapped over ``count`` nodes (x, c shared), the results summed."""
-        fn = getattr(self, which)
-        shared = [True, True] + [False] * (fn.n_in() - 2)
-        return fn.map(count, shared, [True])
+    def _mapped(self, which: str, count: int, summed: bool) -> ca.Function:
+        """(x, c, f (1×m), w (1×m)[, μ ((dof+1)×m)]) → ``which`` at the m nodes."""
+        X, C = ca.MX.sym("x", self.n_x), ca.MX.sym("c", self.n_c)
+        F, W = ca.MX.sym("f", 1, count), ca.MX.sym("w", 1, count)
+        M = ca.MX.sym("mu", self.n_out, count)
+        S = self._state.map(count, [True, True, False], [False])(X, C, F)
+        shared = lambda n: [True, True] + [False] * (n - 2)  # noqa: E731
+        if which == "jacobian":
+            V, J = self._first.map(count)(S)
+            out = self._jac.map(count, shared(6), [summed])(X, C, F, W, V, J)
+            return ca.Function(f"{which}_{count}", [X, C, F, W], [out])
+        rho = M[self.n_out - 1, :] * W * X[0]  # μ_e·w·h, h = x[0]
+        mu_tau = M[: self.n_out - 1, :]
+        if which == "gradient":
+            e, g = self._vjp.map(count)(S, mu_tau, rho)
+            out = self._grad.map(count, shared(7), [summed])(X, C, F, W, M, e, g)
+        else:
+            H_s, g, de = self._second.map(count)(S, mu_tau, rho)
+            out = self._hess.map(count, shared(8), [summed])(X, C, F, W, M, g, de, H_s)
+        return ca.Function(f"{which}_{count}", [X, C, F, W, M], [out])
 
-    def each(self, count: int):
-        """The node Jacobians at ``count`` nodes, side by side (x, c shared)."""
-        return self.jacobian.map(count, [True, True, False, False], [False])
+    def summed(self, which: str, count: int) -> ca.Function:
+        """``which`` ("jacobian", "gradient" or "hessian") summed over ``count`` nodes."""
+        return self._mapped(which, count, True)
+
+    def each(self, count: int) -> ca.Function:
+        """The node Jacobians at ``count`` nodes, side by side."""
+        return self._mapped("jacobian", count, False)
 
 
 @dataclass(frozen=True)
@@ -138,10 +199,35 @@ class _Piece:
     the piece's nodes of :class:`_NodeDynamics`; the rest is polynomial (SX, cheap).
     """
 
-    def __init__(self, name, x, consts, outputs, nodes: _NodeSets, dynamics: _NodeDynamics):
+    def __init__(self, name, x, consts, outputs, nodes: _NodeSets, dynamics) -> None:
         self.n_x = x.shape[0]
         self.n_out = len(outputs)
         self.function = ca.Function(name, [x, consts], outputs)
+        # the derivatives (and, when compiled, the C libraries) are made at first use:
+        # a problem that is built but never solved compiles nothing
+        self._spec = (name, x, consts, outputs, nodes, dynamics)
+
+    @property
+    def jacobian(self) -> ca.Function:
+        return self._derivatives[0]
+
+    @property
+    def gradient(self) -> ca.Function:
+        return self._derivatives[1]
+
+    @property
+    def hessian(self) -> ca.Function:
+        return self._derivatives[2]
+
+    @property
+    def energy_hessian(self) -> ca.Function:
+        return self._derivatives[3]
+
+    @functools.cached_property
+    def _derivatives(self) -> tuple:
+        """(jacobian, gradient, hessian, energy_hessian); ``dynamics`` makes the nodes'."""
+        name, x, consts, outputs, nodes, make_dynamics = self._spec
+        dynamics = make_dynamics()
         has_torque, has_extra = nodes.torque.size > 0, nodes.slots > 0
         dynamic = [0] + [2] * has_torque + [2 + has_torque] * has_extra  # output indices
         cheap = [k for k in range(len(outputs)) if k not in dynamic]
@@ -149,17 +235,17 @@ class _Piece:
         cheap_sum = sum(ca.dot(seeds[k], outputs[k]) for k in cheap)
         cheap_seeds = [seeds[k] for k in cheap]
         cheap_jac = [ca.densify(ca.jacobian(outputs[k], x)) for k in cheap]
-        self._cheap_jacobian = ca.Function(f"{name}_cheap_jac", [x, consts], cheap_jac)
-        self._cheap_gradient = ca.Function(f"{name}_cheap_grad", [x, consts, *cheap_seeds],
-                                           [ca.densify(ca.gradient(cheap_sum, x))])  # fmt: skip
-        self._cheap_hessian = ca.Function(f"{name}_cheap_hess", [x, consts, *cheap_seeds],
-                                          [ca.densify(ca.hessian(cheap_sum, x)[0])])  # fmt: skip
+        cheap_jacobian = ca.Function(f"{name}_cheap_jac", [x, consts], cheap_jac)
+        cheap_gradient = ca.Function(f"{name}_cheap_grad", [x, consts, *cheap_seeds],
+                                     [ca.densify(ca.gradient(cheap_sum, x))])  # fmt: skip
+        cheap_hessian = ca.Function(f"{name}_cheap_hess", [x, consts, *cheap_seeds],
+                                    [ca.densify(ca.hessian(cheap_sum, x)[0])])  # fmt: skip
 
         X, C = ca.MX.sym("x", x.shape), ca.MX.sym("c", consts.shape)
         dof = dynamics.n_out - 1
         m_e, m_t = nodes.energy.size, nodes.torque.size
         f_e, w_e = ca.DM(nodes.energy).T, ca.DM(nodes.weights).T
-        energy_seed = lambda s: ca.vertcat(ca.DM.zeros(dof), s)  # noqa: E731
+        energy_seed = lambda s: ca.repmat(ca.vertcat(ca.DM.zeros(dof), s), 1, m_e)  # noqa: E731
         groups = []  # (fractions 1 × m, m, output index) of the torque node sets
         if has_torque:
             groups.append((ca.DM(nodes.torque).T, m_t, 2))
@@ -171,7 +257,7 @@ class _Piece:
             return ca.vertcat(ca.diag(inv) @ ca.reshape(seed, dof, m), ca.DM.zeros(1, m))
 
         # Jacobians
-        cheap_jac = self._cheap_jacobian(X, C)
+        cheap_jac = cheap_jacobian(X, C)
         cheap_jac = [cheap_jac] if isinstance(cheap_jac, ca.MX) else list(cheap_jac)
         jac = [None] * len(outputs)
         for k, J in zip(cheap, cheap_jac, strict=True):
@@ -181,25 +267,26 @@ class _Piece:
             J = dynamics.each(m)(X, C, fractions, ca.DM.zeros(1, m))[:dof, :]
             J = ca.vertcat(*ca.horzsplit(J, self.n_x))  # node-major rows
             jac[k] = ca.diag(ca.repmat(inv, m, 1)) @ J
-        self.jacobian = ca.Function(f"{name}_jac", [X, C], jac)
+        jacobian = ca.Function(f"{name}_jac", [X, C], jac)
 
         # gradient of Σ seedᵀ output
         S = [ca.MX.sym(f"seed{k}", o.shape[0]) for k, o in enumerate(outputs)]
-        grad = self._cheap_gradient(X, C, *[S[k] for k in cheap])
+        grad = cheap_gradient(X, C, *[S[k] for k in cheap])
         grad += dynamics.summed("gradient", m_e)(X, C, f_e, w_e, energy_seed(S[0]))
         for fractions, m, k in groups:
             grad += dynamics.summed("gradient", m)(X, C, fractions, ca.DM.zeros(1, m),
                                                    torque_mu(S[k], m))  # fmt: skip
-        self.gradient = ca.Function(f"{name}_grad", [X, C, *S], [grad])
+        gradient = ca.Function(f"{name}_grad", [X, C, *S], [grad])
 
         # Hessians: everything but the energy, and the energy (skipped at minimum time)
-        hess = self._cheap_hessian(X, C, *[S[k] for k in cheap])
+        hess = cheap_hessian(X, C, *[S[k] for k in cheap])
         for fractions, m, k in groups:
             hess += dynamics.summed("hessian", m)(X, C, fractions, ca.DM.zeros(1, m),
                                                   torque_mu(S[k], m))  # fmt: skip
-        self.hessian = ca.Function(f"{name}_hess", [X, C, *S[1:]], [hess])
+        hessian = ca.Function(f"{name}_hess", [X, C, *S[1:]], [hess])
         energy = dynamics.summed("hessian", m_e)(X, C, f_e, w_e, energy_seed(S[0]))
-        self.energy_hessian = ca.Function(f"{name}_energy_hess", [X, C, S[0]], [energy])
+        energy_hessian = ca.Function(f"{name}_energy_hess", [X, C, S[0]], [energy])
+        return jacobian, gradient, hessian, energy_hessian
 
 
 class _PieceBuilder:
@@ -250,8 +337,8 @@ class _PieceBuilder:
             self.slots,
             None if limit is None else 1.0 / np.asarray(limit.limit_Nm, dtype=float),
         )
-        dynamics = _NodeDynamics(name, x, consts, c, h, self.rne,
-                                 self.p.energy_objective.integrand, self.p.compiled)  # fmt: skip
+        integrand, compile = self.p.energy_objective.integrand, self.p.compiled
+        dynamics = lambda: _NodeDynamics(name, x, consts, c, h, self.rne, integrand, compile)  # noqa: E731
         return _Piece(name, x, consts, outputs, nodes, dynamics)
 
     def _extra(self, consts, offset: int):

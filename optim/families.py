@@ -30,6 +30,7 @@ there is no smaller set of variables to eliminate into).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import casadi as ca
@@ -50,9 +51,13 @@ FORMULATIONS = ("auto", "dense", "lifted")
 
 @dataclass(frozen=True)
 class BuiltNLP:
-    """What a family builds: the solver and how to move between x and the NLP's z."""
+    """What a family builds: the solver and how to move between x and the NLP's z.
 
-    solver: ca.Function
+    ``make_solver()`` creates the IPOPT solver (with the NLP's exact derivatives, and
+    the compiled libraries they need): the problem calls it at its first solve.
+    """
+
+    make_solver: Callable[[], ca.Function]
     blocks: Blocks
     evaluate: ca.Function  # x -> (T s, E (N·m)²·s, worst bound ratio)
     lift: ca.Function | None  # x -> z (None: z = x)
@@ -160,12 +165,12 @@ class Hybrid535:
         n_z = z.shape[0]
         nlp = {"x": z, "p": params, "f": objective, "g": blocks.g}
         options = _options(options, True)
-        options.update(
-            lifted.derivative_functions(
+
+        def make_solver():
+            derivatives = lifted.derivative_functions(
                 lambda t, q: (lambda f, b: (f, b.g))(*compose(t, q)), params
             )
-        )
-        solver = ca.nlpsol("time_energy", "ipopt", nlp, options)
+            return ca.nlpsol("time_energy", "ipopt", nlp, {**options, **derivatives})
 
         # the same quantities over the durations alone, for evaluate(): the knot
         # velocities of the 5-3-5 hybrid put the lifted point on the constraint manifold
@@ -175,7 +180,7 @@ class Hybrid535:
         h = ca.MX.sym("h", n)
         evaluate = ca.Function("evaluate", [h], lifted_eval.call([lifted.lift(h), _no_extra(p, n)]))
         return BuiltNLP(
-            solver, blocks, evaluate, lifted.lift, n_z,
+            make_solver, blocks, evaluate, lifted.lift, n_z,
             np.concatenate([lower, np.full(n_z - n, -np.inf)]),
             np.concatenate([upper, np.full(n_z - n, np.inf)]),
             "lifted",
@@ -235,12 +240,15 @@ class Hybrid535:
         objective, blocks = compose(terms, params)
         _torque_segments(blocks, p, [p.torque_nodes] * n)
         nlp = {"x": h, "p": params, "f": objective, "g": blocks.g}
-        solver = ca.nlpsol("time_energy", "ipopt", nlp, _options(options, False))
+        options = _options(options, False)
+
+        def make_solver():
+            return ca.nlpsol("time_energy", "ipopt", nlp, options)
 
         limit_rows = [terms.kinematic] + ([torque] if torque is not None else [])
         worst = ca.mmax(ca.fabs(ca.vertcat(*limit_rows)))
         evaluate = ca.Function("evaluate", [h], [terms.total_time, terms.energy, worst])
-        return BuiltNLP(solver, blocks, evaluate, None, n, lower, upper, "dense")
+        return BuiltNLP(make_solver, blocks, evaluate, None, n, lower, upper, "dense")
 
 
 @dataclass(frozen=True)
@@ -423,12 +431,12 @@ class Hermite:
         _torque_segments(blocks, p, [p.torque_nodes - 1] * P)
         nlp = {"x": z, "p": params, "f": objective, "g": blocks.g}
         options = _options(options, True)
-        options.update(
-            nlp_parts.derivative_functions(
+
+        def make_solver():
+            derivatives = nlp_parts.derivative_functions(
                 lambda t, q: (lambda f, b: (f, b.g))(*composed(t, q)), params
             )
-        )
-        solver = ca.nlpsol(f"time_energy_{self.name}", "ipopt", nlp, options)
+            return ca.nlpsol(f"time_energy_{self.name}", "ipopt", nlp, {**options, **derivatives})
 
         lo_full = np.concatenate([np.zeros(P), self._knot_lo[P:]])
         hi_full = np.concatenate([np.zeros(P), self._knot_hi[P:]])
@@ -451,7 +459,7 @@ class Hermite:
         worst = ca.mmax(ca.fabs(ca.vertcat(*rows)))
         values = ca.Function("values", [z, params], [terms.total_time, terms.energy, worst])
         evaluate = ca.Function("evaluate", [x], values.call([lift(x), _no_extra(p, P)]))
-        return BuiltNLP(solver, blocks, evaluate, lift, self.n_z, lo_full, hi_full, "lifted")
+        return BuiltNLP(make_solver, blocks, evaluate, lift, self.n_z, lo_full, hi_full, "lifted")
 
 
 def _one_sided(trajectory, t, order: int, side: str) -> np.ndarray:

@@ -204,9 +204,10 @@ class TimeEnergyProblem:
         ``max`` term overestimated by at most s/2 W); the reported values are exact.
     compiled : bool, optional
         Evaluate the dynamics' derivatives at the nodes (the bulk of every IPOPT
-        iteration) as C code compiled once per robot model and kind of piece and cached
-        on disk (:mod:`optim._compiled`; the first build for a robot compiles for about
-        15 s). ``False``: CasADi's virtual machine, 5–12× slower per iteration. The
+        iteration) as C code compiled once and cached on disk (:mod:`optim._compiled`):
+        the dynamics per robot and energy model (about 6 s on the first solve), the
+        chain rule per kind of piece (about 1 s each, shared by every robot). ``False``:
+        CasADi's virtual machine, several times slower per iteration. The
         results are bit-identical either way. Default: ``$TIME_ENERGY_COMPILE`` ("0" or
         "1") if set, else True whenever a C compiler (``$CC``, default ``cc``) is found.
     """
@@ -614,7 +615,6 @@ class TimeEnergyProblem:
         built = self.family.build(self.formulation, options, self._segment_lower,
                                   self._segment_upper)  # fmt: skip
         self._nlp = built
-        self._solver = built.solver
         self.blocks = built.blocks
         self._eval_fn = built.evaluate
         self._n_nlp = built.n_z
@@ -622,6 +622,26 @@ class TimeEnergyProblem:
         self._eval_cache: dict[int, ca.Function] = {}
         self._z_init = self._lift(self._x_init)
         self._energy_scale = float(self._eval_fn(self._x_init)[1])
+
+    def build_solver(self) -> float:
+        """Create the IPOPT solver now instead of at the first solve; its seconds.
+
+        The solver (the NLP's exact derivatives, compiled to C when ``compiled`` and not
+        yet in the cache) is made at the first solve, so a problem that is only built or
+        evaluated compiles nothing. ``build_time_s`` covers the NLP's functions; this the
+        rest (also kept as ``solver_build_time_s``; 0.0 if the solver existed).
+        """
+        if "_solver" in self.__dict__:
+            return 0.0
+        start = time.perf_counter()
+        self.__dict__["_solver"] = self._nlp.make_solver()
+        self.solver_build_time_s = time.perf_counter() - start
+        return self.solver_build_time_s
+
+    @functools.cached_property
+    def _solver(self) -> ca.Function:
+        self.build_solver()
+        return self.__dict__["_solver"]
 
     def _lift(self, x) -> np.ndarray:
         """The NLP point z of a decision vector x (x itself for the dense 5-3-5)."""
@@ -652,6 +672,11 @@ class TimeEnergyProblem:
         the nodes, adds a node at every violating maximum and re-solves from the
         round's primal-dual point. Pure: the rounds depend only on the arguments.
         """
+        try:
+            self.build_solver()  # once; not part of the solve time
+        except Exception as exc:  # e.g. the C compiler failed: a failed point, not a crash
+            message = f"building the solver failed: {type(exc).__name__}: {exc}"
+            return self._failed("Exception", message, weight, max_time_s, time.perf_counter())
         start = time.perf_counter()
         if self._infeasible_reason is not None:
             return self._failed(

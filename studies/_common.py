@@ -19,8 +19,11 @@ os.umask(_UMASK)
 
 
 def build_problem(task: Task, **options):
-    """The :class:`optim.TimeEnergyProblem` of a task (see :meth:`Task.problem`)."""
-    return task.problem(**options)
+    """The :class:`optim.TimeEnergyProblem` of a task (see :meth:`Task.problem`), its
+    solver built too (so that a study's "build" time includes any compiling)."""
+    problem = task.problem(**options)
+    problem.build_solver()
+    return problem
 
 
 class _Ticking:

@@ -9,9 +9,9 @@ import pytest
 from hypothesis import settings
 
 os.environ.setdefault("MPLBACKEND", "Agg")
-# Compiled node derivatives (the default where a C compiler is found) at -O0: 5 s of
-# compiling per robot on a fresh machine instead of 15 s, the same bits (tests/
-# test_compiled.py). Subprocesses (the CLI tests) inherit it.
+# Compiled node derivatives (the default where a C compiler is found) at -O0: on a fresh
+# machine 2.8 s of compiling for the first robot and 1.3 s for each other, against 8.3 s
+# and 4.4 s at -O1; the same bits (tests/test_compiled.py). Subprocesses inherit it.
 os.environ.setdefault("TIME_ENERGY_COMPILE_LEVEL", "-O0")
 
 # CI runs reproducible property tests (same examples every run, failing input

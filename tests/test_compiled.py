@@ -70,21 +70,11 @@ def test_node_assembled_derivatives_equal_casadi_ad(slots, rng):
                                        atol=1e-11 * np.abs(ref).max())  # fmt: skip
 
 
-@pytest.fixture(scope="module")
-def cache(tmp_path_factory):
-    """A fresh cache, compiled at -O0 (fast to build; the same bits as -O1)."""
-    folder = tmp_path_factory.mktemp("cache")
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setenv(_compiled.CACHE_ENV, str(folder))
-        mp.setenv(_compiled.LEVEL_ENV, "-O0")
-        yield folder
-
-
-def test_compiled_solves_are_bit_identical(cache):
+def test_compiled_solves_are_bit_identical():
+    # the session's cache (conftest: -O0), shared with every other test of this robot
     task = load_task("paper_joints123")
     plain, fast = task.problem(compiled=False), task.problem(compiled=True)
     assert fast.formulation == plain.formulation == "lifted"
-    assert len(list(cache.glob("*.so"))) == 9  # 3 kinds × (Jacobian, gradient, Hessian)
     for a, b in zip(plain.single_objective_optima(), fast.single_objective_optima(),
                     strict=True):  # fmt: skip
         assert a.success and b.success
@@ -96,14 +86,38 @@ def test_compiled_solves_are_bit_identical(cache):
     assert a.energy_N2m2s == b.energy_N2m2s and np.array_equal(a.durations_s, b.durations_s)
 
 
-def test_cached_libraries_are_reused(cache):
-    task = load_task("paper_joints123")
-    task.problem(compiled=True)
-    before = {p: p.stat().st_mtime_ns for p in cache.glob("*.so")}
+def _small_function(scale: float) -> ca.Function:
+    x = ca.SX.sym("x", 3)
+    return ca.Function("small", [x], [scale * ca.sin(x) * ca.dot(x, x)])
+
+
+def test_the_cache_compiles_once_and_reloads(monkeypatch, tmp_path):
+    monkeypatch.setenv(_compiled.CACHE_ENV, str(tmp_path))
+    fn = _small_function(2.0)
+    fast = _compiled.compiled(fn)
+    x = np.array([0.3, -1.2, 2.5])
+    assert np.array_equal(np.array(fast(x)), np.array(fn(x)))  # the same bits
+    (library,) = tmp_path.glob("small_*.so")
+    stamp = library.stat().st_mtime_ns
     _compiled._LOADED.clear()  # as a new process would
-    task.problem(compiled=True)
-    assert {p: p.stat().st_mtime_ns for p in cache.glob("*.so")} == before
-    assert not list(cache.glob("tmp*"))  # no temporary build folder left behind
+    _compiled.compiled(_small_function(2.0))
+    assert [p.stat().st_mtime_ns for p in tmp_path.glob("*.so")] == [stamp]
+    _compiled.compiled(_small_function(3.0))  # another source: another library
+    assert len(list(tmp_path.glob("*.so"))) == 2
+    assert not [p for p in tmp_path.iterdir() if p.is_dir()]  # no build folder left
+
+
+def test_nothing_is_compiled_before_the_solver_is_made(monkeypatch):
+    asked = []
+    monkeypatch.setattr(_compiled, "compiled", lambda fn: asked.append(fn.name()) or fn)
+    problem = load_task("paper_joints123").problem(compiled=True)
+    problem.evaluate(problem.bounds[1])
+    assert asked == []  # built and evaluated: nothing compiled
+    assert problem.build_solver() > 0.0 and problem.build_solver() == 0.0
+    # the joint-space dynamics (shared by the three kinds) and each kind's chain rule
+    kinds = ("cubic_piece", "quintic_first", "quintic_last")
+    chain = {f"{k}_{f}" for k in kinds for f in ("state", "jac_x", "grad_x", "hess_x")}
+    assert set(asked) == {"node_first", "node_vjp", "node_second"} | chain
 
 
 def test_compiler_level_is_checked(monkeypatch):
@@ -116,7 +130,16 @@ def test_missing_compiler_is_a_clear_error(monkeypatch, tmp_path):
     monkeypatch.setenv(_compiled.CACHE_ENV, str(tmp_path))
     monkeypatch.setenv("CC", "no-such-compiler-xyz")
     with pytest.raises(RuntimeError, match="'no-such-compiler-xyz' was not found"):
-        load_task("paper_joints123").problem(formulation="lifted", compiled=True)
+        load_task("paper_joints123").problem(compiled=True)
+
+
+def test_a_failing_compile_is_a_failed_solve_not_a_crash(monkeypatch, tmp_path):
+    monkeypatch.setenv(_compiled.CACHE_ENV, str(tmp_path))
+    problem = load_task("paper_joints123").problem(compiled=True)
+    monkeypatch.setenv("CC", "false")  # found, but exits 1
+    solution = problem.solve_min_time()
+    assert not solution.success and solution.status == "Exception"
+    assert "building the solver failed: RuntimeError: compiling" in solution.message
     with pytest.raises(TypeError, match="compiled must be True, False or None, got str 'yes'"):
         load_task("paper_joints123").problem(compiled="yes")
 

@@ -38,7 +38,10 @@ _KEYS = {
 @pytest.fixture(scope="module")
 def problems(rb08a3):
     W = np.radians(_DEG)
-    return {m: TimeEnergyProblem(rb08a3, W, energy=m) for m in ("torque_squared", "copper_loss")}
+    # one solve per model: compiling its node derivatives would cost more than it saves
+    # (the bits are the same, tests/test_compiled.py)
+    return {m: TimeEnergyProblem(rb08a3, W, energy=m, compiled=False)
+            for m in ("torque_squared", "copper_loss")}  # fmt: skip
 
 
 @pytest.fixture(scope="module")
@@ -99,7 +102,8 @@ def test_electrical_model_without_drives_fails_at_construction():
     for model in ("copper_loss", "electrical_regen", "electrical_no_regen"):
         with pytest.raises(ValueError, match=r"needs drive data.*kr16_2.*\[drives\]"):
             TimeEnergyProblem(robot, W, energy=model)
-    s = TimeEnergyProblem(robot, W, energy="mechanical_positive_work").solve_min_time()
+    s = TimeEnergyProblem(robot, W, energy="mechanical_positive_work", compiled=False)
+    s = s.solve_min_time()
     assert s.success
     assert set(s.energy_values) == {
         "energy_torque_squared_N2m2s",
@@ -151,10 +155,12 @@ def test_task_energy_key(tmp_path):
     assert load_task("pick_and_place").energy == "torque_squared"
 
 
-def test_energy_models_study_smoke(tmp_path):
+def test_energy_models_study_smoke(tmp_path, monkeypatch):
     import dataclasses
 
     from studies.energy_models import run_study
+
+    monkeypatch.setenv("TIME_ENERGY_COMPILE", "0")  # a few solves per model: not worth compiling
 
     task = dataclasses.replace(load_task("pick_and_place"), waypoints_rad=np.radians(_DEG))
     models = ("torque_squared", "copper_loss")
