@@ -86,10 +86,12 @@ def _problem(task, waypoints, max_solve_s, compiled):
     import optim
 
     options = {} if compiled is None else {"compiled": compiled, "formulation": "lifted"}
-    return optim.TimeEnergyProblem(
+    problem = optim.TimeEnergyProblem(
         task.robot, waypoints, task.limits, torque_limits=True,
         ipopt_options={"max_wall_time": max_solve_s}, **task.boundary_kwargs(), **options,
     )  # fmt: skip
+    getattr(problem, "build_solver", lambda: None)()  # the solver is lazy since df30906
+    return problem
 
 
 def _warm_up(seed: int):

@@ -110,12 +110,14 @@ class _TimedSolver:
 
 
 def _problem(task_name: str, options: dict):
-    """(problem, build s): the task's problem with the extra constructor ``options``."""
+    """(problem, build s): the task's problem with the extra constructor ``options``,
+    its solver included (made lazily at the first solve since df30906)."""
     from studies.tasks import load_task
 
     task = load_task(task_name)
     start = time.perf_counter()
     problem = task.problem(**options)
+    getattr(problem, "build_solver", lambda: None)()
     return problem, time.perf_counter() - start
 
 
