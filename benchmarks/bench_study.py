@@ -4,9 +4,9 @@ Run: ``python benchmarks/bench_study.py [--quick] [--points 21] [--tasks ...]
 [--sweep-tasks ...] [--generations 1000] [--population 100]
 [--nsga-task pick_and_place_fast] [--skip-nsga2]``
 
-How long it takes (measured on the 2-core machine shared with other jobs, load
-average 4–7): the full run 11 min (fronts 4 min, the sweeps 4.5 min, NSGA-II
-2.5 min), ``--quick`` 72 s. Every section prints its elapsed time and shows a
+How long it takes on the 2-core machine: the full run 193 s at load average 1.0–1.2
+with compiled derivatives (fronts 69 s, the sweeps 58 s, NSGA-II and six framework
+fronts 65 s); earlier, at load 4–7 and not compiled, 11 min, ``--quick`` 72 s. Every section prints its elapsed time and shows a
 progress bar (stderr); the total is printed at the end.
 
 * Fronts (per task, serially in this process): build, the two single-objective
@@ -22,8 +22,9 @@ progress bar (stderr); the total is printed at the end.
   of all processes (work the parallel run duplicates, and what a loaded machine
   takes from the wall-clock ratio) and whether the rows are identical (every column
   but the wall-clock ones).
-* NSGA-II comparison (studies.compare_nsga2) at ``points`` framework points and at as
-  many points as the NSGA-II population.
+* NSGA-II comparison (studies.compare_nsga2): NSGA-II once, the framework at
+  ``points``, twice that and as many points as the NSGA-II population, with even and
+  hypervolume-placed ε caps (``pareto_front(spacing=...)``).
 
 Prints markdown tables (wall-clock on this machine; other jobs may share it, so the
 ``uptime`` load average is printed with every table).
