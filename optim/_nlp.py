@@ -337,8 +337,9 @@ class _PieceBuilder:
             self.slots,
             None if limit is None else 1.0 / np.asarray(limit.limit_Nm, dtype=float),
         )
-        integrand, compile = self.p.energy_objective.integrand, self.p.compiled
-        dynamics = lambda: _NodeDynamics(name, x, consts, c, h, self.rne, integrand, compile)  # noqa: E731
+        p, integrand = self.p, self.p.energy_objective.integrand
+        # p.compiled read when the solver is made (it may fall back to False then)
+        dynamics = lambda: _NodeDynamics(name, x, consts, c, h, self.rne, integrand, p.compiled)  # noqa: E731
         return _Piece(name, x, consts, outputs, nodes, dynamics)
 
     def _extra(self, consts, offset: int):

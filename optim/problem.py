@@ -105,6 +105,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import logging
 import time
 from dataclasses import dataclass
 
@@ -124,6 +125,8 @@ from .pareto import nearest_anchor
 from .solution import Evaluation, Solution
 
 __all__ = ["ReferenceSolveError", "TimeEnergyProblem"]
+
+_log = logging.getLogger(__name__)
 
 _LIMIT_TOLERANCE = 1e-6  # relative: a success must satisfy every limit to this
 _T_CAP_NONE = np.inf
@@ -305,6 +308,7 @@ class TimeEnergyProblem:
             references = _check_references(references)
         ipopt_options = _check_ipopt_options(ipopt_options)
 
+        self._compile_requested = compiled  # None: automatic, falls back when it fails
         self.compiled = use_compiled(compiled)
         self.family = make_family(family, self, int(via_points_per_segment))
         self.formulation = self.family.formulation(formulation)
@@ -634,7 +638,18 @@ class TimeEnergyProblem:
         if "_solver" in self.__dict__:
             return 0.0
         start = time.perf_counter()
-        self.__dict__["_solver"] = self._nlp.make_solver()
+        try:
+            solver = self._nlp.make_solver()
+        except Exception as exc:
+            if not (self.compiled and self._compile_requested is None):
+                raise
+            # automatic compiling failed (e.g. a read-only cache): the VM gives the same bits
+            _log.warning("compiling the NLP's node derivatives failed (%s: %s); using CasADi's "
+                         "virtual machine instead (same results, slower)",
+                         type(exc).__name__, exc)  # fmt: skip
+            self.compiled = False
+            solver = self._nlp.make_solver()
+        self.__dict__["_solver"] = solver
         self.solver_build_time_s = time.perf_counter() - start
         return self.solver_build_time_s
 

@@ -133,6 +133,19 @@ def test_missing_compiler_is_a_clear_error(monkeypatch, tmp_path):
         load_task("paper_joints123").problem(compiled=True)
 
 
+def test_an_automatic_compile_that_fails_falls_back_to_the_vm(monkeypatch, tmp_path, caplog):
+    monkeypatch.setenv(_compiled.CACHE_ENV, str(tmp_path))
+    monkeypatch.delenv(_compiled.SWITCH_ENV, raising=False)
+    monkeypatch.setenv("CC", "false")  # found, but every compile fails
+    problem = load_task("paper_joints123").problem()  # compiled=None: automatic
+    assert problem.compiled
+    solution = problem.solve_min_time()
+    assert solution.success and not problem.compiled
+    assert "using CasADi's virtual machine instead" in caplog.text
+    reference = load_task("paper_joints123").problem(compiled=False).solve_min_time()
+    assert solution.total_time_s == reference.total_time_s
+
+
 def test_a_failing_compile_is_a_failed_solve_not_a_crash(monkeypatch, tmp_path):
     monkeypatch.setenv(_compiled.CACHE_ENV, str(tmp_path))
     problem = load_task("paper_joints123").problem(compiled=True)
