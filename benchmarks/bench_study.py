@@ -6,8 +6,9 @@ Run: ``python benchmarks/bench_study.py [--quick] [--points 21] [--tasks ...]
 
 How long it takes on the 2-core machine: the full run 193 s at load average 1.0–1.2
 with compiled derivatives (fronts 69 s, the sweeps 58 s, NSGA-II and six framework
-fronts 65 s); earlier, at load 4–7 and not compiled, 11 min, ``--quick`` 72 s. Every section prints its elapsed time and shows a
-progress bar (stderr); the total is printed at the end.
+fronts 65 s); earlier, at load 4–7 and not compiled, 11 min, ``--quick`` 72 s. Every
+section prints its elapsed time and shows a progress bar (stderr); the total is printed
+at the end.
 
 * Fronts (per task, serially in this process): build, the two single-objective
   optima (the anchors, timed apart), then both methods × ``points`` as the chains of
