@@ -612,6 +612,9 @@ class TimeEnergyProblem:
             "ipopt.warm_start_mult_bound_push": 1e-6,
             "ipopt.mu_strategy": "adaptive",
             "error_on_fail": False,
+            # the multipliers of the parameters are never used; CasADi computes them
+            # after every solve by default: 0.7 s of a 21-point ε front (2.5 s -> 1.8 s)
+            "calc_lam_p": False,
         }
         options.update(
             {f"ipopt.{k}" if not k.startswith("ipopt.") else k: v for k, v in ipopt_options.items()}
