@@ -1,4 +1,4 @@
-"""CasADi functions compiled to C once and cached on disk, keyed by their source.
+"""CasADi functions compiled to C once and cached on disk, keyed by their expression graph.
 
 Why
 ---
@@ -103,15 +103,15 @@ def _compiler() -> str:
 def compiled(function: ca.Function) -> ca.Function:
     """``function`` as a compiled external of the same name and signature.
 
-    The first call for a given generated source compiles it (seconds) into
-    :func:`cache_dir`; later calls, in this or any process, load the library.
+    The first call for a given function compiles it (seconds) into :func:`cache_dir`;
+    later calls, in this or any process, load the library. The key is the function's
+    serialisation (its whole expression graph, 3× cheaper to make than its C source,
+    which is generated only to compile), the compiler, its flags and CasADi's version.
     """
     name = function.name()
-    generator = ca.CodeGenerator(f"{name}.c", {"with_header": False})
-    generator.add(function)
-    source = generator.dump()
     cc, flags = _compiler(), compiler_flags()
-    key = hashlib.sha256("\0".join([source, cc, *flags, ca.__version__]).encode()).hexdigest()
+    text = "\0".join([function.serialize(), cc, *flags, ca.__version__])
+    key = hashlib.sha256(text.encode()).hexdigest()
     folder = cache_dir()
     library = folder / f"{name}_{key[:20]}.so"
     if library in _LOADED:
@@ -121,7 +121,9 @@ def compiled(function: ca.Function) -> ca.Function:
         with _locked(folder / f"{name}_{key[:20]}.lock"):
             if not library.exists():  # another process may have built it meanwhile
                 _log.info("compiling %s into %s (once per robot or kind of piece)", name, folder)
-                _build(source, name, cc, flags, folder, library)
+                generator = ca.CodeGenerator(f"{name}.c", {"with_header": False})
+                generator.add(function)
+                _build(generator.dump(), name, cc, flags, folder, library)
     external = ca.external(name, str(library))
     _LOADED[library] = external
     return external

@@ -65,6 +65,27 @@ def piece_states(c, h, fractions):
     return c.T @ basis, c.T @ d1, c.T @ d2
 
 
+def joint_space_functions(rne, integrand, dof: int) -> list:
+    """[node_first, node_vjp, node_second] of :class:`_NodeDynamics`, in s = (q, q̇, q̈).
+
+    ``node_first``: s → ([τ; e], its Jacobian); ``node_vjp``: (s, μ_τ, ρ) → (e, ∇_s of
+    μ_τᵀτ + ρe); ``node_second``: (s, μ_τ, ρ) → (its Hessian, its gradient, ∇_s e).
+    """
+    n_s = 3 * dof
+    s = ca.SX.sym("s", n_s)
+    tau = rne(s[:dof], s[dof : 2 * dof], s[2 * dof :])
+    v = ca.vertcat(tau, integrand(s[:dof], s[dof : 2 * dof], tau))
+    mu_tau, rho = ca.SX.sym("mu_tau", dof), ca.SX.sym("rho")
+    weighted = ca.dot(mu_tau, tau) + rho * v[dof]
+    g_s, de_s = ca.gradient(weighted, s), ca.gradient(v[dof], s)
+    return [
+        ca.Function("node_first", [s], [v, ca.densify(ca.jacobian(v, s))]),
+        ca.Function("node_vjp", [s, mu_tau, rho], [v[dof], ca.densify(g_s)]),
+        ca.Function("node_second", [s, mu_tau, rho],
+                    [ca.densify(ca.hessian(weighted, s)[0]), ca.densify(g_s), ca.densify(de_s)]),
+    ]  # fmt: skip
+
+
 class _NodeDynamics:
     r"""The dynamics of one kind of piece at its nodes, and their derivatives in x.
 
@@ -89,27 +110,14 @@ class _NodeDynamics:
     e_h the unit vector of h = x[0] (every kind has h first).
     """
 
-    def __init__(self, name, x, consts, c, h, rne, integrand, compile: bool):
+    def __init__(self, name, x, consts, c, h, node: list, compile: bool):
+        """``node``: :func:`joint_space_functions` of the robot (shared by every kind)."""
         dof = c.shape[1]
         n_s = 3 * dof
         f, w = ca.SX.sym("f"), ca.SX.sym("w")
         q, qd, qdd = piece_states(c, h, f)
         state = ca.vertcat(q, qd, qdd)
         self._state = ca.Function(f"{name}_state", [x, consts, f], [state])
-
-        s = ca.SX.sym("s", n_s)
-        tau = rne(s[:dof], s[dof : 2 * dof], s[2 * dof :])
-        v = ca.vertcat(tau, integrand(s[:dof], s[dof : 2 * dof], tau))
-        mu_tau, rho = ca.SX.sym("mu_tau", dof), ca.SX.sym("rho")
-        weighted = ca.dot(mu_tau, tau) + rho * v[dof]
-        g_s, de_s = ca.gradient(weighted, s), ca.gradient(v[dof], s)
-        node = [
-            ca.Function("node_first", [s], [v, ca.densify(ca.jacobian(v, s))]),
-            ca.Function("node_vjp", [s, mu_tau, rho], [v[dof], ca.densify(g_s)]),
-            ca.Function("node_second", [s, mu_tau, rho],
-                        [ca.densify(ca.hessian(weighted, s)[0]), ca.densify(g_s),
-                         ca.densify(de_s)]),
-        ]  # fmt: skip
 
         # the chain rule to x (cheap polynomial SX), given the s-space results
         mu, value = ca.SX.sym("mu", dof + 1), ca.SX.sym("v", dof + 1)
@@ -130,11 +138,11 @@ class _NodeDynamics:
             ca.Function(f"{name}_grad_x", [*base, mu, e, g], [ca.densify(grad)]),
             ca.Function(f"{name}_hess_x", [*base, mu, g, de, H_s], [ca.densify(hess)]),
         ]
-        functions = node + chain
-        if compile:  # node_*: per robot and energy model; the chain: per kind of piece
+        if compile:  # the chain: per kind of piece (node_*: compiled by the builder)
             from ._compiled import compiled
 
-            functions = [compiled(fn) for fn in functions]
+            chain = [compiled(fn) for fn in chain]
+        functions = node + chain
         (self._first, self._vjp, self._second,
          self._state, self._jac, self._grad, self._hess) = functions  # fmt: skip
         self.n_out, self.n_x, self.n_c = dof + 1, x.shape[0], consts.shape[0]
@@ -296,6 +304,7 @@ class _PieceBuilder:
         self.gl_nodes, self.gl_weights = gl_nodes, gl_weights
         self.torque_fractions = torque_fractions
         self.slots = slots
+        self._node_functions: dict[bool, list] = {}
 
     def terms(self, c, h, cubic: bool, drop: dict, extra=None) -> list:
         """[energy, kinematic rows(, torque rows(, extra torque rows))] of a piece.
@@ -337,10 +346,23 @@ class _PieceBuilder:
             self.slots,
             None if limit is None else 1.0 / np.asarray(limit.limit_Nm, dtype=float),
         )
-        p, integrand = self.p, self.p.energy_objective.integrand
-        # p.compiled read when the solver is made (it may fall back to False then)
-        dynamics = lambda: _NodeDynamics(name, x, consts, c, h, self.rne, integrand, p.compiled)  # noqa: E731
+        p = self.p
+
+        def dynamics():  # when the solver is made (p.compiled may have fallen back then)
+            return _NodeDynamics(name, x, consts, c, h, self._joint_space(p.compiled), p.compiled)
+
         return _Piece(name, x, consts, outputs, nodes, dynamics)
+
+    def _joint_space(self, compile: bool) -> list:
+        """The robot's :func:`joint_space_functions`, made (and compiled) once."""
+        if compile not in self._node_functions:
+            node = joint_space_functions(self.rne, self.p.energy_objective.integrand, self.p.dof)
+            if compile:
+                from ._compiled import compiled
+
+                node = [compiled(fn) for fn in node]
+            self._node_functions[compile] = node
+        return self._node_functions[compile]
 
     def _extra(self, consts, offset: int):
         """The extra torque node fractions at the end of a piece's constants, or None."""
