@@ -71,19 +71,20 @@ def test_node_assembled_derivatives_equal_casadi_ad(slots, rng):
 
 
 def test_compiled_solves_are_bit_identical():
-    # the session's cache (conftest: -O0), shared with every other test of this robot
+    # the session's cache (conftest: -O0), shared with every other test of this robot;
+    # a cold min-time solve and a warm ε solve with its energy objective
     task = load_task("paper_joints123")
     plain, fast = task.problem(compiled=False), task.problem(compiled=True)
     assert fast.formulation == plain.formulation == "lifted"
-    for a, b in zip(plain.single_objective_optima(), fast.single_objective_optima(),
-                    strict=True):  # fmt: skip
-        assert a.success and b.success
-        assert (a.total_time_s, a.energy_N2m2s, a.iterations) == (
-            b.total_time_s, b.energy_N2m2s, b.iterations)  # fmt: skip
-        assert np.array_equal(a.durations_s, b.durations_s)
-    cap = 0.5 * sum(s.total_time_s for s in plain.single_objective_optima())
-    a, b = plain.solve_min_energy(cap), fast.solve_min_energy(cap)
-    assert a.energy_N2m2s == b.energy_N2m2s and np.array_equal(a.durations_s, b.durations_s)
+    a, b = plain.solve_min_time(), fast.solve_min_time()
+    assert a.success and b.success
+    assert (a.total_time_s, a.energy_N2m2s, a.iterations) == (
+        b.total_time_s, b.energy_N2m2s, b.iterations)  # fmt: skip
+    assert np.array_equal(a.durations_s, b.durations_s)
+    cap = 1.05 * a.total_time_s
+    c, d = plain.solve_min_energy(cap, warm_start=a), fast.solve_min_energy(cap, warm_start=b)
+    assert c.success and d.success and c.iterations == d.iterations
+    assert c.energy_N2m2s == d.energy_N2m2s and np.array_equal(c.durations_s, d.durations_s)
 
 
 def _small_function(scale: float) -> ca.Function:
