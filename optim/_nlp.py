@@ -94,11 +94,12 @@ class _NodeDynamics:
     The piece's energy is Σₖ outₖ[dof] over its quadrature nodes (w = the Gauss weights)
     and its torque rows are τ / τ_max at its torque nodes (w = 0).
 
-    The dynamics are differentiated once, in the joint state s = (q, q̇, q̈), by two
+    The dynamics are differentiated once, in the joint state s = (q, q̇, q̈), by three
     functions that depend only on the robot, the friction flag and the energy model
-    (``node_first``: [τ; e] and its Jacobian in s; ``node_second``: the Hessian in s of
-    μᵀτ + ρe), so every kind of piece and every family shares them, and ``compile``
-    compiles them to C once per robot and model (:mod:`optim._compiled`; the same bits).
+    (:func:`joint_space_functions`: [τ; e] and its Jacobian, the gradient of μᵀτ + ρe,
+    its Hessian), so every kind of piece and every family shares them; ``compile``
+    compiles them to C once per robot and model, and the chain rule below once per kind
+    of piece (:mod:`optim._compiled`; the same bits).
     The chain rule to the piece's variables x is polynomial (SX): with J = ∂S/∂x,
     ρ = μ_e·w·h and g = ∂τ/∂sᵀ μ_τ + ρ ∂e/∂sᵀ,
 

@@ -78,9 +78,10 @@ Lagrangian is assembled from per-node Hessians of the dynamics (which ``compiled
 turns into C code). Both have the same optimum; ``evaluate`` and ``bounds`` are over
 the durations only in both. ``"auto"`` (default) is lifted: compiled, a warm solve of
 pick_and_place costs 1.8 ms per Hessian against 18 ms dense (the dense NLP is
-differentiated by CasADi's virtual machine over the whole graph), and uncompiled the
-two are within 25 % (``benchmarks/bench_compiled.py``). The quintic and septic families
-are always piece-assembled.
+differentiated by CasADi's virtual machine over the whole graph). Uncompiled (no C
+compiler), the lifted NLP is 1.2–1.9× slower than the dense one on the 7-segment tasks
+(``benchmarks/bench_optim.py``): there ``formulation="dense"`` is the faster choice.
+The quintic and septic families are always piece-assembled.
 
 Energy in the NLP
 -----------------
