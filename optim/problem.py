@@ -45,9 +45,10 @@ Normalisers
 w = 1 and w = 0 are the two ends of the front and the weights mean the same
 across tasks (both terms are 1 at their own optimum). They are computed at the
 first weighted solve (always in the same way: min-time cold, then min-energy from
-it and from the initial guess, the lower NLP objective winning), or given by the user (``references=``). If either optimum fails there is no
-fallback: :attr:`TimeEnergyProblem.references` raises :class:`ReferenceSolveError`
-and a weighted solve returns a failed Solution (status ``Reference_Failed``) that
+it and from the initial guess, the lower NLP objective winning), or given by the
+user (``references=``). If either optimum fails there is no fallback:
+:attr:`TimeEnergyProblem.references` raises :class:`ReferenceSolveError` and a weighted
+solve returns a failed Solution (status ``Reference_Failed``) that
 says why. The ε-constraint solves do not use E_ref: their objective is E scaled
 by the energy of the initial guess, a constant of the problem.
 
