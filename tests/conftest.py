@@ -60,3 +60,19 @@ def shipped_problem():
         return cache[name]
 
     return get
+
+
+@pytest.fixture
+def rne_calls(monkeypatch) -> list[int]:
+    """Sample counts of every ``rne`` call that ``kinematics.energy`` makes."""
+    import kinematics.energy as energy_module
+    from kinematics.dynamics import rne
+
+    sizes: list[int] = []
+
+    def counted(robot, q, *args, **kwargs):
+        sizes.append(int(np.shape(q)[0]))
+        return rne(robot, q, *args, **kwargs)
+
+    monkeypatch.setattr(energy_module, "rne", counted)
+    return sizes

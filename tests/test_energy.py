@@ -188,11 +188,16 @@ class SineTrajectory:
         return np.sort(np.concatenate(out))
 
 
+def reversing_sine() -> SineTrajectory:
+    """A 2 s, 6-joint sine trajectory with more than 10 velocity reversals."""
+    return SineTrajectory(2.0, [0.6, 0.4, 0.5, 0.8, 0.5, 0.9], [4.1, 3.3, 5.2, 6.0, 4.7, 7.3],
+                          [0.3, 1.1, -0.4, 0.9, 2.0, -1.3])  # fmt: skip
+
+
 def test_energy_with_coulomb_friction_is_exact(puma560):
     """τ jumps where q̇ changes sign: split there, E and W match an independent Simpson
     quadrature split at the analytic reversals (1e-9; W has kinks inside, 1e-7)."""
-    traj = SineTrajectory(2.0, [0.6, 0.4, 0.5, 0.8, 0.5, 0.9], [4.1, 3.3, 5.2, 6.0, 4.7, 7.3],
-                          [0.3, 1.1, -0.4, 0.9, 2.0, -1.3])  # fmt: skip
+    traj = reversing_sine()
     reversals = traj.reversals()
     assert reversals.size > 10
     metrics = energy_metrics(traj, puma560)

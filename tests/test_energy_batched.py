@@ -7,31 +7,16 @@ import dataclasses
 import numpy as np
 import pytest
 from scipy import optimize, special
-from test_energy import QuinticTrajectory, SineTrajectory
+from test_energy import QuinticTrajectory, reversing_sine
 
-import kinematics.energy as energy_module
 from kinematics import energy_metrics
 from kinematics.dynamics import rne
-
-
-@pytest.fixture
-def rne_calls(monkeypatch):
-    """Sample counts of every rne call energy_metrics makes."""
-    sizes: list[int] = []
-
-    def counted(robot, q, *args, **kwargs):
-        sizes.append(int(np.shape(q)[0]))
-        return rne(robot, q, *args, **kwargs)
-
-    monkeypatch.setattr(energy_module, "rne", counted)
-    return sizes
 
 
 def test_friction_trajectory_needs_few_rne_calls(puma560, rne_calls):
     # many velocity reversals: before batching this took 36 rne calls (30 of them regula
     # falsi on τⱼ q̇ⱼ crawling at the Coulomb jumps), now 1 + refinement rounds + 1
-    traj = SineTrajectory(2.0, [0.6, 0.4, 0.5, 0.8, 0.5, 0.9], [4.1, 3.3, 5.2, 6.0, 4.7, 7.3],
-                          [0.3, 1.1, -0.4, 0.9, 2.0, -1.3])  # fmt: skip
+    traj = reversing_sine()
     energy_metrics(traj, puma560)
     assert len(rne_calls) <= 8, rne_calls
     # the first call holds the dense grid (2 ms), quadrature nodes and reversal sides

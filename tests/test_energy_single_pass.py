@@ -8,34 +8,15 @@ import itertools
 import numpy as np
 import pytest
 from quadrature_reference import simpson_on_pieces
-from test_energy import SineTrajectory
+from test_energy import reversing_sine
 
-import kinematics.energy as energy_module
 from kinematics import energy_metrics, energy_metrics_and_values, energy_values
-from kinematics.dynamics import rne
 from kinematics.energy import ROOT_TOLERANCE_S, _roots, _run
 
 
 def _drive(steps, fun):
     """Answer the requests (t, k) of a root generator with ``fun(t, k)``."""
     return _run(steps, lambda request: fun(*request))
-
-
-@pytest.fixture
-def rne_calls(monkeypatch):
-    sizes: list[int] = []
-
-    def counted(robot, q, *args, **kwargs):
-        sizes.append(int(np.shape(q)[0]))
-        return rne(robot, q, *args, **kwargs)
-
-    monkeypatch.setattr(energy_module, "rne", counted)
-    return sizes
-
-
-def _sine(puma560):
-    return SineTrajectory(2.0, [0.6, 0.4, 0.5, 0.8, 0.5, 0.9], [4.1, 3.3, 5.2, 6.0, 4.7, 7.3],
-                          [0.3, 1.1, -0.4, 0.9, 2.0, -1.3])  # fmt: skip
 
 
 def _sign_changes(traj, robot, kinked, cuts, scan: int = 2001) -> np.ndarray:
@@ -62,7 +43,7 @@ def test_every_model_matches_simpson_split_at_its_own_kinks_with_coulomb_frictio
     """Puma 560 with Coulomb friction (τ jumps at the analytic velocity reversals) and
     drives: E, W and every energy model of the single pass against Simpson's rule on
     pieces split at the reversals and at the kinks the test finds itself."""
-    traj = _sine(puma560)
+    traj = reversing_sine()
     d = puma560.drives
     c, eta, idle = d.copper_coefficient_W_per_Nm2, d.amplifier_efficiency, d.bus_idle_power_W
     reversals = traj.reversals()
@@ -105,7 +86,7 @@ def test_every_model_matches_simpson_split_at_its_own_kinks_with_coulomb_frictio
 def test_one_pass_needs_four_rne_calls_and_equals_the_two_functions(puma560, rne_calls):
     """Dense grid + nodes + reversal sides; two refinement rounds; the rule nodes. The
     separate functions give the same numbers (they are the same pass)."""
-    traj = _sine(puma560)
+    traj = reversing_sine()
     metrics, values = energy_metrics_and_values(traj, puma560)
     assert len(rne_calls) == 4, rne_calls
     assert rne_calls[0] >= 2.0 / 2e-3
