@@ -19,10 +19,10 @@ For each case and previous version it prints before | after | after/before, best
 
 * ``energy_metrics`` + ``energy_values`` of the solution's trajectory (before: the two
   calls; after: ``energy_metrics_and_values``, one pass);
-* the work of ``TimeEnergyProblem._verified`` and ``_with_energy_values`` through the
-  public API: exact extrema of q, q̇, q̈, q⃛ (``peak_abs``, ``value_range``), the energy
-  metrics with the torque limits, the exact value of every energy model, and
-  ``problem.evaluate`` (the NLP's own T and E);
+* the work of ``TimeEnergyProblem._verified`` (before: and ``_with_energy_values``)
+  through the public API: exact extrema of q, q̇, q̈, q⃛ (``peak_abs``,
+  ``value_range``), the energy metrics with the torque limits, the exact value of
+  every energy model, and ``problem.evaluate`` (the NLP's own T and E);
 * the warm solve per point (IPOPT + verification; ``solve(w)`` starts from the nearer
   single-objective optimum, so every run does the same iterations) over ``--points``
   weights, median, with ``optim.problem.energy_metrics_and_values`` swapped for the
@@ -101,7 +101,7 @@ def separate_calls(module):
 
 
 def verification(problem, x, energy_fn) -> None:
-    """What ``_verified`` + ``_with_energy_values`` compute for one solution (public API)."""
+    """What ``_verified`` computes for one solution (before: with ``_with_energy_values``)."""
     trajectory = problem.trajectory(x)
     for order in (1, 2, 3):
         trajectory.peak_abs(order)

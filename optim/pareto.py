@@ -447,7 +447,7 @@ def pareto_front(
         the chains of :func:`front_chains`. ``"hypervolume"``: both ends first, then each
         new cap bisects the gap between neighbouring points whose staircase leaves the
         largest area undominated, (ΔT/T_span)·(ΔE/E_span), warm from the faster
-        neighbour (:func:`_hypervolume_parameters`); serial, and deterministic: the caps
+        neighbour (:func:`_hypervolume_rows`); serial, and deterministic: the caps
         depend only on the problem and ``points``.
 
     Returns
@@ -483,7 +483,7 @@ def pareto_front(
         ]
         return flag_dominated(pd.DataFrame(rows))
     if spacing == "hypervolume":
-        return flag_dominated(pd.DataFrame(_hypervolume_parameters(problem, points, anchors)))
+        return flag_dominated(pd.DataFrame(_hypervolume_rows(problem, points, anchors)))
     by_parameter = {}
     for chain in front_chains(method, points):
         state = None
@@ -494,7 +494,7 @@ def pareto_front(
     return flag_dominated(pd.DataFrame(rows))
 
 
-def _hypervolume_parameters(problem, points: int, anchors) -> list[dict[str, Any]]:
+def _hypervolume_rows(problem, points: int, anchors) -> list[dict[str, Any]]:
     """ε rows placed greedily where the front's staircase loses the most hypervolume.
 
     The ends (f = 0 and 1) first, each warm from its anchor; then, ``points`` − 2 times,

@@ -210,7 +210,7 @@ class TimeEnergyProblem:
     compiled : bool, optional
         Evaluate the dynamics' derivatives at the nodes (the bulk of every IPOPT
         iteration) as C code compiled once and cached on disk (:mod:`optim._compiled`):
-        the dynamics per robot and energy model (about 6 s on the first solve), the
+        the dynamics per robot and energy model (about 4 s on the first solve), the
         chain rule per kind of piece (about 1 s each, shared by every robot). ``False``:
         CasADi's virtual machine, several times slower per iteration. The
         results are bit-identical either way. Default: ``$TIME_ENERGY_COMPILE`` ("0" or
@@ -465,7 +465,8 @@ class TimeEnergyProblem:
         solved from two starts, the minimum-time optimum and the initial guess, and the
         lower NLP objective wins (the first on a tie): E is not convex in the durations,
         and on the Puma 560 cycle the start from the minimum-time optimum ends in a
-        local minimum 0.6 % above the other (lifted formulation).
+        local minimum 0.6 % above the other in the NLP objective (0.2 % in the exact
+        energy; lifted formulation).
         """
         if self._optima is None:
             fastest = self.solve_min_time(warm_start=False)
@@ -755,11 +756,11 @@ class TimeEnergyProblem:
                     int(used.sum()), float(bound.min()),
                 )  # fmt: skip
                 if violations is None:
-                    return self._with_energy_values(solution)
+                    return solution
                 self._refine_torque(violations, self.family.piece_durations(x), fractions,
                                     used, bound)  # fmt: skip
             return dataclasses.replace(
-                self._with_energy_values(solution),
+                solution,
                 message=solution.message
                 + f"; still violated after {_MAX_TORQUE_ROUNDS} rounds, {int(used.sum())} extra"
                 f" torque nodes and the nodal bound tightened to {bound.min():.9f}",
@@ -910,20 +911,6 @@ class TimeEnergyProblem:
             energy_values=_energy_value_dict(exact),
         )
         return solution, violations
-
-    def _with_energy_values(self, solution: Solution) -> Solution:
-        """``solution`` with the exact value of every energy model the robot supports.
-
-        :meth:`_verified` computes them in the same pass as the torque check
-        (:func:`kinematics.energy_metrics_and_values`); this is for a solution without.
-        """
-        if solution.trajectory is None or solution.energy_values is not None:
-            return solution
-        _, exact = energy_metrics_and_values(
-            solution.trajectory, self.robot, friction=self.friction,
-            torque_limits_Nm=self.limits.torque,
-        )  # fmt: skip
-        return dataclasses.replace(solution, energy_values=_energy_value_dict(exact))
 
     def _failed(self, status, message, weight, max_time_s, start, iterations=0) -> Solution:
         nan = np.full(self.dof, np.nan)
