@@ -44,6 +44,15 @@ __all__ = [
 
 BINDING = 0.99  # |ratio| above this marks a binding interval
 _VIOLATION = 1.0 + 1e-6
+
+
+def violation_note(worst_limit_ratio: float) -> str:
+    """``"violates limits ×1.06"`` for a trajectory above its limits, else ``""``."""
+    if worst_limit_ratio > _VIOLATION:
+        return f"violates limits ×{worst_limit_ratio:.2f}"
+    return ""
+
+
 _PREFIX = {0: "q", 1: "qd", 2: "qdd", 3: "qddd", "tau": "tau"}
 
 
@@ -99,11 +108,11 @@ def plot_front(front, picks, bases, title: str, path: Path, lower_bound_s=None) 
         for key, marker in (("cubic", "^"), ("stop_and_go", "D")):
             base = bases[key]
             x, y = base.total_time_s, base.energy_N2m2s / 1e3
-            if base.worst_limit_ratio > _VIOLATION:
-                label = f"{base.name}: violates limits ×{base.worst_limit_ratio:.2f}"
+            note = violation_note(base.worst_limit_ratio)
+            if note:
                 ax.plot(x, y, marker, ms=10, mfc="none", mec="grey", mew=1.5, color="grey",
-                        label=label)  # fmt: skip
-                ax.annotate(f"violates limits ×{base.worst_limit_ratio:.2f}", (x, y),
+                        label=f"{base.name}: {note}")  # fmt: skip
+                ax.annotate(note, (x, y),
                             xytext=(8, -4), textcoords="offset points", color="grey",
                             fontsize=8)  # fmt: skip
             else:
@@ -155,7 +164,7 @@ def plot_family_fronts(front, table, title: str, path: Path) -> None:
                 mfc="none",
                 mec="grey",
                 mew=1.5,
-                label=f"{row['trajectory']}: violates limits ×{row['worst_limit_ratio']:.2f}",
+                label=f"{row['trajectory']}: {violation_note(row['worst_limit_ratio'])}",
             )
         else:
             ax.plot(x, y, marker, ms=9, label=row["trajectory"])

@@ -288,8 +288,10 @@ def _summary(task, problem, front, picks, bases, timings, points, methods) -> di
             f"{row['worst_limit_ratio']:.6f} | {row['peak_torque_ratio']:.6f} |"
         )
     for base in (cubic, sg):
+        note = _figures.violation_note(base.worst_limit_ratio)
         lines.append(
-            f"| {base.name} | {base.total_time_s:.4f} | {base.energy_N2m2s:.6g} | "
+            f"| {base.name}{f' — **{note}**' if note else ''} | {base.total_time_s:.4f} | "
+            f"{base.energy_N2m2s:.6g} | "
             f"{base.mechanical_work_J:.6g} | {base.worst_limit_ratio:.6f} | "
             f"{base.peak_torque_ratio:.6f} |"
         )
@@ -325,6 +327,9 @@ def _summary(task, problem, front, picks, bases, timings, points, methods) -> di
         "failed_points": int((~ok).sum()),
         **timings,
     }
+    violation = _figures.violation_note(cubic.worst_limit_ratio)  # "" when within limits
+    same_durations = f"same durations; it {violation}" if violation else "same durations"
+    cubic_note = f" (it {violation})" if violation else ""
     lines += [
         "",
         "| headline | value |",
@@ -333,9 +338,9 @@ def _summary(task, problem, front, picks, bases, timings, points, methods) -> di
         f"{numbers['time_saved_vs_stop_and_go_pct']:.1f} % |",
         f"| energy saved by the knee vs stop-and-go | "
         f"{numbers['energy_saved_knee_vs_stop_and_go_pct']:.1f} % |",
-        f"| energy saved by the time-optimal 5-3-5 vs the cubic B-spline (same durations) | "
+        f"| energy saved by the time-optimal 5-3-5 vs the cubic B-spline ({same_durations}) | "
         f"{numbers['energy_saved_time_optimal_vs_cubic_pct']:.1f} % |",
-        f"| energy saved by the min-energy 5-3-5 vs the cubic B-spline | "
+        f"| energy saved by the min-energy 5-3-5 vs the cubic B-spline{cubic_note} | "
         f"{numbers['energy_saved_min_energy_vs_cubic_pct']:.1f} % |",
         f"| front span: energy / time | {numbers['front_energy_range_pct']:.1f} % / "
         f"{numbers['front_time_range_pct']:.1f} % |",

@@ -45,6 +45,13 @@ def test_pareto_study_writes_table_figures_summary(pareto_out):
     assert "peak τ/τ_max" in summary
     assert "time saved by the time-optimal 5-3-5 vs stop-and-go" in summary
     assert "stop at every waypoint" in summary and "cubic B-spline" in summary
+    # a baseline above its limits says so where it is named, not only in the note below
+    names = ("| classical cubic B-spline", "| stop at every waypoint")
+    rows = [line for line in summary.splitlines() if line.startswith(names)]
+    assert len(rows) == 2
+    for row in rows:
+        worst = float(row.split("|")[5])  # the row's own worst limit ratio
+        assert ("violates limits" in row) == (worst > 1.0 + 1e-6), row
 
 
 def test_pareto_trajectories_are_controller_ready_and_within_limits(pareto_out):
