@@ -14,14 +14,19 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from studies.tasks import load_task
+
 __all__ = [
     "HelpFormatter",
+    "add_robot_option",
     "connect_scheduler",
     "int_at_least",
+    "load_task_or_exit",
     "make_parser",
     "output_dir",
     "positive_float",
     "positive_int",
+    "run_tag",
     "task_spec",
 ]
 
@@ -91,13 +96,38 @@ def task_spec(text: str) -> str:
     The task is loaded once here, so that a missing or invalid task is an argparse
     error naming the task (and, for a bad file, the key) before any work starts.
     """
-    from studies.tasks import load_task
-
     try:
         load_task(text)
     except (ValueError, OSError) as exc:
         raise argparse.ArgumentTypeError(" ".join(str(exc).split())) from None
     return text
+
+
+def add_robot_option(parser: argparse.ArgumentParser) -> None:
+    """``--robot``: run the task on another arm (a built-in name, a TOML or a URDF path)."""
+    parser.add_argument(
+        "--robot",
+        help="run the task on this arm (built-in name, TOML or URDF path; default: the task's)",
+    )
+
+
+def load_task_or_exit(parser: argparse.ArgumentParser, spec: str, robot: str | None = None):
+    """The task ``spec`` on ``robot`` (default: the task's own), or ``parser.error`` (exit 2).
+
+    Loading on another arm can fail where the task file alone loads (waypoints outside
+    that arm's limits, a model without dynamics, a URDF that does not parse): the one-line
+    message names the cause.
+    """
+    try:
+        return load_task(spec, robot=robot)
+    except (ValueError, OSError) as exc:
+        where = "" if robot is None else f" (on robot {robot!r})"
+        parser.error(f"task {spec!r}{where}: " + " ".join(str(exc).split()))
+
+
+def run_tag(task, robot: str | None) -> str:
+    """The output folder name of a task run: ``<task>`` or ``<task>@<robot file stem>``."""
+    return task.name if robot is None else f"{task.name}@{Path(robot).stem}"
 
 
 def output_dir(text: str) -> Path:

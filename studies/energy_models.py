@@ -41,9 +41,17 @@ from kinematics.energy_models import ENERGY_MODEL_UNITS, ENERGY_MODELS, energy_v
 from optim.objective import energy_key
 from optim.pareto import flag_dominated, knee_point
 from studies import _figures
-from studies._cli import int_at_least, make_parser, output_dir, task_spec
+from studies._cli import (
+    add_robot_option,
+    int_at_least,
+    load_task_or_exit,
+    make_parser,
+    output_dir,
+    run_tag,
+    task_spec,
+)
 from studies._common import fronts_with_progress, write_atomic, write_frame_atomic
-from studies.tasks import Task, load_task
+from studies.tasks import Task
 
 __all__ = ["TimeScaled", "main", "run_study", "supported_models"]
 
@@ -324,9 +332,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--out", type=output_dir, help="output folder (default results/energy_models/<task>)"
     )
+    add_robot_option(parser)
     args = parser.parse_args(argv)
-    task = load_task(args.task)
-    out = args.out or Path("results/energy_models") / task.name
+    task = load_task_or_exit(parser, args.task, args.robot)
+    out = args.out or Path("results/energy_models") / run_tag(task, args.robot)
     models = supported_models(task)
     print(f"{task.name}: {len(models)} energy models × {args.points} points, writing to {out}/")
     numbers = run_study(task, args.points, out, method=args.method)

@@ -48,10 +48,18 @@ from optim import reference_min_time, time_lower_bound
 from optim.families import FAMILIES
 from optim.pareto import flag_dominated, solve_point, sweep_parameters
 from studies import _figures
-from studies._cli import int_at_least, make_parser, output_dir, task_spec
+from studies._cli import (
+    add_robot_option,
+    int_at_least,
+    load_task_or_exit,
+    make_parser,
+    output_dir,
+    run_tag,
+    task_spec,
+)
 from studies._common import build_problem, write_atomic, write_frame_atomic
 from studies.pareto import baselines
-from studies.tasks import Task, load_task
+from studies.tasks import Task
 
 __all__ = ["FamilyResult", "jerk_jump_ratio", "main", "random_task", "run_study"]
 
@@ -335,9 +343,15 @@ def main(argv: list[str] | None = None) -> int:
     )  # fmt: skip
     parser.add_argument("--out", type=output_dir,
                         help="output folder (default results/families/<task>)")  # fmt: skip
+    add_robot_option(parser)
     args = parser.parse_args(argv)
-    task = random_task(args.random_seed) if args.task is None else load_task(args.task)
-    out = args.out or Path("results/families") / task.name
+    if args.task is None:
+        if args.robot is not None:
+            parser.error("argument --robot: applies to --task (a random task is an RB08A3 task)")
+        task = random_task(args.random_seed)
+    else:
+        task = load_task_or_exit(parser, args.task, args.robot)
+    out = args.out or Path("results/families") / run_tag(task, args.robot)
     torque = task.torque_limits if args.torque_limits is None else args.torque_limits
     print(f"{task.name}: {len(set(args.families) | {'hybrid535'})} families × "
           f"{args.points} points, {_limits_note(torque)}, writing to {out}/")  # fmt: skip

@@ -45,7 +45,15 @@ from kinematics.energy import energy_metrics
 from kinematics.energy_models import ENERGY_MODELS
 from optim import knee_point
 from studies import _figures
-from studies._cli import int_at_least, make_parser, output_dir, task_spec
+from studies._cli import (
+    add_robot_option,
+    int_at_least,
+    load_task_or_exit,
+    make_parser,
+    output_dir,
+    run_tag,
+    task_spec,
+)
 from studies._common import (
     build_problem,
     fronts_with_progress,
@@ -54,7 +62,7 @@ from studies._common import (
     write_frame_atomic,
 )
 from studies._trajectories import FORMATS, SAMPLES_FILE, write_trajectories
-from studies.tasks import Task, check_energy_model, load_task
+from studies.tasks import Task, check_energy_model
 
 __all__ = ["Baseline", "baselines", "main", "run_study"]
 
@@ -380,10 +388,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--animate", action="store_true", help="also write robot.gif (needs Pillow)"
     )
-    parser.add_argument(
-        "--robot",
-        help="run the task on this arm (built-in name, TOML or URDF path; default: the task's)",
-    )
+    add_robot_option(parser)
     parser.add_argument(
         "--energy",
         choices=ENERGY_MODELS,
@@ -391,14 +396,13 @@ def main(argv: list[str] | None = None) -> int:
         "else torque_squared); the electrical models need a robot with [drives]",
     )
     args = parser.parse_args(argv)
-    try:
-        task = load_task(args.task, robot=args.robot)
-        if args.energy is not None:
+    task = load_task_or_exit(parser, args.task, args.robot)
+    if args.energy is not None:
+        try:
             task = dataclasses.replace(task, energy=check_energy_model(task.robot, args.energy))
-    except (ValueError, OSError) as exc:  # e.g. waypoints outside the other arm's limits
-        parser.error(" ".join(str(exc).split()))
-    tag = task.name if args.robot is None else f"{task.name}@{Path(args.robot).stem}"
-    out = args.out or Path("results/pareto") / tag
+        except ValueError as exc:  # e.g. an electrical model on a robot without drives
+            parser.error(" ".join(str(exc).split()))
+    out = args.out or Path("results/pareto") / run_tag(task, args.robot)
     methods = ("weighted", "epsilon") if args.method == "both" else (args.method,)
     print(f"{task.name}: {args.points} points × {len(methods)} method(s), writing to {out}/")
     numbers = run_study(
