@@ -35,6 +35,8 @@ from typing import Any
 
 import numpy as np
 
+from .dynamics import _DRIVE_RANGES, _range_error
+
 __all__ = ["DriveTrain"]
 
 #: Keys of ``[dynamics.drive]`` (the mechanical drive terms used by rne), copied into DriveTrain.
@@ -52,6 +54,17 @@ _DRIVES_KEYS = (
     "amplifier_efficiency",
     "bus_idle_power_W",
 )
+#: Sane physical range ``(low, high, unit)`` of the electrical constants (after the sign
+#: rules). A k_t of 1e-300 or an efficiency of 1e-300 passes "> 0" but makes the current
+#: i = tau/(G k_t) or the bus power P/eta overflow inside the optimiser. Servo motors have
+#: k_t from ~0.01 (small) to a few N·m/A (large torque motors), winding resistances from
+#: ~0.1 to ~100 ohm, amplifiers 85-98 % efficiency, cabinets draw tens to hundreds of W.
+_ELECTRICAL_RANGES = {
+    "torque_constant_Nm_per_A": (1e-3, 100.0, "N m/A"),
+    "resistance_ohm": (0.0, 1e4, "ohm"),
+    "amplifier_efficiency": (0.1, 1.0, ""),
+    "bus_idle_power_W": (0.0, 1e5, "W"),
+}
 
 
 def _vector(name: str, value, n: int) -> np.ndarray:
@@ -140,6 +153,10 @@ class DriveTrain:
         if not np.isfinite(idle) or idle < 0.0:
             raise ValueError(f"bus_idle_power_W must be finite and >= 0, got {idle}")
         object.__setattr__(self, "bus_idle_power_W", idle)
+        for name, (low, high, unit) in (_DRIVE_RANGES | _ELECTRICAL_RANGES).items():
+            message = _range_error(name, getattr(self, name), low, high, unit)
+            if message is not None:
+                raise ValueError(message)
         if self.friction_side != "motor":
             raise ValueError(f"friction_side must be 'motor', got {self.friction_side!r}")
 

@@ -681,6 +681,61 @@ def _inertia_from_six(values) -> np.ndarray:
 
 
 _BODY_KEYS = ("mass_kg", "com_m", "inertia_kg_m2")
+
+#: Sane physical range ``(low, high, unit)`` of each drive term of :class:`RigidBodyDynamics`
+#: (motor side, SI; ``gear_ratio`` by magnitude). The sign rules are the dataclass's; these
+#: bounds catch what they let through and what fails much later with an unrelated error:
+#: placeholders such as 1e-300 or 1e300 and unit slips (g·cm² written as kg·m²). They are
+#: generous: the largest servo rotors are ~0.1 kg·m², reducers 1 (direct drive) to a few
+#: hundred, motor-side friction a few N·m.
+_DRIVE_RANGES = {
+    "gear_ratio": (0.1, 1e4, ""),
+    "motor_inertia_kg_m2": (0.0, 10.0, "kg m^2"),
+    "viscous_Nm_s_rad": (0.0, 1e4, "N m s/rad"),
+    "coulomb_positive_Nm": (0.0, 1e4, "N m"),
+    "coulomb_negative_Nm": (-1e4, 0.0, "N m"),
+}
+#: Largest accepted gravity magnitude, m/s² (10 g; 0 is allowed: a robot in orbit).
+_MAX_GRAVITY_M_S2 = 100.0
+#: Largest accepted mass of one link or payload, kg (the heaviest arms weigh a few tonnes).
+_MAX_MASS_KG = 1e5
+
+
+def _range_error(name: str, values, low: float, high: float, unit: str) -> str | None:
+    """Message for the first entry of ``values`` outside ``[low, high]`` (None if all inside).
+
+    ``gear_ratio`` is compared by magnitude (its sign is the motor direction). Entries of a
+    vector are named "of joint j" (1-based).
+    """
+    array = np.asarray(values, dtype=float)
+    size = np.abs(array) if name == "gear_ratio" else array
+    bad = np.flatnonzero(~((size >= low) & (size <= high)))
+    if bad.size == 0:
+        return None
+    j = int(bad[0])
+    which = f" of joint {j + 1}" if array.ndim else ""
+    rule = "in magnitude " if name == "gear_ratio" else ""
+    unit = f" {unit}" if unit else ""
+    return (
+        f"{name}{which} must be {rule}within [{low:g}, {high:g}]{unit} (a sane physical "
+        f"range), got {float(array.reshape(-1)[j])!r}"
+    )
+
+
+def _check_drive_ranges(dyn: RigidBodyDynamics) -> None:
+    """Raise ValueError naming the first drive term or gravity outside its sane range."""
+    for name, (low, high, unit) in _DRIVE_RANGES.items():
+        message = _range_error(name, getattr(dyn, name), low, high, unit)
+        if message is not None:
+            raise ValueError(message)
+    g = float(np.linalg.norm(dyn.gravity_m_s2))
+    if g > _MAX_GRAVITY_M_S2:
+        raise ValueError(
+            f"gravity_m_s2 has magnitude {g!r} m/s^2, above the sane maximum "
+            f"{_MAX_GRAVITY_M_S2:g} m/s^2 (10 g): {dyn.gravity_m_s2.tolist()}"
+        )
+
+
 _DYNAMICS_KEYS = ("gravity_m_s2", "link", "drive", "nonphysical_links")
 _DRIVE_KEYS = (
     "motor_inertia_kg_m2",
@@ -699,6 +754,11 @@ def _body_from(r: Any, key: str, table: Any, what: str, physical: bool = True) -
     mass = r.as_array(f"{key}.mass_kg", table["mass_kg"], ())
     if mass < 0.0:
         raise r.error(f"{key}.mass_kg", f"{what}: mass must be >= 0 kg, got {float(mass)}")
+    if mass > _MAX_MASS_KG:
+        raise r.error(
+            f"{key}.mass_kg",
+            f"{what}: mass {float(mass)!r} kg is above the sane maximum {_MAX_MASS_KG:g} kg",
+        )
     com = r.as_array(f"{key}.com_m", table.get("com_m", [0.0] * 3), (3,))
     inertia = r.as_array(f"{key}.inertia_kg_m2", table.get("inertia_kg_m2", [0.0] * 6), (6,))
     try:
@@ -761,6 +821,18 @@ def dynamics_from_reader(r: Any, n: int) -> RigidBodyDynamics | None:
     else:
         payload = LinkInertia(0.0, np.zeros(3), np.zeros((3, 3)))
     try:
-        return RigidBodyDynamics(links, payload, gravity, **drive)
+        dynamics = RigidBodyDynamics(links, payload, gravity, **drive)
     except ValueError as exc:
         raise r.error("dynamics.drive", str(exc)) from None
+    _check_ranges_of_file(r, dynamics, "dynamics.drive", "dynamics.gravity_m_s2")
+    return dynamics
+
+
+def _check_ranges_of_file(r: Any, dyn: RigidBodyDynamics, drive_key: str, gravity_key: str):
+    """:func:`_check_drive_ranges` with the error naming the file and the key (private use)."""
+    try:
+        _check_drive_ranges(dyn)
+    except ValueError as exc:
+        name = str(exc).split(" ", 1)[0]
+        key = gravity_key if name == "gravity_m_s2" else f"{drive_key}.{name}"
+        raise r.error(key, str(exc)) from None

@@ -43,9 +43,11 @@ From the URDF to a :class:`kinematics.ChainRobot`
 
 from __future__ import annotations
 
+import io
 import math
 import warnings
 import xml.etree.ElementTree as ET
+import xml.parsers.expat as expat
 from pathlib import Path
 from typing import Any
 
@@ -67,22 +69,181 @@ _ANGLE_UNITS = {"rad": 1.0, "deg": math.pi / 180.0}
 
 
 def _parse(path: Path):
+    data = path.read_bytes()
+    root, lines = _strict_xml(path, data)
+    _check_tree(path, root, lines)
     try:
         import yourdfpy
     except ImportError:  # pragma: no cover - yourdfpy is a runtime dependency
         raise RobotModelError(
             f"{path}: reading URDF needs the 'yourdfpy' package (pip install yourdfpy)"
         ) from None
-    try:
+    try:  # the bytes checked above, never the file again (it could have changed)
         return yourdfpy.URDF.load(
-            str(path),
+            io.BytesIO(data),
             load_meshes=False,
             build_scene_graph=False,
             load_collision_meshes=False,
             build_collision_scene_graph=False,
         ).robot
     except Exception as exc:  # yourdfpy/lxml raise many kinds
-        raise RobotModelError(f"{path}: not a readable URDF: {exc}") from None
+        raise RobotModelError(f"not a readable URDF: {path}: {type(exc).__name__}: {exc}") from None
+
+
+class _Refused(Exception):
+    """Raised from the expat handlers for a construct a URDF must not contain."""
+
+
+def _strict_xml(path: Path, data: bytes) -> tuple[ET.Element, dict]:
+    """Parse ``data`` with the stdlib's expat, strictly: no recovery, no DTD, no entities.
+
+    Any malformed file (a truncation mid-attribute, an unclosed tag, bad encoding) is
+    refused as ``not a readable URDF: <file>: line L, column C: <expat's message>``
+    (column 1-based), before yourdfpy/lxml see it: lxml would otherwise "recover" a
+    partial tree. Refused as well, at their line: an external DTD (``<!DOCTYPE robot
+    SYSTEM ...>``), any ``<!ENTITY>`` declaration (external entities read other files,
+    nested internal ones expand exponentially) and references to undeclared entities.
+
+    Returns the root element and ``{element: line}`` (elements in document order).
+    """
+    parser = expat.ParserCreate()
+    starts: list[int] = []
+
+    def start(name, attributes):
+        starts.append(parser.CurrentLineNumber)
+
+    def doctype(name, system_id, public_id, has_internal_subset):
+        if system_id is not None or public_id is not None:
+            raise _Refused(f"external DTD {system_id or public_id!r} refused (a URDF needs none)")
+
+    def entity(name, *rest):
+        raise _Refused(
+            f"entity declaration {name!r} refused (a URDF needs no entities; external ones "
+            "read other files, nested ones expand exponentially)"
+        )
+
+    def external(context, base, system_id, public_id):
+        raise _Refused(f"external entity {system_id!r} refused")
+
+    parser.StartElementHandler = start
+    parser.StartDoctypeDeclHandler = doctype
+    parser.EntityDeclHandler = entity
+    parser.ExternalEntityRefHandler = external
+    parser.SetParamEntityParsing(expat.XML_PARAM_ENTITY_PARSING_NEVER)
+    try:
+        parser.Parse(data, True)
+    except expat.ExpatError as exc:
+        where, message = (exc.lineno, exc.offset + 1), expat.ErrorString(exc.code)
+    except _Refused as exc:
+        where, message = (parser.CurrentLineNumber, parser.CurrentColumnNumber + 1), str(exc)
+    else:
+        root = ET.fromstring(data)  # the same expat accepted it: cannot fail
+        return root, dict(zip(root.iter(), starts, strict=True))
+    raise RobotModelError(
+        f"not a readable URDF: {path}: line {where[0]}, column {where[1]}: {message}"
+    )
+
+
+#: Numeric attributes read from the URDF, per element, and how many numbers each holds.
+_NUMBERS = {
+    "origin": {"xyz": 3, "rpy": 3},
+    "axis": {"xyz": 3},
+    "limit": {"lower": 1, "upper": 1, "velocity": 1, "effort": 1},
+    "mimic": {"multiplier": 1, "offset": 1},
+    "mass": {"value": 1},
+    "inertia": {k: 1 for k in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")},
+}
+
+
+def _check_tree(path: Path, root: ET.Element, lines: dict) -> None:
+    """Refuse what yourdfpy would silently drop, replace or misread (module docstring).
+
+    Checked, each with an error ``<file>: line L: <what>`` naming the element, attribute
+    and value: the root is ``<robot>``; every link and joint has a name, no name twice;
+    every joint has a type and a ``<parent link>`` and ``<child link>`` that are declared
+    links, and no link is the child of two joints; each number the loader reads (joint
+    ``<origin>``, ``<axis>``, ``<limit>``, ``<mimic>``; link ``<inertial>`` ``<origin>``,
+    ``<mass>``, ``<inertia>``) is finite and has the right count (3 for xyz/rpy), each of
+    those elements given at most once; masses are within [0, 1e5] kg.
+    """
+    from .dynamics import _MAX_MASS_KG
+
+    def fail(element, what):
+        raise RobotModelError(f"{path}: line {lines[element]}: {what}")
+
+    if root.tag != "robot":
+        fail(root, f"the root element is <{root.tag}>; a URDF's is <robot>")
+    declared: dict[str, dict[str, ET.Element]] = {"link": {}, "joint": {}}
+    for kind, named in declared.items():
+        for element in root.findall(kind):
+            name = element.get("name")
+            if not name:
+                fail(element, f"a <{kind}> without a name")
+            if name in named:
+                fail(
+                    element,
+                    f"duplicate {kind} name {name!r} (first declared on line "
+                    f"{lines[named[name]]}); names must be unique",
+                )
+            named[name] = element
+    child_of: dict[str, str] = {}
+    for name, joint in declared["joint"].items():
+        owner = f"joint {name!r}"
+        if not joint.get("type"):
+            fail(joint, f"{owner} has no type")
+        for end in ("parent", "child"):
+            found = joint.findall(end)
+            link = found[0].get("link") if len(found) == 1 else None
+            if not link:
+                fail(joint, f"{owner} needs exactly one <{end} link=...>")
+            if link not in declared["link"]:
+                fail(found[0], f"{owner}: {end} link {link!r} is not declared (no <link name>)")
+        child = joint.find("child").get("link")
+        if child in child_of:
+            fail(
+                joint,
+                f"link {child!r} is the child of two joints, {child_of[child]!r} and {name!r}",
+            )
+        child_of[child] = name
+        _check_numbers(joint, owner, ("origin", "axis", "limit", "mimic"), fail)
+    for name, link in declared["link"].items():
+        inertials = link.findall("inertial")
+        if len(inertials) > 1:
+            fail(
+                inertials[1],
+                f"link {name!r} has {len(inertials)} <inertial> elements; one is allowed",
+            )
+        for inertial in inertials:
+            owner = f"link {name!r} <inertial>"
+            _check_numbers(inertial, owner, ("origin", "mass", "inertia"), fail)
+            mass = inertial.find("mass")
+            value = None if mass is None else mass.get("value")
+            if value is not None and not 0.0 <= float(value) <= _MAX_MASS_KG:
+                fail(
+                    mass, f"{owner} <mass value={value!r}>: must be within [0, {_MAX_MASS_KG:g}] kg"
+                )
+
+
+def _check_numbers(parent: ET.Element, owner: str, tags, fail) -> None:
+    """Each numeric attribute of the ``tags`` children of ``parent`` (see :data:`_NUMBERS`)."""
+    for tag in tags:
+        found = parent.findall(tag)
+        if len(found) > 1:
+            fail(found[1], f"{owner} has {len(found)} <{tag}> elements; one is allowed")
+        for element in found:
+            for attribute, count in _NUMBERS[tag].items():
+                text = element.get(attribute)
+                if text is None:
+                    continue
+                what = f"{owner} <{tag} {attribute}={text!r}>"
+                try:
+                    values = [float(v) for v in text.split()]
+                except ValueError:
+                    fail(element, f"{what}: not a number")
+                if len(values) != count:
+                    fail(element, f"{what}: needs {count} number(s), got {len(values)}")
+                if not all(math.isfinite(v) for v in values):
+                    fail(element, f"{what}: must be finite")
 
 
 def _chain_joints(path, robot, base_link, tip_link):
@@ -198,7 +359,7 @@ def load_urdf(
         Unreadable file, no unique chain, unsupported or mimic joint, bad limits,
         missing acceleration/jerk limits; the message names file and joint/key.
     """
-    from .dynamics import LinkInertia, RigidBodyDynamics
+    from .dynamics import LinkInertia, RigidBodyDynamics, _check_ranges_of_file
 
     path = Path(path)
     if not path.is_file():
@@ -246,12 +407,15 @@ def load_urdf(
         out = {"links": [], "inertia": None, "has": False, "loose": []}
         body_joints = joints[joints.index(j) + 1 :]
         T = np.eye(4)
-        _body(links, children, chain_links, j.child, T, out)
-        for nxt in body_joints:  # fixed joints of the chain up to the next moving one
-            if nxt.type != "fixed":
-                break
-            T = T @ nxt.origin
-            _body(links, children, chain_links, nxt.child, T, out)
+        try:
+            _body(links, children, chain_links, j.child, T, out)
+            for nxt in body_joints:  # fixed joints of the chain up to the next moving one
+                if nxt.type != "fixed":
+                    break
+                T = T @ nxt.origin
+                _body(links, children, chain_links, nxt.child, T, out)
+        except RobotModelError as exc:
+            raise RobotModelError(f"{path}: {exc}") from None
         if not out["has"]:
             missing.append(j.child)
         loose += out["loose"]
@@ -288,11 +452,13 @@ def load_urdf(
             drive = {k: np.zeros(n) for k in ("motor_inertia_kg_m2", "viscous_Nm_s_rad")}
             drive |= {"gear_ratio": np.ones(n), "coulomb_positive_Nm": np.zeros(n)}
             drive["coulomb_negative_Nm"] = np.zeros(n)
-        payload = LinkInertia(0.0, np.zeros(3), np.zeros((3, 3)))
+        payload = _sidecar_payload(sidecar)
         try:
             dynamics = RigidBodyDynamics(tuple(bodies), payload, gravity, **drive)
         except ValueError as exc:
             raise RobotModelError(f"{path}: drive parameters: {exc}") from None
+        if sidecar is not None:
+            _check_ranges_of_file(sidecar, dynamics, "drive", "dynamics.gravity_m_s2")
     return ChainRobot(
         name=robot.name or path.stem,
         chain=chain,
@@ -305,17 +471,67 @@ def load_urdf(
     )
 
 
+def _sidecar_file(path: Path) -> Path:
+    """The default sidecar of ``path``: its last suffix, of any case, replaced.
+
+    ``arm.urdf`` and ``ARM.URDF`` → ``arm.limits.toml`` and ``ARM.limits.toml`` next to it
+    (``Path.stem`` + ``.limits.toml``): the file searched and the one error messages name.
+    """
+    return path.with_name(path.stem + ".limits.toml")
+
+
+#: Keys of the sidecar, per table ("" = top level); [payload] takes the robot files' keys.
+_SIDECAR_KEYS = {
+    "": (
+        "angle_unit",
+        "acceleration",
+        "jerk",
+        "velocity",
+        "position_min",
+        "position_max",
+        "torque",
+        "drive",
+        "dynamics",
+        "payload",
+    ),
+    "dynamics": ("gravity_m_s2",),
+}
+
+
 def _sidecar(path: Path, limits_file) -> TomlReader | None:
-    file = path.with_name(path.name.removesuffix(".urdf") + ".limits.toml")
+    from .dynamics import _DRIVE_KEYS
+
+    file = _sidecar_file(path)
     if limits_file is not None:
         file = Path(limits_file)
         if not file.is_file():
             raise RobotModelError(f"no limits file {str(file)!r}")
     elif not file.is_file():
         return None
-    return TomlReader(
+    reader = TomlReader(
         parse_toml(file.read_text(encoding="utf-8"), file, RobotModelError), file, RobotModelError
     )
+    if "drives" in reader.data:
+        raise reader.error(
+            "drives",
+            "the electrical [drives] table of robot files is not supported in a URDF "
+            "sidecar (only [drive]: motor_inertia_kg_m2, gear_ratio, viscous_Nm_s_rad, "
+            "coulomb_positive_Nm, coulomb_negative_Nm); use a TOML robot file for the "
+            "electrical energy models",
+        )
+    for table, allowed in (_SIDECAR_KEYS | {"drive": _DRIVE_KEYS}).items():
+        if table == "" or table in reader.data:
+            reader.check_keys(table, reader.get(table) if table else reader.data, allowed)
+    return reader
+
+
+def _sidecar_payload(sidecar: TomlReader | None):
+    """The sidecar's ``[payload]`` (in the tip link frame, as robot files' keys), or none."""
+    from .dynamics import LinkInertia, _body_from
+
+    if sidecar is None or "payload" not in sidecar.data:
+        return LinkInertia(0.0, np.zeros(3), np.zeros((3, 3)))
+    return _body_from(sidecar, "payload", sidecar.get("payload", kind=dict), "payload")
 
 
 def _or(value, default):
@@ -348,7 +564,7 @@ def _limits(path, moving, sidecar, acceleration, jerk) -> JointLimits:
         effort = _or(sidecar.vector("torque", n, default=None), effort)
     lacking = [k for k, v in given.items() if v is None]
     if lacking:
-        where = sidecar.source if sidecar is not None else path.with_suffix(".limits.toml")
+        where = sidecar.source if sidecar is not None else _sidecar_file(path)
         raise RobotModelError(
             f"{path}: URDF has no {' and '.join(lacking)} limits; give them per joint "
             f"({', '.join(j.name for j in moving)}) as key(s) {lacking} in {where} "
@@ -359,6 +575,15 @@ def _limits(path, moving, sidecar, acceleration, jerk) -> JointLimits:
         raise RobotModelError(
             f"{path}: joint(s) {bad} have no positive <limit velocity>; set 'velocity' in "
             "the limits file"
+        )
+    negative = [i for i in range(n) if effort[i] < 0.0]
+    if negative:
+        overridden = sidecar is not None and "torque" in sidecar.data
+        source = f"'torque' in {sidecar.source}" if overridden else "<limit effort>"
+        raise RobotModelError(
+            f"{path}: joint(s) {[moving[i].name for i in negative]} have a negative torque "
+            f"limit ({source}: {float(effort[negative[0]])!r} N m); a torque limit is a "
+            "magnitude, >= 0 (0 on every joint: no torque limits)"
         )
     if np.all(effort == 0.0):
         torque = None
@@ -512,7 +737,7 @@ def to_urdf(robot, path: str | Path) -> Path:
         + "\n",
         encoding="utf-8",
     )
-    _write_sidecar(robot, path.with_name(path.name.removesuffix(".urdf") + ".limits.toml"))
+    _write_sidecar(robot, _sidecar_file(path))
     return path
 
 
