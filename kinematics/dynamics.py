@@ -45,6 +45,7 @@ both paths compute the identical function.
 from __future__ import annotations
 
 import dataclasses
+import math
 import weakref
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
@@ -728,7 +729,7 @@ def _check_drive_ranges(dyn: RigidBodyDynamics) -> None:
         message = _range_error(name, getattr(dyn, name), low, high, unit)
         if message is not None:
             raise ValueError(message)
-    g = float(np.linalg.norm(dyn.gravity_m_s2))
+    g = math.hypot(*dyn.gravity_m_s2)  # no overflow for huge entries
     if g > _MAX_GRAVITY_M_S2:
         raise ValueError(
             f"gravity_m_s2 has magnitude {g!r} m/s^2, above the sane maximum "

@@ -164,7 +164,8 @@ def _check_tree(path: Path, root: ET.Element, lines: dict) -> None:
     links, and no link is the child of two joints; each number the loader reads (joint
     ``<origin>``, ``<axis>``, ``<limit>``, ``<mimic>``; link ``<inertial>`` ``<origin>``,
     ``<mass>``, ``<inertia>``) is finite and has the right count (3 for xyz/rpy), each of
-    those elements given at most once; masses are within [0, 1e5] kg.
+    those elements given at most once; ``<limit>`` effort and velocity are >= 0; masses are
+    within [0, 1e5] kg.
     """
     from .dynamics import _MAX_MASS_KG
 
@@ -206,6 +207,15 @@ def _check_tree(path: Path, root: ET.Element, lines: dict) -> None:
             )
         child_of[child] = name
         _check_numbers(joint, owner, ("origin", "axis", "limit", "mimic"), fail)
+        limit = joint.find("limit")
+        for attribute in ("effort", "velocity"):
+            text = None if limit is None else limit.get(attribute)
+            if text is not None and float(text) < 0.0:
+                fail(
+                    limit,
+                    f"{owner} <limit {attribute}={text!r}>: must be >= 0 (a limit on the "
+                    "magnitude; effort 0 on every joint: no torque limits)",
+                )
     for name, link in declared["link"].items():
         inertials = link.findall("inertial")
         if len(inertials) > 1:
