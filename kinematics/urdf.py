@@ -6,6 +6,18 @@ Parser: `yourdfpy <https://github.com/clemense/yourdfpy>`_. It is pure Python
 (``load_meshes=False``), so a ROS-Industrial ``*.urdf`` loads without its mesh
 package. (urdfpy is unmaintained and pins old networkx; urdf_parser_py needs ROS.)
 
+Before yourdfpy sees a byte, the file is parsed strictly by the standard library's
+expat (:func:`_strict_xml`): lxml, under yourdfpy, would otherwise "recover" a
+truncated file into a partial model. A malformed file is refused as ``not a
+readable URDF: <file>: line L, column C: <parser message>``; so are an external
+DTD, any ``<!ENTITY>`` declaration (external entities, entity-expansion bombs) and
+undeclared entity references. The element tree is then checked
+(:func:`_check_tree`) for what yourdfpy would silently drop or replace: duplicate
+link or joint names, undeclared parent/child links, a link that is the child of two
+joints, a number that is not finite or an ``xyz``/``rpy`` without exactly three
+numbers, a negative ``<limit effort>`` or ``velocity``; the error names file, line,
+element, attribute and value.
+
 From the URDF to a :class:`kinematics.ChainRobot`
 -------------------------------------------------
 * Chain: ``base_link → tip_link``. Defaults: the root link, and among the leaf
@@ -25,7 +37,11 @@ From the URDF to a :class:`kinematics.ChainRobot`
 * Acceleration and jerk limits, which URDF lacks, come from the sidecar TOML
   ``<stem>.limits.toml`` next to the URDF (or ``limits_file=``) or from the
   arguments ``acceleration_rad_s2``/``jerk_rad_s3``; a missing one is an error
-  naming it. The sidecar::
+  naming it. ``<stem>`` is the file name without its last suffix, whatever its
+  case (``ARM.URDF`` → ``ARM.limits.toml``); errors name that same file. Unknown
+  keys and tables are refused with the closest allowed one ("did you mean"), as in
+  the robot files; the electrical ``[drives]`` table of robot files is not
+  supported here. The sidecar::
 
       angle_unit = "deg"               # or "rad": unit of every angle below
       acceleration = [...]             # per moving joint, chain order, unit/s²
@@ -33,12 +49,15 @@ From the URDF to a :class:`kinematics.ChainRobot`
       # optional overrides: velocity, position_min, position_max, torque (N·m)
       # optional [drive] motor_inertia_kg_m2, gear_ratio, viscous_Nm_s_rad,
       #   coulomb_positive_Nm, coulomb_negative_Nm; [dynamics] gravity_m_s2
+      # optional [payload] mass_kg, com_m, inertia_kg_m2 (= [Ixx, Iyy, Izz, Ixy,
+      #   Iyz, Ixz] about the COM), in the tip link's frame, as in robot files
 
 * Dynamics: every moving body is the child link of a moving joint plus all links
   fixed to it (on or off the chain); their ``<inertial>`` blocks (origin xyz/rpy,
   mass, full inertia) are combined in that joint's frame. A body none of whose
   links has ``<inertial>`` leaves the robot kinematic: FK/IK work, dynamics raise
-  an error naming the link.
+  an error naming the link. Drive terms, gravity and masses must lie in the sane
+  physical ranges of :data:`kinematics.dynamics._DRIVE_RANGES`.
 """
 
 from __future__ import annotations
