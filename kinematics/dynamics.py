@@ -829,7 +829,7 @@ def dynamics_from_reader(r: Any, n: int) -> RigidBodyDynamics | None:
     return dynamics
 
 
-def _check_ranges_of_file(r: Any, dyn: RigidBodyDynamics, drive_key: str, gravity_key: str):
+def _check_ranges_of_file(r: Any, dyn: RigidBodyDynamics, drive_key: str, gravity_key: str) -> None:
     """:func:`_check_drive_ranges` with the error naming the file and the key (private use)."""
     try:
         _check_drive_ranges(dyn)

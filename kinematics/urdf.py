@@ -98,7 +98,7 @@ def _parse(path: Path):
             f"{path}: reading URDF needs the 'yourdfpy' package (pip install yourdfpy)"
         ) from None
     try:  # the bytes checked above, never the file again (it could have changed)
-        return yourdfpy.URDF.load(
+        robot = yourdfpy.URDF.load(
             io.BytesIO(data),
             load_meshes=False,
             build_scene_graph=False,
@@ -107,6 +107,18 @@ def _parse(path: Path):
         ).robot
     except Exception as exc:  # yourdfpy/lxml raise many kinds
         raise RobotModelError(f"not a readable URDF: {path}: {type(exc).__name__}: {exc}") from None
+    # yourdfpy falls back to lxml's recovering parser when lxml refuses what expat took
+    # (limits of its own); a partial model must not pass for the file
+    counts = [
+        (len(robot.links), len(robot.joints)),
+        (len(root.findall("link")), len(root.findall("joint"))),
+    ]
+    if counts[0] != counts[1]:
+        raise RobotModelError(
+            f"not a readable URDF: {path}: yourdfpy read {counts[0][0]} links and "
+            f"{counts[0][1]} joints of the {counts[1][0]} and {counts[1][1]} in the file"
+        )
+    return robot
 
 
 class _Refused(Exception):

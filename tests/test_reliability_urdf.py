@@ -640,3 +640,16 @@ def test_drive_train_in_code_refuses_a_tiny_torque_constant(rb08a3):
 def test_the_shipped_robots_are_inside_the_ranges():
     for name in ("rb08a3", "puma560", "kr16_2", "irb2400", "lrmate200id"):
         kinematics.load_robot(name)
+
+
+def test_a_file_lxml_cannot_read_is_refused_not_recovered(tmp_path):
+    """Expat takes 300 nested elements; lxml stops at depth 256 and yourdfpy recovers."""
+    deep = "<x>" * 300 + "</x>" * 300
+    text = _edited(KR16, '<link name="base_link"/>', f'<link name="base_link">{deep}</link>')
+    path = _write(tmp_path, text)
+    with pytest.raises(
+        RobotModelError,
+        match=rf"^not a readable URDF: {re.escape(str(path))}: yourdfpy read 1 links and 0 "
+        r"joints of the 9 and 8 in the file$",
+    ):
+        kinematics.load_robot(path)
