@@ -1,0 +1,289 @@
+"""G2 corner smoothing (planning.smooth_corners) against independent references.
+
+References: point-to-segment distance of dense samples (tolerance, corner error),
+central finite differences (every exact derivative, position and orientation),
+chord length of dense samples (arc length), scipy's Rotation (angular velocity),
+and the given points / orientations themselves.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from planning import CornerSmoothingError, SmoothPath, smooth_corners
+from studies.cartesian_blend import POINTS_MM
+
+MM = 1e-3
+# A 3-D seam: sharp, obtuse and gentle corners, one collinear point (index 3).
+SEAM_M = np.array(
+    [
+        [0.60, -0.30, 0.80],
+        [0.90, -0.30, 0.80],
+        [0.90, -0.05, 0.85],
+        [0.90, 0.05, 0.87],  # collinear with its neighbours
+        [0.90, 0.20, 0.90],
+        [0.70, 0.25, 0.95],
+        [0.75, 0.40, 0.85],
+    ]
+)
+ORIENT_EULER_DEG = [
+    [180, 0, 0],
+    [175, 5, 20],
+    [180, -5, 40],
+    [178, 0, 45],
+    [170, 8, 70],
+    [180, 0, 90],
+    [175, -10, 120],
+]
+
+
+def _distance_to_polyline(p: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Distance of each row of p to the polyline (union of its closed segments)."""
+    best = np.full(len(p), np.inf)
+    for a, b in itertools.pairwise(points):
+        ab = b - a
+        t = np.clip((p - a) @ ab / (ab @ ab), 0.0, 1.0)
+        best = np.minimum(best, np.linalg.norm(p - (a + t[:, None] * ab), axis=1))
+    return best
+
+
+def _dense_s(path: SmoothPath, count: int = 200_001) -> np.ndarray:
+    """Uniform samples plus every piece boundary (the blend midpoints are among them)."""
+    return np.unique(np.concatenate([np.linspace(0, path.length_m, count), path.boundaries_m]))
+
+
+def _away_from(path: SmoothPath, s: np.ndarray, knots: np.ndarray, h: float) -> np.ndarray:
+    """Samples at least 2h from every knot, so a central difference stays on one piece."""
+    return s[np.min(np.abs(s[:, None] - knots[None]), axis=1) > 2 * h]
+
+
+@pytest.fixture(scope="module")
+def seam() -> SmoothPath:
+    R = Rotation.from_euler("xyz", ORIENT_EULER_DEG, degrees=True).as_matrix()
+    return smooth_corners(SEAM_M, 5 * MM, R)
+
+
+# --- tolerance and corner error --------------------------------------------------------
+
+
+@pytest.mark.parametrize("tol_mm", [0.5, 5.0, 20.0])
+def test_path_stays_within_tolerance_and_corner_error_is_exact(tol_mm):
+    path = smooth_corners(SEAM_M, tol_mm * MM)
+    s = _dense_s(path)
+    distance = _distance_to_polyline(path.position(s), SEAM_M)
+    assert distance.max() <= tol_mm * MM * (1 + 1e-12)
+    # per corner: the dense maximum over its blend equals the stated corner error
+    for i in np.flatnonzero(path.blend_length_m):
+        mid = path.stations_m[i]
+        on_blend = np.abs(s - mid) <= 0.5 * path.blend_length_m[i]
+        assert distance[on_blend].max() == pytest.approx(path.corner_error_m[i], abs=1e-12)
+        nearest_to_corner = np.linalg.norm(path.position(s[on_blend]) - SEAM_M[i], axis=1).min()
+        assert nearest_to_corner == pytest.approx(path.apex_deviation_m[i], rel=1e-9)
+    assert np.all(path.corner_error_m <= tol_mm * MM * (1 + 1e-12))
+
+
+def test_small_tolerance_uses_it_fully_at_every_corner():
+    path = smooth_corners(SEAM_M, 0.5 * MM, fit="full")
+    corners = np.flatnonzero(path.corner_angle_rad)
+    np.testing.assert_allclose(path.corner_error_m[corners], 0.5 * MM, rtol=1e-12)
+
+
+def test_corner_measure_bounds_the_distance_from_the_corner_point():
+    path = smooth_corners(SEAM_M, 2 * MM, measure="corner", fit="full")
+    p = path.position(_dense_s(path))
+    for i in np.flatnonzero(path.corner_angle_rad):
+        assert np.linalg.norm(p - SEAM_M[i], axis=1).min() == pytest.approx(2 * MM, rel=1e-9)
+
+
+def test_large_tolerance_shrinks_blends_to_half_segments_without_overlap():
+    path = smooth_corners(SEAM_M, 0.2)  # far more than any segment allows
+    seg = np.linalg.norm(np.diff(SEAM_M, axis=0), axis=1)
+    for i in np.flatnonzero(path.corner_angle_rad):
+        # the blend's ends A, E lie on the segments, at most half of each away
+        a = path.position(path.stations_m[i] - 0.5 * path.blend_length_m[i])[0]
+        e = path.position(path.stations_m[i] + 0.5 * path.blend_length_m[i])[0]
+        assert np.linalg.norm(a - SEAM_M[i]) <= 0.5 * seg[i - 1] * (1 + 1e-12)
+        assert np.linalg.norm(e - SEAM_M[i]) <= 0.5 * seg[i] * (1 + 1e-12)
+        assert path.corner_error_m[i] < 0.2
+    assert np.all(np.diff(path.boundaries_m) > 0)
+    assert _distance_to_polyline(path.position(_dense_s(path)), SEAM_M).max() <= 0.2
+
+
+def test_paper_contour_at_5_mm():
+    points = POINTS_MM * MM
+    path = smooth_corners(points, 5 * MM)
+    s = _dense_s(path)
+    assert _distance_to_polyline(path.position(s), points).max() <= 5 * MM * (1 + 1e-12)
+    np.testing.assert_allclose(path.position([0.0, path.length_m]), points[[0, -1]], atol=1e-15)
+    assert path.length_m < np.linalg.norm(np.diff(points, axis=0), axis=1).sum()
+    with pytest.raises(CornerSmoothingError, match=r"corner at points_m\[10\]"):
+        smooth_corners(points, 5 * MM, fit="full")  # the 23 mm last segment is too short
+
+
+def test_collinear_point_gets_no_blend_and_lies_on_the_path(seam):
+    assert seam.corner_angle_rad[3] == 0.0 and seam.blend_length_m[3] == 0.0
+    np.testing.assert_allclose(seam.position(seam.stations_m[3])[0], SEAM_M[3], atol=1e-15)
+    straight = smooth_corners([[0, 0, 0], [1, 1, 1], [2, 2, 2]], 1 * MM)
+    assert straight.piece_kinds == ("line", "line")
+    assert straight.length_m == pytest.approx(np.sqrt(12), rel=1e-15)
+
+
+# --- G2 continuity and exact derivatives ---------------------------------------------------
+
+
+def test_g2_at_every_join(seam):
+    joins = seam.boundaries_m[1:-1]
+    assert len(joins) == len(seam.piece_kinds) - 1 >= 10
+    for k in (0, 1, 2):  # position, unit tangent, curvature vector
+        left, right = seam.derivative(joins, k, "left"), seam.derivative(joins, k, "right")
+        np.testing.assert_allclose(left, right, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(
+        seam.curvature(joins, "left"), seam.curvature(joins, "right"), rtol=0, atol=1e-9
+    )
+    # curvature is really there (not all zero) and the 3rd derivative does jump
+    assert seam.curvature(joins).max() > 10.0
+    third = seam.derivative(joins, 3, "left") - seam.derivative(joins, 3, "right")
+    assert np.abs(third).max() > 1.0
+
+
+def test_arc_length_parameter(seam):
+    s = _dense_s(seam, 400_001)
+    np.testing.assert_allclose(np.linalg.norm(seam.derivative(s, 1), axis=1), 1.0, atol=1e-15)
+    chords = np.linalg.norm(np.diff(seam.position(s), axis=0), axis=1).sum()
+    assert chords == pytest.approx(seam.length_m, rel=1e-9)  # chord error ~ κ² h² L / 24
+
+
+@pytest.mark.parametrize("order", [1, 2, 3])
+def test_position_derivatives_match_finite_differences(seam, order):
+    h = 1e-5
+    s = _away_from(seam, np.linspace(0, seam.length_m, 3001)[1:-1], seam.boundaries_m, h)
+    fd = (seam.derivative(s + h, order - 1) - seam.derivative(s - h, order - 1)) / (2 * h)
+    exact = seam.derivative(s, order)
+    scale = np.abs(exact).max()
+    assert scale > 0
+    np.testing.assert_allclose(fd, exact, rtol=0, atol=1e-6 * max(scale, 1.0))
+
+
+def test_derivatives_are_vectorised_over_s(seam):
+    s = np.linspace(0, seam.length_m, 57)
+    for order in range(4):
+        rows = seam.derivative(s, order)
+        assert rows.shape == (57, 3)
+        single = np.vstack([seam.derivative(x, order) for x in s])
+        np.testing.assert_array_equal(rows, single)
+    assert seam.evaluate(s).shape == (4, 57, 3)
+    np.testing.assert_array_equal(seam(s, 2), seam.derivative(s, 2))
+    assert seam.orientation(s).shape == (57, 4) and seam.angular_jerk(s).shape == (57, 3)
+
+
+# --- orientation -------------------------------------------------------------------------------
+
+
+def test_orientations_are_reached_at_the_stations(seam):
+    R = Rotation.from_euler("xyz", ORIENT_EULER_DEG, degrees=True).as_matrix()
+    np.testing.assert_allclose(seam.rotation(seam.stations_m), R, atol=1e-14)
+    np.testing.assert_allclose(np.linalg.norm(seam.orientation(_dense_s(seam, 999)), axis=1), 1)
+    q = Rotation.from_matrix(R).as_quat()[:, [3, 0, 1, 2]]  # scipy is scalar-last
+    q[2] *= -1  # the same rotation: the path must not care about the sign
+    other = smooth_corners(SEAM_M, 5 * MM, q)
+    np.testing.assert_allclose(other.rotation(seam.stations_m), R, atol=1e-14)
+
+
+def test_angular_velocity_and_its_derivatives_match_finite_differences(seam):
+    h = 1e-5
+    knots = np.union1d(seam.stations_m, seam.boundaries_m)
+    s = _away_from(seam, np.linspace(0, seam.length_m, 1501)[1:-1], knots, h)
+    Rp, Rm = seam.rotation(s + h), seam.rotation(s - h)
+    omega_fd = Rotation.from_matrix(Rp @ np.swapaxes(Rm, 1, 2)).as_rotvec() / (2 * h)
+    omega = seam.angular_velocity(s)
+    assert np.abs(omega).max() > 0.1
+    # central difference error <= h²/6 max|ω''| (+ rounding)
+    bound = h**2 / 6 * np.abs(seam.angular_jerk(s)).max() + 1e-9
+    np.testing.assert_allclose(omega_fd, omega, rtol=0, atol=bound)
+    for order, lower in ((2, seam.angular_velocity), (3, seam.angular_acceleration)):
+        fd = (lower(s + h) - lower(s - h)) / (2 * h)
+        exact = seam.angular(s, order)
+        np.testing.assert_allclose(fd, exact, rtol=0, atol=1e-7 * np.abs(exact).max())
+
+
+def test_angular_velocity_and_acceleration_are_continuous_at_stations(seam):
+    st = seam.stations_m[1:-1]
+    for order in (1, 2):
+        left, right = seam.angular(st, order, "left"), seam.angular(st, order, "right")
+        np.testing.assert_allclose(left, right, atol=1e-12)
+        # just inside each side the rate is small and tends to the join value (0)
+        near = seam.angular(np.concatenate([st - 1e-7, st + 1e-7]), order)
+        assert np.abs(near).max() < 1e-4 * np.abs(seam.angular(_dense_s(seam, 999), order)).max()
+
+
+def test_no_orientation_says_so():
+    path = smooth_corners(SEAM_M, 1 * MM)
+    assert not path.has_orientation
+    with pytest.raises(ValueError, match="no orientations"):
+        path.orientation(0.0)
+
+
+# --- bad input -------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("points", "match"),
+    [
+        ([[0, 0, 0]], r"at least 2 points, got 1"),
+        ([[0, 0, 0], [1, 0]], r"shape \(N, 3\)"),
+        ([[0, 0, 0], [1, np.nan, 0], [2, 0, 0]], r"points_m\[1, 1\] = nan is not finite"),
+        ([[0, 0, 0], [1, 0, 0], [1, 0, 0], [1, 1, 0]], r"points_m\[1\] and points_m\[2\] coincide"),
+        ([[0, 0, 0], [1, 0, 0], [0.5, 0, 0]], r"reverses \(180° turn\) at points_m\[1\]"),
+        ("abc", r"points_m must be a numeric array"),
+    ],
+)
+def test_bad_points_raise_naming_the_value(points, match):
+    with pytest.raises(CornerSmoothingError, match=match):
+        smooth_corners(points, 1 * MM)
+
+
+@pytest.mark.parametrize("tol", [0.0, -1e-3, np.nan, np.inf, [1e-3, 2e-3]])
+def test_bad_tolerance_raises(tol):
+    with pytest.raises(CornerSmoothingError, match=r"tolerance_m must be finite and > 0"):
+        smooth_corners(SEAM_M, tol)
+
+
+def test_tolerance_too_large_for_half_a_segment_raises_naming_the_corner():
+    with pytest.raises(CornerSmoothingError, match=r"corner at points_m\[1\].*half of the shorter"):
+        smooth_corners([[0, 0, 0], [0.1, 0, 0], [0.1, 0.1, 0]], 0.06, fit="full")
+
+
+def test_bad_orientations_and_options_raise():
+    R = Rotation.from_euler("xyz", ORIENT_EULER_DEG, degrees=True).as_matrix()
+    with pytest.raises(CornerSmoothingError, match=r"one per point, got shape \(6, 3, 3\)"):
+        smooth_corners(SEAM_M, 1 * MM, R[:-1])
+    bad = R.copy()
+    bad[4] *= 1.01
+    with pytest.raises(CornerSmoothingError, match=r"orientations\[4\] is not a unit rotation"):
+        smooth_corners(SEAM_M, 1 * MM, bad)
+    bad[4] = np.diag([1.0, 1.0, -1.0])  # a reflection
+    with pytest.raises(CornerSmoothingError, match=r"orientations\[4\]"):
+        smooth_corners(SEAM_M, 1 * MM, bad)
+    quats = np.tile([1.0, 0, 0, 0], (len(SEAM_M), 1))
+    quats[2, 1] = np.nan
+    with pytest.raises(CornerSmoothingError, match=r"orientations\[2\] is not finite"):
+        smooth_corners(SEAM_M, 1 * MM, quats)
+    with pytest.raises(CornerSmoothingError, match=r"measure must be"):
+        smooth_corners(SEAM_M, 1 * MM, measure="apex")
+    with pytest.raises(CornerSmoothingError, match=r"fit must be"):
+        smooth_corners(SEAM_M, 1 * MM, fit="exact")
+
+
+def test_bad_s_raises(seam):
+    with pytest.raises(ValueError, match=r"s = -0.1 m is outside the path"):
+        seam.position([0.0, -0.1])
+    with pytest.raises(ValueError, match=r"non-finite"):
+        seam.position([np.nan])
+    with pytest.raises(ValueError, match=r"order must be 0, 1, 2 or 3"):
+        seam.derivative(0.0, 4)
+    with pytest.raises(ValueError, match=r"side must be"):
+        seam.derivative(0.0, 1, side="middle")
