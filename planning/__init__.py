@@ -33,11 +33,14 @@ from .hybrid535 import hermite_cubic_rows as hermite_cubic_rows
 from .hybrid535 import hybrid535_coefficients as hybrid535_coefficients
 from .hybrid535 import quintic_rows as quintic_rows
 from .joint_path import JointLimitPathError as JointLimitPathError
+from .joint_path import JointMotion as JointMotion
 from .joint_path import JointPath as JointPath
 from .joint_path import JointPathError as JointPathError
 from .joint_path import JointPathSample as JointPathSample
 from .joint_path import PathUnreachableError as PathUnreachableError
 from .joint_path import SingularPathError as SingularPathError
+from .joint_path import dense_joint_check as dense_joint_check
+from .joint_path import joint_motion as joint_motion
 from .joint_path import joint_path as joint_path
 from .joint_stop_and_go import JointStopAndGo as JointStopAndGo
 from .joint_stop_and_go import joint_stop_and_go as joint_stop_and_go

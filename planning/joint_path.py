@@ -53,11 +53,14 @@ __all__ = [
     "MAX_CORRECTION_RAD",
     "POSE_TOL",
     "JointLimitPathError",
+    "JointMotion",
     "JointPath",
     "JointPathError",
     "JointPathSample",
     "PathUnreachableError",
     "SingularPathError",
+    "dense_joint_check",
+    "joint_motion",
     "joint_path",
 ]
 
@@ -551,3 +554,92 @@ def _check_limits_between(robot, path, grid: JointPathSample, fixed) -> None:
     T = _poses(path, s_star, fixed, "right")
     q, _ = _newton(robot, _taylor(grid, i, s_star - grid.s_m[i]), T)
     _check_limits(robot, JointPathSample(s_star, q, q, q, q, np.ones(s_star.size)))
+
+
+# --- timing along the path: the chain rule -------------------------------------------------
+
+
+@dataclass(frozen=True)
+class JointMotion:
+    """Joint motion of a joint path timed by a speed profile s(t), at times ``time_s`` (M,).
+
+    Attributes
+    ----------
+    time_s, s_m : ndarray (M,)
+    q_rad, qd_rad_s, qdd_rad_s2, qddd_rad_s3 : ndarray (M, n)
+    """
+
+    time_s: np.ndarray
+    s_m: np.ndarray
+    q_rad: np.ndarray
+    qd_rad_s: np.ndarray
+    qdd_rad_s2: np.ndarray
+    qddd_rad_s3: np.ndarray
+
+    def limit_ratios(self, limits) -> dict[str, np.ndarray]:
+        """max over the samples of |q̇_j|/v_j, |q̈_j|/a_j, |q⃛_j|/j_j per joint, (n,) each.
+
+        ``limits`` has ``velocity``, ``acceleration``, ``jerk`` (n,) (e.g. ``robot.limits``).
+        """
+        pairs = (
+            ("velocity", self.qd_rad_s, limits.velocity),
+            ("acceleration", self.qdd_rad_s2, limits.acceleration),
+            ("jerk", self.qddd_rad_s3, limits.jerk),
+        )
+        return {name: np.abs(x).max(axis=0) / np.asarray(lim, float) for name, x, lim in pairs}
+
+
+def joint_motion(joints: JointPath, time_s, s, s_dot, s_ddot, s_dddot, side="right") -> JointMotion:
+    """Joint velocity, acceleration and jerk along the path by the chain rule.
+
+    .. math::
+
+        \\dot q = q' \\dot s, \\quad
+        \\ddot q = q'' \\dot s^2 + q' \\ddot s, \\quad
+        \\dddot q = q''' \\dot s^3 + 3 q'' \\dot s \\ddot s + q' \\dddot s
+
+    Parameters
+    ----------
+    joints : JointPath
+    time_s, s, s_dot, s_ddot, s_dddot : array_like, shape (M,)
+        Sample times (s) and the path parameter with its time derivatives (m, m/s,
+        m/s², m/s³) there.
+    side : {"right", "left"}
+        Which piece's derivatives at a piece boundary.
+    """
+    arrays = [
+        np.atleast_1d(np.asarray(x, dtype=float)) for x in (time_s, s, s_dot, s_ddot, s_dddot)
+    ]
+    names = ("time_s", "s", "s_dot", "s_ddot", "s_dddot")
+    for name, x in zip(names, arrays, strict=True):
+        if x.shape != arrays[1].shape or x.ndim != 1 or not np.all(np.isfinite(x)):
+            raise ValueError(f"{name} must be a finite 1-D array shaped like s {arrays[1].shape}")
+    t, s, v, a, j = arrays
+    g = joints.evaluate(s, side)
+    v_, a_, j_ = v[:, None], a[:, None], j[:, None]
+    return JointMotion(
+        time_s=t,
+        s_m=s,
+        q_rad=g.q_rad,
+        qd_rad_s=g.dq_rad_m * v_,
+        qdd_rad_s2=g.d2q_rad_m2 * v_**2 + g.dq_rad_m * a_,
+        qddd_rad_s3=g.d3q_rad_m3 * v_**3 + 3 * g.d2q_rad_m2 * v_ * a_ + g.dq_rad_m * j_,
+    )
+
+
+def dense_joint_check(
+    joints: JointPath, profile, duration_s: float, period_s: float = 2e-3
+) -> JointMotion:
+    """:func:`joint_motion` sampled every ``period_s`` (default 2 ms) over [0, duration_s].
+
+    ``profile(t, order)`` must return :math:`d^k s/dt^k` at times ``t`` (M,) for order
+    0…3 (m/s^k), vectorised, with s in [0, ``joints.length_m``]. The end time is always
+    a sample. Use :meth:`JointMotion.limit_ratios` for the worst ratio per joint.
+    """
+    duration_s, period_s = float(duration_s), float(period_s)
+    if not (np.isfinite(duration_s) and duration_s > 0):
+        raise ValueError(f"duration_s must be finite and > 0, got {duration_s!r}")
+    if not (np.isfinite(period_s) and period_s > 0):
+        raise ValueError(f"period_s must be finite and > 0, got {period_s!r}")
+    t = np.append(np.arange(0.0, duration_s, period_s), duration_s)
+    return joint_motion(joints, t, *(profile(t, k) for k in range(4)))

@@ -10,6 +10,7 @@ singular, where the workspace ends).
 from __future__ import annotations
 
 import dataclasses
+import itertools
 
 import numpy as np
 import pytest
@@ -22,6 +23,8 @@ from planning import (
     JointPathError,
     PathUnreachableError,
     SingularPathError,
+    dense_joint_check,
+    joint_motion,
     joint_path,
     smooth_corners,
 )
@@ -280,3 +283,54 @@ def test_bad_arguments(rb, seam_path):
         joint_path(rb, seam_path, q0, step_m=0)
     with pytest.raises(ValueError, match=r"rotation is only for paths without orientations"):
         joint_path(rb, seam_path, q0, rotation=np.eye(3))
+
+
+# --- timing by the chain rule -----------------------------------------------------------------
+
+
+def _smooth_profile(length_m: float, duration_s: float):
+    """s(t) = L h(t/T), h the quintic smooth-step: rest to rest, derivatives exact."""
+    h = np.polynomial.Polynomial([0, 0, 0, 10, -15, 6])
+
+    def profile(t, order):
+        return length_m * h.deriv(order)(np.asarray(t) / duration_s) / duration_s**order
+
+    return profile
+
+
+def test_chain_rule_matches_time_differences(rb, seam_path, seam_joints):
+    T = 3.0
+    profile = _smooth_profile(seam_path.length_m, T)
+    motion = dense_joint_check(seam_joints, profile, T)
+    assert motion.time_s.size == 1501 and motion.time_s[-1] == T
+    np.testing.assert_allclose(motion.qd_rad_s[[0, -1]], 0, atol=1e-15)
+    np.testing.assert_allclose(motion.qdd_rad_s2[[0, -1]], 0, atol=1e-15)
+    # five-point time differences at times whose s is away from every piece boundary
+    dt = 1e-4
+    t = np.linspace(0.05, T - 0.05, 200)
+    knots = np.union1d(seam_path.boundaries_m, seam_path.stations_m)
+    near = np.abs(profile(t, 0)[:, None] - knots[None]).min(axis=1)
+    t = t[near > 3 * dt * np.abs(profile(t, 1)).max()]
+
+    def at(times):
+        return joint_motion(seam_joints, times, *(profile(times, k) for k in range(4)))
+
+    exact = at(t)
+    fields = ("q_rad", "qd_rad_s", "qdd_rad_s2", "qddd_rad_s3")
+    for lower, higher in itertools.pairwise(fields):
+        f = [getattr(at(t + k * dt), lower) for k in (2, 1, -1, -2)]
+        fd = (-f[0] + 8 * f[1] - 8 * f[2] + f[3]) / (12 * dt)
+        value = getattr(exact, higher)
+        np.testing.assert_allclose(fd, value, rtol=0, atol=1e-6 * np.abs(value).max())
+    ratios = motion.limit_ratios(rb.limits)
+    np.testing.assert_allclose(
+        ratios["jerk"], np.abs(motion.qddd_rad_s3).max(axis=0) / rb.limits.jerk, rtol=1e-15
+    )
+    assert set(ratios) == {"velocity", "acceleration", "jerk"}
+
+
+def test_chain_rule_bad_input(seam_joints):
+    with pytest.raises(ValueError, match=r"s_dot must be a finite 1-D array shaped like s"):
+        joint_motion(seam_joints, [0.0, 1.0], [0.0, 0.1], [0.0], [0, 0], [0, 0])
+    with pytest.raises(ValueError, match=r"period_s must be finite and > 0"):
+        dense_joint_check(seam_joints, _smooth_profile(1.0, 1.0), 1.0, period_s=0.0)
