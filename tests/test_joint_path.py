@@ -207,6 +207,12 @@ def test_unreachable_point_names_where_the_path_leaves_the_workspace(rb, seam_pa
     assert not np.isnan(reach[0]).all() and np.isnan(reach[1]).all()
 
 
+def test_unreachable_start_is_named(rb):
+    path = smooth_corners([[3.0, 0.0, 1.0], [3.1, 0.0, 1.0]], 1 * MM)
+    with pytest.raises(PathUnreachableError, match=r"start pose \(s = 0 m\) is out of reach"):
+        joint_path(rb, path, READY)
+
+
 def test_singularity_between_grid_points_is_found_and_named(rb):
     # the wrist turns through q5 = 0 halfway along a symmetric path (q4 = q6 = 0)
     qa, qb = rb.configurations["ready"].copy(), rb.configurations["ready"].copy()
