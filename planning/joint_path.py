@@ -425,6 +425,12 @@ def joint_path(
     ):
         if not (np.isfinite(value) and value > 0):
             raise ValueError(f"{name} must be finite and > 0, got {value!r}")
+    missing = [a for a in ("length_m", "derivative") if not hasattr(path, a)]
+    if missing:
+        raise ValueError(
+            f"path must be a path of s (e.g. planning.smooth_corners) with length_m and "
+            f"derivative(s, order, side); {type(path).__name__} lacks {', '.join(missing)}"
+        )
     if _has_orientation(path):
         if rotation is not None:
             raise ValueError("rotation is only for paths without orientations; this path has them")

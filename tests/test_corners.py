@@ -287,3 +287,50 @@ def test_bad_s_raises(seam):
         seam.derivative(0.0, 4)
     with pytest.raises(ValueError, match=r"side must be"):
         seam.derivative(0.0, 1, side="middle")
+
+
+# --- random polylines, extreme angles ------------------------------------------------------------
+
+
+def _random_polyline(rng, count):
+    steps = rng.normal(size=(count - 1, 3)) * rng.uniform(0.01, 0.5, (count - 1, 1))
+    return np.cumsum(np.vstack([rng.uniform(-1, 1, 3), steps]), axis=0)
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_random_polylines_hold_tolerance_and_g2(seed):
+    rng = np.random.default_rng(seed)
+    points = _random_polyline(rng, int(rng.integers(2, 9)))
+    tol = float(rng.uniform(1e-4, 2e-2))
+    path = smooth_corners(points, tol)
+    s = _dense_s(path, 50_001)
+    assert _distance_to_polyline(path.position(s), points).max() <= tol * (1 + 1e-12)
+    np.testing.assert_allclose(path.position([0, path.length_m]), points[[0, -1]], atol=1e-14)
+    joins = path.boundaries_m[1:-1]
+    for k in (0, 1, 2):
+        np.testing.assert_allclose(
+            path.derivative(joins, k, "left"), path.derivative(joins, k, "right"), atol=1e-9
+        )
+    assert np.all(np.diff(path.boundaries_m) > 0)
+
+
+@pytest.mark.parametrize("turn_deg", [1e-5, 0.01, 90.0, 179.0, 179.999])
+def test_extreme_turning_angles(turn_deg):
+    a = np.radians(turn_deg)
+    points = np.array([[0.0, 0, 0], [1, 0, 0], [1 + np.cos(a), np.sin(a), 0]])
+    path = smooth_corners(points, 1e-3)
+    assert path.corner_angle_rad[1] == pytest.approx(a, rel=1e-9)
+    s = _dense_s(path, 100_001)
+    distance = _distance_to_polyline(path.position(s), points)
+    assert distance.max() <= 1e-3 * (1 + 1e-12)
+    assert distance.max() == pytest.approx(path.corner_error_m[1], rel=1e-6, abs=1e-15)
+    # G2 to 1e-9 relative to the largest curvature: s is a double, and near 180° the blend
+    # is ~1e-8 m long, so a rounding of s by 1e-16 m moves κ by θ δs / ℓ² ~ 3e-8 1/m
+    joins = path.boundaries_m[1:-1]
+    kappa = path.curvature(joins, "left")
+    np.testing.assert_allclose(
+        kappa, path.curvature(joins, "right"), rtol=0, atol=1e-9 * max(1.0, kappa.max())
+    )
+    # the tangent turns by exactly the corner angle
+    t0, t1 = path.derivative([0.0, path.length_m], 1)
+    assert np.arctan2(np.linalg.norm(np.cross(t0, t1)), t0 @ t1) == pytest.approx(a, rel=1e-9)

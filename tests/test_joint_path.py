@@ -17,6 +17,7 @@ import pytest
 from robot_variants import rb08a3_urdf
 from scipy.spatial.transform import Rotation
 
+import planning
 from kinematics import JointLimits, UnreachablePoseError
 from planning import (
     JointLimitPathError,
@@ -289,6 +290,9 @@ def test_bad_arguments(rb, seam_path):
         joint_path(rb, seam_path, q0, step_m=0)
     with pytest.raises(ValueError, match=r"rotation is only for paths without orientations"):
         joint_path(rb, seam_path, q0, rotation=np.eye(3))
+    timed = planning.line_path([0.8, 0, 1], [0.9, 0, 1], 0.1, 1.0, 5.0)
+    with pytest.raises(ValueError, match=r"path must be a path of s .* lacks derivative"):
+        joint_path(rb, timed, q0)
 
 
 # --- timing by the chain rule -----------------------------------------------------------------
