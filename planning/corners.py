@@ -578,28 +578,29 @@ def smooth_corners(
     stations[-1] = s
 
     error = np.array([ell[i] * corners[i].y_mid if i in corners else 0.0 for i in range(n)])
-    apex = np.array([error[i] / np.cos(0.5 * theta[i]) for i in range(n)])
     axes = angles = body = None
     if quats is not None:
         axes, angles, body = _orientation_intervals(quats)
-    arrays = [P, theta, 2.0 * ell, error, apex, stations, np.array([*starts, s])]
-    arrays += [a for a in (quats, axes, angles, body) if a is not None]
-    for a in arrays:
-        a.setflags(write=False)
+    fields = {
+        "points_m": P,
+        "boundaries_m": np.array([*starts, s]),
+        "corner_angle_rad": theta,
+        "blend_length_m": 2.0 * ell,
+        "corner_error_m": error,
+        "apex_deviation_m": error / np.cos(0.5 * theta),
+        "stations_m": stations,
+        "quaternions": quats,
+        "_axes": axes,
+        "_angles": angles,
+        "_axes_body": body,
+    }
+    for value in fields.values():
+        if value is not None:
+            value.setflags(write=False)
     return SmoothPath(
-        points_m=P,
         tolerance_m=tol,
         measure=measure,
-        boundaries_m=arrays[6],
         piece_kinds=tuple(kinds),
-        corner_angle_rad=theta,
-        blend_length_m=arrays[2],
-        corner_error_m=error,
-        apex_deviation_m=apex,
-        stations_m=stations,
-        quaternions=quats,
         _pieces=tuple(pieces),
-        _axes=axes,
-        _angles=angles,
-        _axes_body=body,
+        **fields,
     )

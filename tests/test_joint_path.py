@@ -139,9 +139,7 @@ def test_third_derivative_jumps_only_at_piece_boundaries(seam_path, seam_joints)
     joins = seam_path.boundaries_m[1:-1]
     left, right = seam_joints.evaluate(joins, "left"), seam_joints.evaluate(joins, "right")
     for order in (0, 1, 2):  # G2 path, smooth-step orientation: q, q', q'' continuous
-        np.testing.assert_allclose(
-            left.derivative(order), right.derivative(order), atol=1e-9 * max(1, order * 100)
-        )
+        np.testing.assert_allclose(left.derivative(order), right.derivative(order), atol=1e-9)
     assert np.abs(left.d3q_rad_m3 - right.d3q_rad_m3).max() > 1.0
 
 
