@@ -437,6 +437,22 @@ def _check_orientations(orientations, n: int) -> np.ndarray:
     return q
 
 
+def _check_fraction(blend_fraction, n: int) -> np.ndarray:
+    try:
+        f = np.broadcast_to(np.asarray(blend_fraction, dtype=float), (n,)).copy()
+    except (TypeError, ValueError):
+        raise CornerSmoothingError(
+            f"blend_fraction must be a number or {n} numbers (one per point), "
+            f"got {blend_fraction!r}"
+        ) from None
+    f[[0, -1]] = 1.0
+    bad = np.flatnonzero(~((f > 0.0) & (f <= 1.0)))
+    if bad.size:
+        i = int(bad[0])
+        raise CornerSmoothingError(f"blend_fraction[{i}] = {float(f[i])!r} is not in (0, 1]")
+    return f
+
+
 def _orientation_intervals(q: np.ndarray):
     """World axis, angle and start-frame axis of the rotation q_i → q_{i+1}."""
     rel = _quat_mul(q[:-1] * np.array([1, -1, -1, -1]), q[1:])  # q_i* ⊗ q_{i+1}
@@ -458,6 +474,7 @@ def smooth_corners(
     *,
     measure: Literal["polyline", "corner"] = "polyline",
     fit: Literal["shrink", "full"] = "shrink",
+    blend_fraction=1.0,
 ) -> SmoothPath:
     """G2 path through the first and last point within ``tolerance_m`` of the polyline.
 
@@ -483,6 +500,11 @@ def smooth_corners(
         ``"shrink"``: a blend that does not fit in half of its segments is shortened
         (its error is then below the tolerance, reported per corner). ``"full"``: every
         blend must use the whole tolerance, else :class:`CornerSmoothingError`.
+    blend_fraction : float or array_like, shape (N,)
+        Each corner's half-length ℓ as a fraction in (0, 1] of the largest admissible
+        one (the tolerance- or segment-limited ℓ above); one value for all corners or
+        one per point (the end points' values are ignored). Lets a caller (e.g. an
+        optimiser) choose each blend's size inside the tolerance.
 
     Returns
     -------
@@ -493,8 +515,9 @@ def smooth_corners(
     CornerSmoothingError
         Fewer than 2 points, a non-finite value, repeated consecutive points, a 180°
         reversal (names the point), a non-positive or non-finite tolerance, a bad
-        orientation (names its index), or with ``fit="full"`` a corner whose blend
-        needs more than half a segment (names the corner, both lengths).
+        orientation (names its index), a ``blend_fraction`` outside (0, 1] (names the
+        point), or with ``fit="full"`` a corner whose blend needs more than half a
+        segment (names the corner, both lengths).
     """
     P = _check_points(points_m)
     tol = float(tolerance_m) if np.ndim(tolerance_m) == 0 else np.nan
@@ -506,6 +529,7 @@ def smooth_corners(
         raise CornerSmoothingError(f"fit must be 'shrink' or 'full', got {fit!r}")
     n = P.shape[0]
     quats = None if orientations is None else _check_orientations(orientations, n)
+    fraction = _check_fraction(blend_fraction, n)
 
     seg_vec = np.diff(P, axis=0)
     seg_len = np.linalg.norm(seg_vec, axis=1)
@@ -535,9 +559,9 @@ def smooth_corners(
                     f"with error {tol:g} m needs {wanted * geo.d:.6g} m along each segment, "
                     f"but half of the shorter adjacent segment is {room:.6g} m"
                 )
-            ell[i] = room / geo.d
+            ell[i] = fraction[i] * room / geo.d
         else:
-            ell[i] = wanted
+            ell[i] = fraction[i] * wanted
 
     pieces: list = []
     kinds: list[str] = []

@@ -124,6 +124,28 @@ def test_paper_contour_at_5_mm():
         smooth_corners(points, 5 * MM, fit="full")  # the 23 mm last segment is too short
 
 
+def test_blend_fraction_scales_each_corner():
+    full = smooth_corners(SEAM_M, 5 * MM)
+    fraction = np.linspace(0.2, 1.0, len(SEAM_M))
+    part = smooth_corners(SEAM_M, 5 * MM, blend_fraction=fraction)
+    corners = np.flatnonzero(full.corner_angle_rad)
+    # the clothoid pair is self-similar: length and error scale with the fraction
+    np.testing.assert_allclose(
+        part.blend_length_m[corners], fraction[corners] * full.blend_length_m[corners], rtol=1e-14
+    )
+    np.testing.assert_allclose(
+        part.corner_error_m[corners], fraction[corners] * full.corner_error_m[corners], rtol=1e-14
+    )
+    dense = _distance_to_polyline(part.position(_dense_s(part)), SEAM_M)
+    assert dense.max() == pytest.approx(part.corner_error_m.max(), rel=1e-9)
+    for bad, match in (
+        (0.0, r"blend_fraction\[1\] = 0.0 is not in \(0, 1\]"),
+        ([0.5, 1.0], "one per"),
+    ):
+        with pytest.raises(CornerSmoothingError, match=match):
+            smooth_corners(SEAM_M, 5 * MM, blend_fraction=bad)
+
+
 def test_collinear_point_gets_no_blend_and_lies_on_the_path(seam):
     assert seam.corner_angle_rad[3] == 0.0 and seam.blend_length_m[3] == 0.0
     np.testing.assert_allclose(seam.position(seam.stations_m[3])[0], SEAM_M[3], atol=1e-15)
