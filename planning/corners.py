@@ -1,7 +1,7 @@
 """Curvature-continuous (G2) corner smoothing of a polyline within a tolerance.
 
-Every corner of the polyline is replaced by a *symmetric pair of clothoids* (Euler
-spirals), the classical G2 blend of two lines (Walton & Meek, "G2 blends of linear
+By default every corner of the polyline is replaced by a *symmetric pair of clothoids*
+(Euler spirals), the classical G2 blend of two lines (Walton & Meek, "G2 blends of linear
 segments with cubics and Pythagorean-hodograph quintics", Int. J. Comput. Math.
 86(9), 2009, section 2 and references there; Bianco & Bertolazzi / Bertolazzi & Frego,
 "G1 fitting with clothoids", Math. Meth. Appl. Sci. 38, 2015, for the Fresnel form).
@@ -45,6 +45,26 @@ polyline). The blend length :math:`2\\ell` is the largest with that error
 :math:`\\le` ``tolerance_m`` *and* :math:`d \\le` half of each adjacent segment, so
 neighbouring blends never overlap; with ``fit="full"`` a corner whose tolerance-sized
 blend does not fit raises :class:`CornerSmoothingError` naming the corner instead.
+
+Quintic alternative (``shape="quintic"``)
+-----------------------------------------
+The symmetric quintic Hermite blend from :math:`A` to :math:`E` with
+:math:`p'(0) = \\lambda u_i`, :math:`p'(1) = \\lambda u_o` and :math:`p''(0) = p''(1) = 0`,
+:math:`\\lambda = 2.5\\,d` (:data:`QUINTIC_TANGENT`): as a Bézier curve its control
+points are :math:`A`, :math:`A + \\tfrac d2 u_i`, :math:`P`, :math:`P`,
+:math:`E - \\tfrac d2 u_o`, :math:`E`, a member of the family of G2
+polynomial corner blends (PH quintics in Walton & Meek 2009; local corner rounding in
+CNC, e.g. Beudaert, Lavernhe & Tournier, Int. J. Mach. Tools Manuf. 73, 2013); this
+member (inner control points on the corner) is our choice, not taken from them. Its hodograph
+is a positive combination of :math:`u_i` and :math:`u_o`, so the distance to the
+incoming line grows monotonically up to the midpoint :math:`p(1/2) = P + (u_o - u_i)
+(d/2 - 5\\lambda/32)`, and the corner error is :math:`y_M = d\\,(1/2 - 5c/32)\\sin\\theta
+= \\tfrac{7}{64} d \\sin\\theta`. The parameter of a blend piece is :math:`s = \\lambda
+u`: unit speed and zero :math:`d^2p/ds^2` at both ends (so the joins with the lines are
+G2, even C²), speed :math:`\\tfrac58\\cos(\\theta/2)` at the midpoint; ``s`` is then not
+the arc length inside the blends. For the same tolerance it needs about twice the
+segment length of the clothoid pair and has a larger peak curvature; it is here as the
+reference the issue's benchmark compares against.
 
 Orientation
 -----------
@@ -155,8 +175,8 @@ class _Clothoid:
 
 
 @dataclass(frozen=True)
-class _Corner:
-    """Unit-length (ℓ = 1) geometry of the symmetric clothoid pair for angle θ."""
+class _ClothoidCorner:
+    """Unit-size (ℓ = 1) geometry of the symmetric clothoid pair for angle θ."""
 
     theta: float
     B: float
@@ -165,15 +185,91 @@ class _Corner:
     d: float
 
     @classmethod
-    def of(cls, theta: float) -> _Corner:
+    def of(cls, theta: float) -> _ClothoidCorner:
         B = float(np.sqrt(np.pi / theta))
         S, C = fresnel(1.0 / B)
         x_mid, y_mid = B * float(C), B * float(S)
         return cls(theta, B, x_mid, y_mid, x_mid + y_mid * np.tan(0.5 * theta))
 
     def error(self, measure: str) -> float:
-        """Error per metre of ℓ: distance from the polyline, or from the corner point."""
+        """Error per unit size: distance from the polyline, or from the corner point."""
         return self.y_mid if measure == "polyline" else self.y_mid / np.cos(0.5 * self.theta)
+
+    def blend_length(self, size: float) -> float:
+        """Parameter (here: arc) length of the blend of half-length ``size`` = ℓ."""
+        return 2.0 * size
+
+    def pieces(self, size: float, A, E, u_in, u_out) -> list:
+        e2 = u_out - (u_out @ u_in) * u_in
+        e2 /= np.linalg.norm(e2)
+        n_out = -np.sin(self.theta) * u_in + np.cos(self.theta) * e2
+        B = size * self.B
+        return [
+            _Clothoid(A, u_in, e2, B, 0.0, 1.0, size),
+            _Clothoid(E, -u_out, n_out, B, size, -1.0, size),
+        ]
+
+
+#: Tangent length of the quintic blend, λ = QUINTIC_TANGENT · d: puts the inner two
+#: Bézier control points on the corner point (module docstring).
+QUINTIC_TANGENT = 2.5
+
+
+@dataclass(frozen=True)
+class _QuinticCorner:
+    """Unit-size (d = 1) geometry of the symmetric G2 quintic blend for angle θ."""
+
+    theta: float
+    y_mid: float
+    d: float = 1.0
+
+    @classmethod
+    def of(cls, theta: float) -> _QuinticCorner:
+        return cls(theta, (0.5 - 5.0 * QUINTIC_TANGENT / 32.0) * np.sin(theta))
+
+    def error(self, measure: str) -> float:
+        return self.y_mid if measure == "polyline" else self.y_mid / np.cos(0.5 * self.theta)
+
+    def blend_length(self, size: float) -> float:
+        """Parameter length λ = c d (not the arc length)."""
+        return QUINTIC_TANGENT * size
+
+    def pieces(self, size: float, A, E, u_in, u_out) -> list:
+        lam = QUINTIC_TANGENT * size
+        return [_Quintic(_HERMITE5 @ np.array([A, lam * u_in, E, lam * u_out]), lam)]
+
+
+# Power-basis coefficients (6, 4) of the quintic Hermite basis for p(0), p'(0), p(1),
+# p'(1) with p''(0) = p''(1) = 0: p(u) = Σ_k u^k (H @ [A, λu_in, E, λu_out])_k.
+_HERMITE5 = np.array(
+    [
+        [1, 0, 0, 0],
+        [0, 1, 0, 0],
+        [0, 0, 0, 0],
+        [-10, -6, 10, -4],
+        [15, 8, -15, 7],
+        [-6, -3, 6, -3],
+    ],
+    dtype=float,
+)
+
+
+@dataclass(frozen=True)
+class _Quintic:
+    """p(u) = Σ c_k u^k, u = s_local / λ; d^k p/ds^k = p^{(k)}(u) / λ^k."""
+
+    coefficients: np.ndarray  # (6, 3)
+    length: float  # parameter length λ
+
+    def derivative(self, u: np.ndarray, order: int) -> np.ndarray:
+        c = self.coefficients
+        for _ in range(order):
+            c = c[1:] * np.arange(1, len(c))[:, None]
+        x = (u / self.length)[:, None]
+        out = np.zeros((u.size, 3)) + c[-1]
+        for row in c[-2::-1]:
+            out = out * x + row
+        return out / self.length**order
 
 
 def _smoothstep(x: np.ndarray, order: int) -> np.ndarray:
@@ -216,16 +312,22 @@ class SmoothPath:
     tolerance_m : float
     measure : str
         ``"polyline"`` or ``"corner"``: what ``tolerance_m`` bounds (module docstring).
+    shape : str
+        ``"clothoid"`` or ``"quintic"`` (the blend construction).
+    is_arc_length : bool
+        Whether ``s`` is the arc length everywhere (clothoid blends) or only on the
+        lines (quintic blends: :math:`|p'(s)| = 1` at their ends, continuous, > 0).
     length_m : float
         Total arc length.
     boundaries_m : ndarray (P + 1,)
         Arc length at the start of each piece, and ``length_m``.
     piece_kinds : tuple of str
-        ``"line"`` or ``"clothoid"`` per piece.
+        ``"line"``, ``"clothoid"`` or ``"quintic"`` per piece.
     corner_angle_rad : ndarray (N,)
         Turning angle θ at each point (0 at the ends and at collinear points).
     blend_length_m : ndarray (N,)
-        Arc length 2ℓ of each corner's clothoid pair (0 where there is none).
+        Parameter length of each corner's blend (0 where there is none): the arc length
+        2ℓ of a clothoid pair, λ = 2.5 d of a quintic.
     corner_error_m : ndarray (N,)
         Largest distance of each blend from the polyline, :math:`y_M` (exact).
     apex_deviation_m : ndarray (N,)
@@ -239,6 +341,7 @@ class SmoothPath:
     points_m: np.ndarray
     tolerance_m: float
     measure: str
+    shape: str
     boundaries_m: np.ndarray
     piece_kinds: tuple[str, ...]
     corner_angle_rad: np.ndarray
@@ -255,6 +358,10 @@ class SmoothPath:
     @property
     def length_m(self) -> float:
         return float(self.boundaries_m[-1])
+
+    @property
+    def is_arc_length(self) -> bool:
+        return self.shape == "clothoid"
 
     @property
     def has_orientation(self) -> bool:
@@ -475,6 +582,7 @@ def smooth_corners(
     measure: Literal["polyline", "corner"] = "polyline",
     fit: Literal["shrink", "full"] = "shrink",
     blend_fraction=1.0,
+    shape: Literal["clothoid", "quintic"] = "clothoid",
 ) -> SmoothPath:
     """G2 path through the first and last point within ``tolerance_m`` of the polyline.
 
@@ -505,6 +613,10 @@ def smooth_corners(
         one (the tolerance- or segment-limited ℓ above); one value for all corners or
         one per point (the end points' values are ignored). Lets a caller (e.g. an
         optimiser) choose each blend's size inside the tolerance.
+    shape : {"clothoid", "quintic"}
+        The blend: a clothoid pair (``s`` is the arc length everywhere), or the quintic
+        G2 Hermite blend of the module docstring (``s`` is the arc length on the lines,
+        a parameter of unit speed at both ends of each blend inside it).
 
     Returns
     -------
@@ -525,6 +637,8 @@ def smooth_corners(
         raise CornerSmoothingError(f"tolerance_m must be finite and > 0 m, got {tolerance_m!r}")
     if measure not in ("polyline", "corner"):
         raise CornerSmoothingError(f"measure must be 'polyline' or 'corner', got {measure!r}")
+    if shape not in ("clothoid", "quintic"):
+        raise CornerSmoothingError(f"shape must be 'clothoid' or 'quintic', got {shape!r}")
     if fit not in ("shrink", "full"):
         raise CornerSmoothingError(f"fit must be 'shrink' or 'full', got {fit!r}")
     n = P.shape[0]
@@ -536,7 +650,8 @@ def smooth_corners(
     u = seg_vec / seg_len[:, None]
     theta = np.zeros(n)
     ell = np.zeros(n)  # half-blend length ℓ per point
-    corners: dict[int, _Corner] = {}
+    corner_class = _ClothoidCorner if shape == "clothoid" else _QuinticCorner
+    corners: dict = {}
     for i in range(1, n - 1):
         sin_t = float(np.linalg.norm(np.cross(u[i - 1], u[i])))
         cos_t = float(u[i - 1] @ u[i])
@@ -548,7 +663,7 @@ def smooth_corners(
                 )
             continue
         theta[i] = np.arctan2(sin_t, cos_t)
-        geo = _Corner.of(theta[i])
+        geo = corner_class.of(theta[i])
         corners[i] = geo
         wanted = tol / geo.error(measure)
         room = 0.5 * min(seg_len[i - 1], seg_len[i])
@@ -588,16 +703,10 @@ def smooth_corners(
             stations[i] = s
             cursor = line_end
             continue
-        L = ell[i]
-        e1 = u[i - 1]
-        e2 = u[i] - (u[i] @ e1) * e1
-        e2 /= np.linalg.norm(e2)
-        n_out = -np.sin(theta[i]) * e1 + np.cos(theta[i]) * e2
-        B = L * geo.B
-        add(_Clothoid(line_end, e1, e2, B, 0.0, 1.0, L), "clothoid")
-        stations[i] = s
         end = P[i] + d * u[i]
-        add(_Clothoid(end, -u[i], n_out, B, L, -1.0, L), "clothoid")
+        stations[i] = s + 0.5 * geo.blend_length(ell[i])
+        for piece in geo.pieces(ell[i], line_end, end, u[i - 1], u[i]):
+            add(piece, shape)
         cursor = end
     stations[-1] = s
 
@@ -609,7 +718,9 @@ def smooth_corners(
         "points_m": P,
         "boundaries_m": np.array([*starts, s]),
         "corner_angle_rad": theta,
-        "blend_length_m": 2.0 * ell,
+        "blend_length_m": np.array(
+            [corners[i].blend_length(ell[i]) if i in corners else 0.0 for i in range(n)]
+        ),
         "corner_error_m": error,
         "apex_deviation_m": error / np.cos(0.5 * theta),
         "stations_m": stations,
@@ -624,6 +735,7 @@ def smooth_corners(
     return SmoothPath(
         tolerance_m=tol,
         measure=measure,
+        shape=shape,
         piece_kinds=tuple(kinds),
         _pieces=tuple(pieces),
         **fields,

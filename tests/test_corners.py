@@ -52,13 +52,24 @@ def _distance_to_polyline(p: np.ndarray, points: np.ndarray) -> np.ndarray:
 
 
 def _dense_s(path: SmoothPath, count: int = 200_001) -> np.ndarray:
-    """Uniform samples plus every piece boundary (the blend midpoints are among them)."""
-    return np.unique(np.concatenate([np.linspace(0, path.length_m, count), path.boundaries_m]))
+    """Uniform samples plus every piece boundary and station (the blend midpoints)."""
+    extra = np.concatenate([path.boundaries_m, path.stations_m])
+    return np.unique(np.concatenate([np.linspace(0, path.length_m, count), extra]))
 
 
 def _away_from(path: SmoothPath, s: np.ndarray, knots: np.ndarray, h: float) -> np.ndarray:
     """Samples at least 2h from every knot, so a central difference stays on one piece."""
     return s[np.min(np.abs(s[:, None] - knots[None]), axis=1) > 2 * h]
+
+
+SHAPES = ["clothoid", "quintic"]
+
+
+@pytest.fixture(scope="module", params=SHAPES)
+def any_seam(request) -> SmoothPath:
+    """The seam with either blend shape (tests that hold for both)."""
+    R = Rotation.from_euler("xyz", ORIENT_EULER_DEG, degrees=True).as_matrix()
+    return smooth_corners(SEAM_M, 5 * MM, R, shape=request.param)
 
 
 @pytest.fixture(scope="module")
@@ -70,9 +81,10 @@ def seam() -> SmoothPath:
 # --- tolerance and corner error --------------------------------------------------------
 
 
+@pytest.mark.parametrize("shape", SHAPES)
 @pytest.mark.parametrize("tol_mm", [0.5, 5.0, 20.0])
-def test_path_stays_within_tolerance_and_corner_error_is_exact(tol_mm):
-    path = smooth_corners(SEAM_M, tol_mm * MM)
+def test_path_stays_within_tolerance_and_corner_error_is_exact(tol_mm, shape):
+    path = smooth_corners(SEAM_M, tol_mm * MM, shape=shape)
     s = _dense_s(path)
     distance = _distance_to_polyline(path.position(s), SEAM_M)
     assert distance.max() <= tol_mm * MM * (1 + 1e-12)
@@ -86,21 +98,24 @@ def test_path_stays_within_tolerance_and_corner_error_is_exact(tol_mm):
     assert np.all(path.corner_error_m <= tol_mm * MM * (1 + 1e-12))
 
 
-def test_small_tolerance_uses_it_fully_at_every_corner():
-    path = smooth_corners(SEAM_M, 0.5 * MM, fit="full")
+@pytest.mark.parametrize("shape", SHAPES)
+def test_small_tolerance_uses_it_fully_at_every_corner(shape):
+    path = smooth_corners(SEAM_M, 0.5 * MM, fit="full", shape=shape)
     corners = np.flatnonzero(path.corner_angle_rad)
     np.testing.assert_allclose(path.corner_error_m[corners], 0.5 * MM, rtol=1e-12)
 
 
-def test_corner_measure_bounds_the_distance_from_the_corner_point():
-    path = smooth_corners(SEAM_M, 2 * MM, measure="corner", fit="full")
+@pytest.mark.parametrize("shape", SHAPES)
+def test_corner_measure_bounds_the_distance_from_the_corner_point(shape):
+    path = smooth_corners(SEAM_M, 2 * MM, measure="corner", fit="full", shape=shape)
     p = path.position(_dense_s(path))
     for i in np.flatnonzero(path.corner_angle_rad):
         assert np.linalg.norm(p - SEAM_M[i], axis=1).min() == pytest.approx(2 * MM, rel=1e-9)
 
 
-def test_large_tolerance_shrinks_blends_to_half_segments_without_overlap():
-    path = smooth_corners(SEAM_M, 0.2)  # far more than any segment allows
+@pytest.mark.parametrize("shape", SHAPES)
+def test_large_tolerance_shrinks_blends_to_half_segments_without_overlap(shape):
+    path = smooth_corners(SEAM_M, 0.2, shape=shape)  # far more than any segment allows
     seg = np.linalg.norm(np.diff(SEAM_M, axis=0), axis=1)
     for i in np.flatnonzero(path.corner_angle_rad):
         # the blend's ends A, E lie on the segments, at most half of each away
@@ -124,10 +139,11 @@ def test_paper_contour_at_5_mm():
         smooth_corners(points, 5 * MM, fit="full")  # the 23 mm last segment is too short
 
 
-def test_blend_fraction_scales_each_corner():
-    full = smooth_corners(SEAM_M, 5 * MM)
+@pytest.mark.parametrize("shape", SHAPES)
+def test_blend_fraction_scales_each_corner(shape):
+    full = smooth_corners(SEAM_M, 5 * MM, shape=shape)
     fraction = np.linspace(0.2, 1.0, len(SEAM_M))
-    part = smooth_corners(SEAM_M, 5 * MM, blend_fraction=fraction)
+    part = smooth_corners(SEAM_M, 5 * MM, blend_fraction=fraction, shape=shape)
     corners = np.flatnonzero(full.corner_angle_rad)
     # the clothoid pair is self-similar: length and error scale with the fraction
     np.testing.assert_allclose(
@@ -157,9 +173,10 @@ def test_collinear_point_gets_no_blend_and_lies_on_the_path(seam):
 # --- G2 continuity and exact derivatives ---------------------------------------------------
 
 
-def test_g2_at_every_join(seam):
+def test_g2_at_every_join(any_seam):
+    seam = any_seam
     joins = seam.boundaries_m[1:-1]
-    assert len(joins) == len(seam.piece_kinds) - 1 >= 10
+    assert len(joins) == len(seam.piece_kinds) - 1 >= 8
     for k in (0, 1, 2):  # position, unit tangent, curvature vector
         left, right = seam.derivative(joins, k, "left"), seam.derivative(joins, k, "right")
         np.testing.assert_allclose(left, right, rtol=0, atol=1e-9)
@@ -167,9 +184,23 @@ def test_g2_at_every_join(seam):
         seam.curvature(joins, "left"), seam.curvature(joins, "right"), rtol=0, atol=1e-9
     )
     # curvature is really there (not all zero) and the 3rd derivative does jump
-    assert seam.curvature(joins).max() > 10.0
+    assert seam.curvature(_dense_s(seam, 10_001)).max() > 10.0
     third = seam.derivative(joins, 3, "left") - seam.derivative(joins, 3, "right")
     assert np.abs(third).max() > 1.0
+
+
+def test_quintic_parameter_has_unit_speed_on_lines_and_continuous_speed(any_seam):
+    seam = any_seam
+    s = _dense_s(seam, 100_001)
+    speed = np.linalg.norm(seam.derivative(s, 1), axis=1)
+    joins = seam.boundaries_m[1:-1]
+    np.testing.assert_allclose(
+        np.linalg.norm(seam.derivative(joins, 1, "left"), axis=1), 1, atol=1e-12
+    )
+    assert speed.min() > 0.3 and speed.max() <= 1 + 1e-12
+    assert seam.is_arc_length == (seam.shape == "clothoid")
+    if seam.shape == "quintic":
+        assert speed.min() < 0.9  # truly not an arc-length parameter inside the blends
 
 
 def test_arc_length_parameter(seam):
@@ -180,7 +211,8 @@ def test_arc_length_parameter(seam):
 
 
 @pytest.mark.parametrize("order", [1, 2, 3])
-def test_position_derivatives_match_finite_differences(seam, order):
+def test_position_derivatives_match_finite_differences(any_seam, order):
+    seam = any_seam
     h = 1e-5
     s = _away_from(seam, np.linspace(0, seam.length_m, 3001)[1:-1], seam.boundaries_m, h)
     fd = (seam.derivative(s + h, order - 1) - seam.derivative(s - h, order - 1)) / (2 * h)
@@ -321,10 +353,11 @@ def _random_polyline(rng, count):
 
 @pytest.mark.parametrize("seed", range(12))
 def test_random_polylines_hold_tolerance_and_g2(seed):
+    shape = SHAPES[seed % 2]
     rng = np.random.default_rng(seed)
     points = _random_polyline(rng, int(rng.integers(2, 9)))
     tol = float(rng.uniform(1e-4, 2e-2))
-    path = smooth_corners(points, tol)
+    path = smooth_corners(points, tol, shape=shape)
     s = _dense_s(path, 50_001)
     assert _distance_to_polyline(path.position(s), points).max() <= tol * (1 + 1e-12)
     np.testing.assert_allclose(path.position([0, path.length_m]), points[[0, -1]], atol=1e-14)
@@ -336,11 +369,12 @@ def test_random_polylines_hold_tolerance_and_g2(seed):
     assert np.all(np.diff(path.boundaries_m) > 0)
 
 
+@pytest.mark.parametrize("shape", SHAPES)
 @pytest.mark.parametrize("turn_deg", [1e-5, 0.01, 90.0, 179.0, 179.999])
-def test_extreme_turning_angles(turn_deg):
+def test_extreme_turning_angles(turn_deg, shape):
     a = np.radians(turn_deg)
     points = np.array([[0.0, 0, 0], [1, 0, 0], [1 + np.cos(a), np.sin(a), 0]])
-    path = smooth_corners(points, 1e-3)
+    path = smooth_corners(points, 1e-3, shape=shape)
     assert path.corner_angle_rad[1] == pytest.approx(a, rel=1e-9)
     s = _dense_s(path, 100_001)
     distance = _distance_to_polyline(path.position(s), points)

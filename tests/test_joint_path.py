@@ -342,3 +342,15 @@ def test_chain_rule_bad_input(seam_joints):
         joint_motion(seam_joints, [0.0, 1.0], [0.0, 0.1], [0.0], [0, 0], [0, 0])
     with pytest.raises(ValueError, match=r"period_s must be finite and > 0"):
         dense_joint_check(seam_joints, _smooth_profile(1.0, 1.0), 1.0, period_s=0.0)
+
+
+def test_quintic_blends_give_the_same_guarantees(rb):
+    R = Rotation.from_euler("xyz", TILT_DEG, degrees=True).as_matrix()
+    path = smooth_corners(SEAM_M, 5 * MM, R, shape="quintic")
+    jp = joint_path(rb, path, _start(rb, path))
+    np.testing.assert_allclose(rb.fk(jp.grid.q_rad), path.pose(jp.grid.s_m), atol=1e-9)
+    s = _interior(path, 60)
+    for order in (1, 2, 3):
+        exact = jp.evaluate(s).derivative(order)
+        fd = _five_point(jp, s, order)
+        np.testing.assert_allclose(fd, exact, rtol=0, atol=2e-6 * np.abs(exact).max())
