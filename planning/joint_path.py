@@ -259,7 +259,8 @@ def _start_configuration(robot, T0: np.ndarray, q_start: np.ndarray, tol: float)
         raise JointPathError(
             f"q_start is not on an IK branch of the start pose (s = 0 m): the nearest "
             f"solution {np.round(cand[best], 6).tolist()} rad is {distance[best]:.6g} rad "
-            f"away (start_tolerance_rad = {tol:g})",
+            f"away (start_tolerance_rad = {tol:g}); to start on the branch nearest a "
+            "configuration q_ref, pass q_start = robot.ik_nearest(start pose, q_ref)",
             0.0,
         )
     return _newton(robot, cand[best][None], T0[None])[0][0]
