@@ -1,10 +1,13 @@
 """Robot models, forward/inverse kinematics and inverse dynamics.
 
 Knows nothing of planning or optimisation. Everything is SI (m, rad, s, N·m)
-and vectorised over leading batch dimensions.
+and vectorised over leading batch dimensions. One robot class, :class:`Robot`,
+whatever the source (:func:`load_robot`); the modules are layered as
+docs/architecture.md says (checked by tests/test_architecture.py).
 """
 
 from .chain import JointChain
+from .dh import DHParameters
 from .drives import DriveTrain
 from .dynamics import LinkInertia, RigidBodyDynamics
 from .energy import (
@@ -31,8 +34,9 @@ from .errors import (
     UnsupportedGeometryError,
 )
 from .ik import IK_BRANCHES, check_ik_geometry
-from .robot import DHParameters, JointLimits, Robot, builtin_robots, load_robot
-from .serial import ChainRobot
+from .limits import JointLimits
+from .loading import builtin_robots, load_robot
+from .robot import ChainRobot, Robot
 from .urdf import load_urdf, to_urdf
 
 __all__ = [

@@ -57,3 +57,12 @@ def optional_positive(value, name: str, note: str = "") -> float | None:
     if not np.isfinite(number) or number <= 0.0:
         raise ValueError(f"{name} must be finite and > 0{note}, got {number}")
     return number
+
+
+def readonly_array(values, shape: tuple[int, ...] | None = None) -> np.ndarray:
+    """``values`` as a read-only float array (of ``shape`` when given; not checked finite)."""
+    array = np.array(values, dtype=float)
+    if shape is not None and array.shape != shape:
+        raise ValueError(f"expected shape {shape}, got {array.shape}")
+    array.setflags(write=False)
+    return array

@@ -31,8 +31,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._validation import frozen_array
+from .dh import DHParameters
 
-__all__ = ["JointChain", "chain_from_dh"]
+__all__ = ["JointChain", "chain_fk", "chain_frames", "chain_from_dh", "chain_jacobian"]
 
 _SNAP_TOL = 1e-12
 
@@ -163,7 +164,7 @@ def _align(chain: JointChain) -> _Aligned:
     return _Aligned(K, p, A, flange)
 
 
-def _dh_link_transforms(dh) -> np.ndarray:
+def _dh_link_transforms(dh: DHParameters) -> np.ndarray:
     """``C_i = T_z(d_i) T_x(a_i) R_x(α_i)`` for every row of a DH table, (n, 4, 4)."""
     n = dh.n_joints
     ca, sa = _snap(np.cos(dh.alpha_rad)), _snap(np.sin(dh.alpha_rad))
@@ -176,7 +177,7 @@ def _dh_link_transforms(dh) -> np.ndarray:
     return C
 
 
-def chain_from_dh(dh) -> JointChain:
+def chain_from_dh(dh: DHParameters) -> JointChain:
     """The joint-frame chain of a standard-DH table (module docstring).
 
     Parameters

@@ -12,7 +12,7 @@ path lean and the SX graph small.
 Conventions
 -----------
 One recursion for every model: a DH table and a URDF are both a serial chain in
-joint-frame form (:class:`kinematics.chain.JointChain`, ``robot.joint_chain``), and
+joint-frame form (:class:`kinematics.chain.JointChain`, ``robot.chain``), and
 :func:`_rnea` runs on that (Luh–Walker–Paul recursion in Craig's ordering). Link
 ``i``'s inertial parameters are given in the frame the model states
 (``JointChain.body_frames``: DH frame ``i``, the *distal* frame of link ``i``, for
@@ -57,7 +57,9 @@ from .errors import RobotModelError
 if TYPE_CHECKING:  # pragma: no cover
     import casadi
 
-    from .robot import Robot
+#: A :class:`kinematics.Robot` (``chain``, ``base``, ``dynamics``, ``name``, ``source``).
+#: Named, not imported: robot.py stands on this module, not the reverse.
+RobotLike = Any
 
 __all__ = [
     "DEFAULT_COULOMB_SMOOTHING_RAD_S",
@@ -313,7 +315,7 @@ _LINK_CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
 def _link_constants(robot: Any, dyn: RigidBodyDynamics) -> tuple[_Link, ...]:
-    """Inertials moved into the aligned joint frames of ``robot.joint_chain`` (chain.py).
+    """Inertials moved into the aligned joint frames of ``robot.chain`` (chain.py).
 
     Cached per robot object (a few ms to build, paid once instead of at every call).
     """
@@ -329,7 +331,7 @@ def _link_constants(robot: Any, dyn: RigidBodyDynamics) -> tuple[_Link, ...]:
 
 
 def _build_link_constants(robot: Any, dyn: RigidBodyDynamics) -> tuple[_Link, ...]:
-    chain = robot.joint_chain
+    chain = robot.chain
     al = chain.aligned()
     out = []
     n = dyn.n_joints
@@ -460,7 +462,7 @@ def _rnea(links, cos_q, sin_q, qd, qdd, base_acc, coulomb_sign):
 # --- numeric and symbolic front ends ------------------------------------------------
 
 
-def _require(robot: Robot) -> RigidBodyDynamics:
+def _require(robot: RobotLike) -> RigidBodyDynamics:
     dyn = robot.dynamics
     if dyn is None:
         reason = getattr(robot, "no_dynamics_reason", "") or "its file has no [dynamics] section"
@@ -468,7 +470,7 @@ def _require(robot: Robot) -> RigidBodyDynamics:
     return dyn
 
 
-def _gravity_in_base(robot: Robot, gravity) -> np.ndarray:
+def _gravity_in_base(robot: RobotLike, gravity) -> np.ndarray:
     dyn = _require(robot)
     g = dyn.gravity_m_s2 if gravity is None else as_finite_array(gravity, "gravity")
     if g.shape != (3,):
@@ -480,7 +482,7 @@ _BLOCK = 8192  # samples per block of the numeric recursion
 
 
 def rne(
-    robot: Robot,
+    robot: RobotLike,
     q,
     qd,
     qdd,
@@ -529,7 +531,7 @@ def rne(
     def columns(x):  # component-first, contiguous rows of shape (N,)
         return np.ascontiguousarray(np.broadcast_to(x, (*batch, n)).reshape(-1, n).T)
 
-    theta = columns(q) + robot.joint_chain.offsets_rad[:, None]
+    theta = columns(q) + robot.chain.offsets_rad[:, None]
     qd_c, qdd_c = columns(qd), columns(qdd)
     cos_q, sin_q = np.cos(theta), np.sin(theta)
     base_acc = tuple(float(x) for x in -_gravity_in_base(robot, gravity))
@@ -578,7 +580,7 @@ def _check_finite_torque(tau: np.ndarray, batch: tuple[int, ...]) -> None:
     )
 
 
-def gravity_torque(robot: Robot, q, *, gravity=None) -> np.ndarray:
+def gravity_torque(robot: RobotLike, q, *, gravity=None) -> np.ndarray:
     """Static joint torque g(q) holding the arm and payload against gravity.
 
     Parameters
@@ -596,7 +598,7 @@ def gravity_torque(robot: Robot, q, *, gravity=None) -> np.ndarray:
     return rne(robot, q, zero, zero, friction=False, gravity=gravity)
 
 
-def inertia_matrix(robot: Robot, q) -> np.ndarray:
+def inertia_matrix(robot: RobotLike, q) -> np.ndarray:
     """Joint-space mass matrix M(q), armature inertia J_m G² included.
 
     Column ``j`` is ``rne(q, 0, e_j)`` with gravity and friction off; all columns
@@ -621,7 +623,7 @@ def inertia_matrix(robot: Robot, q) -> np.ndarray:
 
 
 def rne_casadi(
-    robot: Robot,
+    robot: RobotLike,
     *,
     friction: bool = True,
     gravity=None,
@@ -653,7 +655,7 @@ def rne_casadi(
     eps = optional_positive(coulomb_smoothing_rad_s, "coulomb_smoothing_rad_s")
     n = robot.n_joints
     q, qd, qdd = (casadi.SX.sym(name, n) for name in ("q", "qd", "qdd"))
-    offsets = robot.joint_chain.offsets_rad
+    offsets = robot.chain.offsets_rad
     theta = [q[i] + float(offsets[i]) for i in range(n)]
     qd_l = [qd[i] for i in range(n)]
     sign = [casadi.tanh(v / eps) for v in qd_l] if friction else None

@@ -73,17 +73,16 @@ Singularities and conventions
 from __future__ import annotations
 
 import dataclasses
-from typing import TYPE_CHECKING
+from typing import Any
 
 import numpy as np
 
-from ._validation import as_finite_array
+from ._validation import as_finite_array, readonly_array
+from .dh import DHParameters
 from .errors import UnreachablePoseError, UnsupportedGeometryError
+from .limits import JointLimits
 
-if TYPE_CHECKING:
-    from .robot import DHParameters, Robot
-
-__all__ = ["IK_BRANCHES", "check_ik_geometry", "ik", "ik_nearest"]
+__all__ = ["IK_BRANCHES", "ClosedFormIK", "check_ik_geometry", "ik", "ik_nearest"]
 
 #: ``(shoulder, elbow, wrist)`` bits of each of the 8 branches, in output order.
 IK_BRANCHES: tuple[tuple[int, int, int], ...] = tuple(
@@ -198,7 +197,52 @@ def check_ik_geometry(dh: DHParameters) -> None:
     _geometry(dh)
 
 
-def _wrist_transforms(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
+@dataclasses.dataclass(frozen=True, eq=False)
+class ClosedFormIK:
+    """The closed-form solver of one OPW-class arm: its DH table, base, tool and limits.
+
+    What :func:`ik` and :func:`ik_nearest` need, without a :class:`kinematics.Robot`
+    (which holds one of these when it was made from a DH table, and the OPW
+    equivalent of :mod:`kinematics.opw` holds one for a chain).
+
+    Attributes
+    ----------
+    dh : DHParameters
+        Must be in the OPW class (module docstring); checked on construction.
+    base, tool : ndarray, shape (4, 4)
+        World ← DH frame 0 and DH frame 6 ← tool centre point, m.
+    limits : JointLimits
+        Only ``limits.position`` (rad) is used, by :meth:`ik_nearest`.
+    name : str
+        Named in error messages.
+
+    Raises
+    ------
+    UnsupportedGeometryError
+        ``dh`` is outside the OPW class (lists every broken condition).
+    """
+
+    dh: DHParameters
+    base: np.ndarray
+    tool: np.ndarray
+    limits: JointLimits
+    name: str = "arm"
+
+    def __post_init__(self) -> None:
+        _geometry(self.dh)
+        object.__setattr__(self, "base", readonly_array(self.base, (4, 4)))
+        object.__setattr__(self, "tool", readonly_array(self.tool, (4, 4)))
+
+    def ik(self, T) -> np.ndarray:
+        """All 8 branches (..., 8, 6) rad, NaN where absent; see :func:`ik`."""
+        return ik(self, T)
+
+    def ik_nearest(self, T, q_ref) -> np.ndarray:
+        """The branch within limits nearest ``q_ref`` (..., 6) rad; see :func:`ik_nearest`."""
+        return ik_nearest(self, T, q_ref)
+
+
+def _wrist_transforms(robot: Any) -> tuple[np.ndarray, np.ndarray]:
     """Constant transforms B, E with ``B · T · E`` = frame 5 rotated by θ6 (origin c).
 
     ``B = base⁻¹``; ``E = tool⁻¹ · (Tz(d6) Tx(a6) Rx(alpha6))⁻¹``.
@@ -263,7 +307,7 @@ def _check_pose(T) -> np.ndarray:
 _CHUNK = 8192  # poses per block: keeps the (8, block) temporaries in cache
 
 
-def _solve(robot: Robot, flat: np.ndarray, q_ref: np.ndarray | None):
+def _solve(robot: Any, flat: np.ndarray, q_ref: np.ndarray | None):
     """:func:`_solve_block` over blocks of :data:`_CHUNK` poses (a loop over blocks,
     each block vectorised)."""
     n = flat.shape[0]
@@ -277,7 +321,7 @@ def _solve(robot: Robot, flat: np.ndarray, q_ref: np.ndarray | None):
     return q, excess
 
 
-def _solve_block(robot: Robot, flat: np.ndarray, q_ref: np.ndarray | None):
+def _solve_block(robot: Any, flat: np.ndarray, q_ref: np.ndarray | None):
     """All 8 branches for poses ``flat`` (N, 4, 4).
 
     Returns ``q`` (N, 8, 6) and ``excess`` (N,), the distance (m) by which the
@@ -393,14 +437,14 @@ def _solve_block(robot: Robot, flat: np.ndarray, q_ref: np.ndarray | None):
     return q, excess
 
 
-def ik(robot: Robot, T) -> np.ndarray:
+def ik(robot: Any, T) -> np.ndarray:
     """All closed-form inverse-kinematics branches of an OPW-class arm.
 
     Parameters
     ----------
-    robot : Robot
-        Its DH table must be in the OPW class (module docstring); ``robot.base``
-        and ``robot.tool`` are honoured.
+    robot : ClosedFormIK or Robot
+        Anything with ``dh`` (in the OPW class, module docstring), ``base``,
+        ``tool``, ``limits`` and ``name``; ``base`` and ``tool`` are honoured.
     T : array_like, shape (..., 4, 4)
         World ← tool poses, translation in m.
 
@@ -439,7 +483,7 @@ def _unreachable(excess: float, index) -> UnreachablePoseError:
     )
 
 
-def ik_nearest(robot: Robot, T, q_ref) -> np.ndarray:
+def ik_nearest(robot: Any, T, q_ref) -> np.ndarray:
     """The IK branch within joint limits closest to a reference configuration.
 
     Candidates are the 8 branches of :func:`ik`, each joint also shifted by
@@ -516,7 +560,7 @@ def _nearest_within_limits(robot, q: np.ndarray, ref: np.ndarray, batch) -> np.n
     return np.clip(result, lower, upper).reshape(*batch, n_joints)
 
 
-def _outside_limits(robot: Robot, q: np.ndarray, index) -> ValueError:
+def _outside_limits(robot: Any, q: np.ndarray, index) -> ValueError:
     lower, upper = np.degrees(robot.limits.position.T)
     parts = []
     for branch, row in enumerate(q):

@@ -19,11 +19,17 @@ to ±π), so results are reproducible; a solution no seed reaches is not found.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import Any
+
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from ._validation import as_finite_array, readonly_array
+from .chain import JointChain, chain_fk, chain_jacobian
 from .errors import UnreachablePoseError
 from .ik import _check_pose, _index, _nearest_within_limits, _wrap
+from .limits import JointLimits
 
 __all__ = [
     "DAMPING",
@@ -31,6 +37,7 @@ __all__ = [
     "MAX_STEP_RAD",
     "POSITION_TOL_M",
     "ROTATION_TOL_RAD",
+    "NumericalIK",
     "numerical_ik",
     "numerical_ik_nearest",
 ]
@@ -45,15 +52,49 @@ MAX_ITERATIONS = 200
 MAX_SOLUTIONS = 8
 
 
+@dataclass(frozen=True, eq=False)
+class NumericalIK:
+    """The damped-least-squares solver of one chain (module docstring).
+
+    Attributes
+    ----------
+    chain : JointChain
+    base, tool : ndarray, shape (4, 4)
+        World ← chain base and flange ← tool centre point, m.
+    limits : JointLimits
+        Position limits (rad) bound the seeds and rank the solutions.
+    name : str
+        Named in error messages.
+    """
+
+    chain: JointChain
+    base: np.ndarray
+    tool: np.ndarray
+    limits: JointLimits
+    name: str = "arm"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "base", readonly_array(self.base, (4, 4)))
+        object.__setattr__(self, "tool", readonly_array(self.tool, (4, 4)))
+
+    def ik(self, T) -> np.ndarray:
+        """Up to 8 distinct solutions (..., 8, n) rad; see :func:`numerical_ik`."""
+        return numerical_ik(self, T)
+
+    def ik_nearest(self, T, q_ref) -> np.ndarray:
+        """The solution within limits nearest ``q_ref``; see :func:`numerical_ik_nearest`."""
+        return numerical_ik_nearest(self, T, q_ref)
+
+
 def _seeds(robot, count: int) -> np.ndarray:
     lower = np.maximum(robot.limits.position[:, 0], -np.pi)
     upper = np.minimum(robot.limits.position[:, 1], np.pi)
-    return np.random.default_rng(12345).uniform(lower, upper, (count, robot.n_joints))
+    return np.random.default_rng(12345).uniform(lower, upper, (count, robot.chain.n_joints))
 
 
 def _pose_error(robot, q: np.ndarray, target: np.ndarray):
     """Error 6-vectors (M, 6) (position m, rotation vector rad) and the poses."""
-    T = robot.fk(q)
+    T = chain_fk(robot.chain, robot.base, robot.tool, q)
     e_p = target[:, :3, 3] - T[:, :3, 3]
     R_err = target[:, :3, :3] @ np.swapaxes(T[:, :3, :3], -1, -2)
     e_o = Rotation.from_matrix(R_err).as_rotvec()
@@ -73,7 +114,7 @@ def _converge(robot, q: np.ndarray, target: np.ndarray):
         active, e = active[~ok], e[~ok]
         if active.size == 0:
             break
-        J = robot.jacobian(q[active])  # (m, 6, n)
+        J = chain_jacobian(robot.chain, robot.base, robot.tool, q[active])  # (m, 6, n)
         JJt = J @ np.swapaxes(J, -1, -2) + DAMPING**2 * np.eye(6)
         step = np.einsum("mji,mj->mi", J, np.linalg.solve(JJt, e[..., None])[..., 0])
         scale = np.maximum(1.0, np.abs(step).max(axis=1) / MAX_STEP_RAD)
@@ -83,7 +124,7 @@ def _converge(robot, q: np.ndarray, target: np.ndarray):
 
 def _solve(robot, flat: np.ndarray, extra_seed: np.ndarray | None):
     """Distinct solutions (N, MAX_SOLUTIONS, n), NaN-padded, and the count per pose."""
-    n, N = robot.n_joints, flat.shape[0]
+    n, N = robot.chain.n_joints, flat.shape[0]
     seeds = _seeds(robot, SEEDS)
     S = SEEDS if extra_seed is None else SEEDS + 1
     q0 = np.broadcast_to(seeds, (N, SEEDS, n))
@@ -120,12 +161,13 @@ def _unreachable(index) -> UnreachablePoseError:
     )
 
 
-def numerical_ik(robot, T) -> np.ndarray:
+def numerical_ik(robot: Any, T) -> np.ndarray:
     """Distinct IK solutions by damped least squares from fixed seeds (module docstring).
 
     Parameters
     ----------
-    robot : ChainRobot
+    robot : NumericalIK or Robot
+        Anything with ``chain``, ``base``, ``tool`` and ``limits``.
     T : array_like, shape (..., 4, 4)
         World ← tool poses, m.
 
@@ -147,21 +189,19 @@ def numerical_ik(robot, T) -> np.ndarray:
     q, count = _solve(robot, flat, None)
     if T.ndim == 2 and count[0] == 0:
         raise _unreachable(())
-    return q.reshape(*T.shape[:-2], MAX_SOLUTIONS, robot.n_joints)
+    return q.reshape(*T.shape[:-2], MAX_SOLUTIONS, robot.chain.n_joints)
 
 
-def numerical_ik_nearest(robot, T, q_ref) -> np.ndarray:
+def numerical_ik_nearest(robot: Any, T, q_ref) -> np.ndarray:
     """The solution within limits nearest ``q_ref`` (..., n); ``q_ref`` is also a seed.
 
     Raises as :func:`kinematics.ik.ik_nearest` (unreachable pose, or no solution
     within the limits).
     """
-    from ._validation import as_finite_array
-
     T = np.asarray(T, dtype=float)
     flat = _check_pose(T)
     batch = T.shape[:-2]
-    n = robot.n_joints
+    n = robot.chain.n_joints
     q_ref = as_finite_array(q_ref, "q_ref", last_dims=(n,))
     try:
         ref = np.broadcast_to(q_ref, (*batch, n)).reshape(-1, n)

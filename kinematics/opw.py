@@ -29,9 +29,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .chain import chain_frames
+from .chain import JointChain, chain_fk, chain_frames, chain_from_dh
+from .dh import DHParameters
 from .errors import UnsupportedGeometryError
-from .robot import DHParameters, JointLimits, Robot
+from .ik import ClosedFormIK, _wrap
+from .limits import JointLimits
 
 __all__ = ["OPW_TOLERANCE", "OpwEquivalent", "opw_equivalent"]
 
@@ -121,38 +123,55 @@ def _snap_class(a, alpha, d) -> None:
 
 @dataclass(frozen=True, eq=False)
 class OpwEquivalent:
-    """A DH :class:`Robot` whose closed-form IK solves a chain, and the joint signs.
+    """The closed-form solver of an equivalent DH arm for a chain, and the joint signs.
 
     Attributes
     ----------
-    robot : Robot
-        DH table, base and tool with ``fk_chain(q) == robot.fk(sign * q)``; its
+    arm : ClosedFormIK
+        DH table, base and tool with ``fk_chain(q) == fk_DH(sign * q)``; its
         limits are the chain's, mirrored where ``sign`` is −1.
     sign : ndarray, shape (6,)
         ±1 per joint: ``q_chain = sign * q_DH``.
     """
 
-    robot: Robot
+    arm: ClosedFormIK
     sign: np.ndarray
+
+    @property
+    def dh(self) -> DHParameters:
+        """The equivalent DH table (``arm.dh``)."""
+        return self.arm.dh
 
     def ik(self, T) -> np.ndarray:
         """8 branches (..., 8, 6) rad, as :func:`kinematics.ik.ik`, in chain joint values."""
-        from .ik import _wrap
-
-        return _wrap(self.robot.ik(T) * self.sign)
+        return _wrap(self.arm.ik(T) * self.sign)
 
     def ik_nearest(self, T, q_ref) -> np.ndarray:
         """As :func:`kinematics.ik.ik_nearest`, in chain joint values."""
         q_ref = np.asarray(q_ref, dtype=float)
-        return self.robot.ik_nearest(T, q_ref * self.sign) * self.sign
+        return self.arm.ik_nearest(T, q_ref * self.sign) * self.sign
 
 
-def opw_equivalent(robot) -> OpwEquivalent:
+def opw_equivalent(
+    chain: JointChain,
+    base: np.ndarray,
+    tool: np.ndarray,
+    limits: JointLimits,
+    *,
+    name: str = "chain",
+    source: str = "<memory>",
+) -> OpwEquivalent:
     """Detect an OPW-class chain and build its DH equivalent (module docstring).
 
     Parameters
     ----------
-    robot : ChainRobot
+    chain : JointChain
+    base, tool : ndarray, shape (4, 4)
+        World ← chain base and flange ← tool centre point, m.
+    limits : JointLimits
+        The chain's limits (mirrored onto the DH joints where the sign is −1).
+    name, source : str
+        The robot's name and file, named in error messages.
 
     Raises
     ------
@@ -160,14 +179,11 @@ def opw_equivalent(robot) -> OpwEquivalent:
         Not 6 joints, or some OPW condition fails beyond :data:`OPW_TOLERANCE`;
         the message lists each failing condition with its value.
     """
-    from .ik import _geometry
-
-    n = robot.n_joints
+    n = chain.n_joints
     if n != 6:
         raise UnsupportedGeometryError(
-            f"{robot.name}: closed-form (OPW) IK needs 6 joints, the chain has {n}"
+            f"{name}: closed-form (OPW) IK needs 6 joints, the chain has {n}"
         )
-    chain = robot.chain
     all_frames = chain_frames(chain, np.eye(4), np.zeros(n))
     frames = all_frames[1:]
     points = np.array([F[:3, 3] for F in frames])
@@ -180,36 +196,33 @@ def opw_equivalent(robot) -> OpwEquivalent:
     a, alpha, d, theta, dh_frames = _dh_from_lines(points, dirs, flange[:3, 3])
     _snap_class(a, alpha, d)
     dh = DHParameters(a, alpha, d, theta)
+    # tool: DH frame 6 at q = 0 ← flange, then the robot's tool
+    dh_tool = np.linalg.inv(dh_frames[-1]) @ flange @ np.asarray(tool)
+    dh_tool[3] = [0.0, 0.0, 0.0, 1.0]
+    dh_base = np.asarray(base) @ dh_frames[0]
+    position = np.where(sign[:, None] > 0, limits.position, -limits.position[:, ::-1])
+    dh_limits = JointLimits(
+        position, limits.velocity, limits.acceleration, limits.jerk, limits.torque
+    )
     try:
-        _geometry(dh)
+        arm = ClosedFormIK(dh, dh_base, dh_tool, dh_limits, name)
     except UnsupportedGeometryError as exc:
         raise UnsupportedGeometryError(
-            f"{robot.name} ({robot.source}): the chain's equivalent DH table "
+            f"{name} ({source}): the chain's equivalent DH table "
             f"(tolerance {OPW_TOLERANCE:g} rad / m) is not OPW: {exc}"
         ) from None
-    # tool: DH frame 6 at q = 0 ← flange, then the robot's tool
-    tool = np.linalg.inv(dh_frames[-1]) @ flange @ np.asarray(robot.tool)
-    tool[3] = [0.0, 0.0, 0.0, 1.0]
-    base = np.asarray(robot.base) @ dh_frames[0]
-    lim = robot.limits
-    position = np.where(sign[:, None] > 0, lim.position, -lim.position[:, ::-1])
-    limits = JointLimits(position, lim.velocity, lim.acceleration, lim.jerk, lim.torque)
-    proxy = Robot(f"{robot.name}", dh, limits, _frozen(base), _frozen(tool), source=robot.source)
-    _verify(robot, proxy, sign)
-    return OpwEquivalent(proxy, sign)
+    _verify(chain, base, tool, arm, sign, name)
+    return OpwEquivalent(arm, sign)
 
 
-def _frozen(T: np.ndarray) -> np.ndarray:
-    T = np.array(T, dtype=float)
-    T.setflags(write=False)
-    return T
-
-
-def _verify(robot, proxy: Robot, sign: np.ndarray) -> None:
+def _verify(chain, base, tool, arm: ClosedFormIK, sign: np.ndarray, name: str) -> None:
+    """The DH equivalent must give the chain's FK at random q to 1e-9 (else not used)."""
     q = np.random.default_rng(0).uniform(-np.pi, np.pi, (16, 6))
-    error = float(np.abs(robot.fk(q) - proxy.fk(q * sign)).max())
+    fk_chain = chain_fk(chain, np.asarray(base), np.asarray(tool), q)
+    fk_dh = chain_fk(chain_from_dh(arm.dh), arm.base, arm.tool, q * sign)
+    error = float(np.abs(fk_chain - fk_dh).max())
     if error > 1e-9:
         raise UnsupportedGeometryError(
-            f"{robot.name}: its OPW equivalent differs from the chain by {error:.3g} "
+            f"{name}: its OPW equivalent differs from the chain by {error:.3g} "
             "in FK (more than 1e-9); the closed-form IK is not used"
         )

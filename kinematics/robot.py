@@ -1,16 +1,16 @@
-"""Serial-robot model: standard-DH kinematics, joint limits, loading from TOML.
+"""The one robot model, :class:`Robot`: a joint-frame chain with limits, dynamics and drives.
 
-The model is data (:class:`DHParameters`, :class:`JointLimits`, inertial
-parameters); the algorithms (forward kinematics, Jacobian, inverse kinematics,
-inverse dynamics) are vectorised functions exposed as methods of :class:`Robot`.
+However a robot is made (a TOML DH table, a URDF and its sidecar, a DH table in
+code), it is a :class:`Robot` whose kinematic model is a
+:class:`kinematics.chain.JointChain`; a DH table is converted into it exactly
+(:func:`kinematics.chain.chain_from_dh`) and kept in ``robot.dh`` for the
+closed-form IK and for the tools that print the table. Forward kinematics, the
+Jacobian and the dynamics work on the chain; IK is chosen by what the model is
+(:attr:`Robot.ik_method`). The readers and writers (:mod:`kinematics.robot_toml`,
+:mod:`kinematics.urdf`) and :func:`kinematics.load_robot` stand on this module.
 
 Conventions
 -----------
-* Standard Denavit-Hartenberg (Craig's "distal" convention, as in Corke's
-  Robotics Toolbox ``DHRobot``): the transform from frame ``i-1`` to frame ``i`` is
-
-  .. math:: {}^{i-1}T_i = R_z(\\theta_i + \\theta^0_i)\\, T_z(d_i)\\, T_x(a_i)\\, R_x(\\alpha_i)
-
 * SI units throughout the API: metres, radians, seconds (files may use mm/deg,
   they say so and the loader converts).
 * Batched inputs: joint arrays have shape ``(..., n)``, poses ``(..., 4, 4)``;
@@ -21,199 +21,166 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from importlib import resources
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
-from ._dynamics_methods import DynamicsMethods
-from ._validation import as_finite_array
-from .errors import RobotModelError
-from .tomlfile import TomlReader, parse_toml
+from ._validation import as_finite_array, readonly_array
+from .chain import JointChain, chain_fk, chain_frames, chain_from_dh, chain_jacobian
+from .dh import DHParameters
+from .drives import DriveTrain
+from .dynamics import RigidBodyDynamics, gravity_torque, inertia_matrix, rne, rne_casadi
+from .dynamics import _require as _require_dynamics
+from .errors import UnsupportedGeometryError
+from .ik import ClosedFormIK
+from .limits import JointLimits
+from .numerical_ik import NumericalIK
+from .opw import OpwEquivalent, opw_equivalent
 
-__all__ = ["DHParameters", "JointLimits", "Robot", "builtin_robots", "load_robot"]
+__all__ = ["ChainRobot", "DHParameters", "JointLimits", "Robot"]
 
-_LENGTH_UNITS = {"m": 1.0, "mm": 1e-3}
-_ANGLE_UNITS = {"rad": 1.0, "deg": np.pi / 180.0}
-
-
-def _frozen_array(values, shape: tuple[int, ...] | None = None) -> np.ndarray:
-    array = np.array(values, dtype=float)
-    if shape is not None and array.shape != shape:
-        raise ValueError(f"expected shape {shape}, got {array.shape}")
-    array.setflags(write=False)
-    return array
-
-
-@dataclass(frozen=True)
-class DHParameters:
-    """Standard DH table of an ``n``-joint revolute arm (SI units).
-
-    Attributes
-    ----------
-    a_m, alpha_rad, d_m, theta_offset_rad : ndarray, shape (n,)
-        Link length, link twist, link offset and joint-angle offset.
-    """
-
-    a_m: np.ndarray
-    alpha_rad: np.ndarray
-    d_m: np.ndarray
-    theta_offset_rad: np.ndarray
-
-    def __post_init__(self) -> None:
-        n = np.asarray(self.a_m).shape
-        for f in dataclasses.fields(self):
-            object.__setattr__(self, f.name, _frozen_array(getattr(self, f.name), n))
-
-    @property
-    def n_joints(self) -> int:
-        return int(self.a_m.shape[0])
+#: Writers of robot files by format ("urdf"), registered by the writer modules
+#: (:mod:`kinematics.urdf`) when they are imported, which ``import kinematics`` does.
+#: They stand on this module, so :meth:`Robot.to_urdf` reaches them through here.
+_WRITERS: dict[str, Callable[[Robot, Path], Path]] = {}
 
 
-@dataclass(frozen=True)
-class JointLimits:
-    """Joint limits of a robot, in SI units.
+def _identity() -> np.ndarray:
+    return readonly_array(np.eye(4))
 
-    Attributes
-    ----------
-    position : ndarray, shape (n, 2)
-        Lower and upper joint position, rad.
-    velocity, acceleration, jerk : ndarray, shape (n,)
-        Symmetric bounds on |q̇| (rad/s), |q̈| (rad/s²) and |q⃛| (rad/s³).
-    torque : ndarray, shape (n,) or None
-        Symmetric bound on |τ| (N·m), when the model has dynamics.
-    """
 
-    position: np.ndarray
-    velocity: np.ndarray
-    acceleration: np.ndarray
-    jerk: np.ndarray
-    torque: np.ndarray | None = None
-
-    def __post_init__(self) -> None:
-        n = np.asarray(self.velocity).shape[0]
-        object.__setattr__(self, "position", _frozen_array(self.position, (n, 2)))
-        for name in ("velocity", "acceleration", "jerk", "torque"):
-            value = getattr(self, name)
-            if value is None:
-                continue
-            array = _frozen_array(value, (n,))
-            if not np.all(np.isfinite(array)) or np.any(array <= 0.0):
-                raise ValueError(f"{name} limits must be finite and positive, got {array}")
-            object.__setattr__(self, name, array)
-        if np.any(self.position[:, 0] >= self.position[:, 1]):
-            raise ValueError(f"position limits need min < max per joint, got {self.position}")
-
-    def scaled(self, factor: float) -> JointLimits:
-        """Copy with velocity, acceleration and jerk limits multiplied by ``factor``.
-
-        Position and torque limits are unchanged.
-        """
-        factor = float(factor)
-        if not np.isfinite(factor) or factor <= 0.0:
-            raise ValueError(f"limit scale factor must be finite and > 0, got {factor}")
-        return dataclasses.replace(
-            self,
-            velocity=self.velocity * factor,
-            acceleration=self.acceleration * factor,
-            jerk=self.jerk * factor,
-        )
+def _same_chain(a: JointChain, b: JointChain) -> bool:
+    return a is b or all(
+        np.array_equal(getattr(a, f), getattr(b, f))
+        for f in ("origins", "axes", "offsets_rad", "flange", "body_frames")
+    )
 
 
 @dataclass(frozen=True, eq=False)
-class Robot(DynamicsMethods):
-    """A serial revolute robot described by a standard DH table.
+class Robot:
+    """A serial revolute robot: joint chain, limits, optional dynamics and drives (SI).
 
-    Build one with :func:`load_robot`. All methods are vectorised over leading
-    batch dimensions.
+    Build one with :func:`kinematics.load_robot` (TOML or URDF), with
+    :meth:`from_dh` for a DH table in code, or directly from a
+    :class:`~kinematics.chain.JointChain`. All methods are vectorised over
+    leading batch dimensions.
 
     Attributes
     ----------
     name : str
-    dh : DHParameters
+    chain : JointChain
+        The kinematic model: joint origins, axes, offsets, flange, inertial frames.
     limits : JointLimits
     base : ndarray, shape (4, 4)
-        World ← frame 0 transform (identity unless the file sets it).
+        World ← chain base (frame 0) transform.
     tool : ndarray, shape (4, 4)
-        Frame n (flange) ← tool centre point transform.
+        Flange ← tool centre point transform.
     configurations : dict[str, ndarray]
         Named joint configurations from the file, rad.
     source : str
         File the model was read from.
     dynamics : RigidBodyDynamics or None
-        Inertial and mechanical drive parameters (``[dynamics]``), for ``rne``.
+        Inertial and mechanical drive parameters (link ``i`` in the frame
+        ``chain.body_frames[i]`` maps from, the payload in the flange frame), for ``rne``.
     drives : DriveTrain or None
-        Drive-train data (``[drives]``; gear, motor, friction and electrical constants),
-        for the electrical energy models of :mod:`kinematics.energy_models`.
+        Drive-train data (gear, motor, friction and electrical constants), for the
+        electrical energy models of :mod:`kinematics.energy_models`.
+    joint_names, link_names : tuple of str
+        The moving joints in chain order, and base link, moving links, tip link
+        (from a URDF; empty otherwise).
+    no_dynamics_reason : str
+        Why ``dynamics`` is None, when a reader knows (names the link without
+        ``<inertial>``).
+    dh : DHParameters or None
+        The standard-DH table the chain was made from (None for a URDF): its
+        closed-form IK is used, and ``chain`` must equal ``chain_from_dh(dh)``.
+
+    Raises
+    ------
+    TypeError
+        ``chain`` or ``limits`` of the wrong type (a DHParameters in place of the
+        chain names :meth:`from_dh`).
+    ValueError
+        ``limits``, ``dh`` or ``dynamics`` sized for another number of joints;
+        ``chain`` and ``dh`` disagree; ``base`` or ``tool`` not a finite 4×4.
     """
 
     name: str
-    dh: DHParameters
-    limits: JointLimits
-    base: np.ndarray = field(default_factory=lambda: _frozen_array(np.eye(4)))
-    tool: np.ndarray = field(default_factory=lambda: _frozen_array(np.eye(4)))
+    chain: JointChain | None = None
+    limits: JointLimits | None = None
+    base: np.ndarray = field(default_factory=_identity)
+    tool: np.ndarray = field(default_factory=_identity)
     configurations: dict[str, np.ndarray] = field(default_factory=dict)
     source: str = "<memory>"
-    dynamics: Any = None  # inertial parameters, see kinematics.dynamics
-    drives: Any = None  # drive-train data (kinematics.drives.DriveTrain) or None
+    dynamics: RigidBodyDynamics | None = None
+    drives: DriveTrain | None = None
+    joint_names: tuple[str, ...] = ()
+    link_names: tuple[str, ...] = ()
+    no_dynamics_reason: str = ""
+    dh: DHParameters | None = None
+
+    def __post_init__(self) -> None:
+        if isinstance(self.chain, DHParameters):
+            raise TypeError(
+                "Robot's second argument is its JointChain; for a DH table use "
+                "Robot.from_dh(name, dh, limits, ...) or Robot(name, dh=dh, limits=limits)"
+            )
+        if self.dh is not None:
+            if not isinstance(self.dh, DHParameters):
+                raise TypeError(f"dh must be a kinematics.DHParameters, got {self.dh!r}")
+            from_table = chain_from_dh(self.dh)
+            if self.chain is None:
+                object.__setattr__(self, "chain", from_table)
+            elif not _same_chain(self.chain, from_table):
+                raise ValueError(
+                    f"robot {self.name!r}: chain and dh disagree; replace both "
+                    "(Robot.from_dh) or set dh=None for a chain of its own"
+                )
+        if not isinstance(self.chain, JointChain):
+            raise TypeError(f"chain must be a kinematics.JointChain, got {self.chain!r}")
+        if not isinstance(self.limits, JointLimits):
+            raise TypeError(
+                f"limits must be a kinematics.JointLimits, got {type(self.limits).__name__} "
+                f"{self.limits!r}"
+            )
+        n = self.chain.n_joints
+        if self.limits.position.shape[0] != n:
+            raise ValueError(
+                f"robot {self.name!r}: limits are for {self.limits.position.shape[0]} "
+                f"joints, the chain has {n}"
+            )
+        if self.dynamics is not None and self.dynamics.n_joints != n:
+            raise ValueError(
+                f"robot {self.name!r}: dynamics are for {self.dynamics.n_joints} joints, "
+                f"the chain has {n}"
+            )
+        for key in ("base", "tool"):
+            object.__setattr__(self, key, _rigid(getattr(self, key), f"{key} of {self.name!r}"))
+
+    @classmethod
+    def from_dh(cls, name: str, dh: DHParameters, limits: JointLimits, **fields) -> Robot:
+        """A robot from a standard-DH table (the chain is ``chain_from_dh(dh)``).
+
+        ``fields`` are the other attributes (``base``, ``tool``, ``dynamics``, ...).
+        """
+        return cls(name, chain_from_dh(dh), limits, dh=dh, **fields)
 
     @property
     def n_joints(self) -> int:
-        return self.dh.n_joints
+        return self.chain.n_joints
 
-    @functools.cached_property
-    def joint_chain(self):  # -> kinematics.chain.JointChain
-        """The DH table as a :class:`kinematics.chain.JointChain` (what the dynamics use).
-
-        Computed once per robot (the model is immutable)."""
-        from .chain import chain_from_dh
-
-        return chain_from_dh(self.dh)
+    @property
+    def joint_chain(self) -> JointChain:
+        """Alias of :attr:`chain` (the name of earlier versions)."""
+        return self.chain
 
     def to_urdf(self, path: str | Path) -> Path:
         """Write the model as URDF (+ ``.limits.toml``); see :func:`kinematics.urdf.to_urdf`."""
-        from .urdf import to_urdf
+        return _WRITERS["urdf"](self, Path(path))
 
-        return to_urdf(self, path)
-
-    # --- forward kinematics ------------------------------------------------
-
-    def _chain(self, q: np.ndarray, keep_frames: bool):
-        """Propagate frames along the DH chain.
-
-        Works on the three rotation columns and the origin as separate arrays of
-        shape ``(3, *batch)`` (component-first, so every update is a contiguous
-        elementwise operation): one update per joint, no 4×4 products.
-        Returns a list (length n+1 when ``keep_frames``, else 1) of (x, y, z, p).
-        """
-        theta = np.moveaxis(q + self.dh.theta_offset_rad, -1, 0)  # (n, *batch)
-        cos_t, sin_t = np.cos(theta), np.sin(theta)
-        cos_a, sin_a = np.cos(self.dh.alpha_rad), np.sin(self.dh.alpha_rad)
-        batch = q.shape[:-1]
-        expand = (slice(None),) + (None,) * len(batch)
-        x, y, z, p = (np.broadcast_to(self.base[:3, j][expand], (3, *batch)) for j in range(4))
-        frames = [(x, y, z, p)]
-        for i in range(self.n_joints):
-            ct, st = cos_t[i], sin_t[i]
-            x_rot = ct * x + st * y
-            y_rot = ct * y - st * x
-            p = p + self.dh.d_m[i] * z + self.dh.a_m[i] * x_rot
-            y, z = cos_a[i] * y_rot + sin_a[i] * z, cos_a[i] * z - sin_a[i] * y_rot
-            x = x_rot
-            if keep_frames:
-                frames.append((x, y, z, p))
-        return frames if keep_frames else [(x, y, z, p)]
-
-    @staticmethod
-    def _to_homogeneous(x, y, z, p) -> np.ndarray:
-        batch = p.shape[1:]
-        T = np.zeros((*batch, 4, 4))
-        for j, column in enumerate((x, y, z, p)):
-            T[..., :3, j] = np.moveaxis(column, 0, -1)
-        T[..., 3, 3] = 1.0
-        return T
+    # --- forward kinematics (kinematics/chain.py) ----------------------------
 
     def _check_q(self, q) -> np.ndarray:
         return as_finite_array(q, "q", last_dims=(self.n_joints,))
@@ -231,28 +198,30 @@ class Robot(DynamicsMethods):
         ndarray, shape (..., 4, 4)
             Homogeneous transform world ← tool, translation in m.
         """
-        q = self._check_q(q)
-        (frame,) = self._chain(q, keep_frames=False)
-        T = self._to_homogeneous(*frame)
-        return T if _is_identity(self.tool) else T @ self.tool
+        return chain_fk(self.chain, self.base, self.tool, self._check_q(q))
 
     def fk_frames(self, q) -> np.ndarray:
-        """All DH frames in the world frame.
+        """The base frame and the n link frames in the world frame.
+
+        Link ``i``'s frame is the one its inertial data are given in
+        (``chain.body_frames``): DH frame ``i`` for a DH table, the URDF link
+        frame for a URDF.
 
         Returns
         -------
         ndarray, shape (..., n + 1, 4, 4)
-            Index 0 is frame 0 (the base), index ``i`` is frame ``i`` (after
-            joint ``i``); the tool transform is *not* applied.
+            Index 0 is the base frame, index ``i`` link ``i``'s frame; the tool
+            transform is *not* applied.
         """
-        q = self._check_q(q)
-        frames = self._chain(q, keep_frames=True)
-        return np.stack([self._to_homogeneous(*f) for f in frames], axis=-3)
+        frames = chain_frames(self.chain, self.base, self._check_q(q))
+        return np.concatenate(
+            [frames[..., :1, :, :], frames[..., 1:, :, :] @ self.chain.body_frames], axis=-3
+        )
 
     def jacobian(self, q) -> np.ndarray:
-        """Geometric Jacobian of the tool frame, expressed in the world frame.
+        """Geometric Jacobian of the tool point, expressed in the world frame.
 
-        .. math:: J_i = \\begin{bmatrix} z_{i-1} \\times (p_e - p_{i-1}) \\\\ z_{i-1}\\end{bmatrix}
+        .. math:: J_i = \\begin{bmatrix} \\hat a_i \\times (p_e - o_i) \\\\ \\hat a_i \\end{bmatrix}
 
         Returns
         -------
@@ -260,15 +229,7 @@ class Robot(DynamicsMethods):
             Rows 0–2 map q̇ to linear velocity (m/s), rows 3–5 to angular
             velocity (rad/s) of the tool centre point.
         """
-        q = self._check_q(q)
-        frames = self._chain(q, keep_frames=True)
-        x, y, z, p = frames[-1]
-        p_tool = p + self.tool[0, 3] * x + self.tool[1, 3] * y + self.tool[2, 3] * z
-        z_axes = np.stack([f[2] for f in frames[:-1]], axis=-1)  # (3, *batch, n)
-        lever = p_tool[..., None] - np.stack([f[3] for f in frames[:-1]], axis=-1)
-        linear = np.cross(z_axes, lever, axis=0)
-        J = np.concatenate([linear, z_axes], axis=0)  # (6, *batch, n)
-        return np.moveaxis(J, 0, -2)
+        return chain_jacobian(self.chain, self.base, self.tool, self._check_q(q))
 
     def within_limits(self, q, tolerance: float = 0.0) -> np.ndarray:
         """True where every joint of ``q`` (..., n) lies inside its position limits."""
@@ -276,180 +237,113 @@ class Robot(DynamicsMethods):
         lower, upper = self.limits.position[:, 0], self.limits.position[:, 1]
         return np.all((q >= lower - tolerance) & (q <= upper + tolerance), axis=-1)
 
-    # --- inverse kinematics (kinematics/ik.py) -----------------------------
+    # --- inverse kinematics (kinematics/ik.py, opw.py, numerical_ik.py) -------
+
+    @functools.cached_property
+    def _opw(self) -> OpwEquivalent | UnsupportedGeometryError:
+        try:
+            return opw_equivalent(
+                self.chain, self.base, self.tool, self.limits, name=self.name, source=self.source
+            )
+        except UnsupportedGeometryError as exc:
+            return exc
+
+    def opw(self) -> OpwEquivalent:
+        """The chain's OPW equivalent (:class:`kinematics.opw.OpwEquivalent`), or raise.
+
+        Raises
+        ------
+        UnsupportedGeometryError
+            Naming every OPW condition the chain breaks.
+        """
+        if isinstance(self._opw, Exception):
+            raise self._opw
+        return self._opw
+
+    @functools.cached_property
+    def _ik_solver(self) -> ClosedFormIK | OpwEquivalent | NumericalIK | Exception:
+        if self.dh is not None:
+            try:
+                return ClosedFormIK(self.dh, self.base, self.tool, self.limits, self.name)
+            except UnsupportedGeometryError as exc:
+                return UnsupportedGeometryError(
+                    f"{exc}. (Numerical IK: build the robot from its chain, "
+                    "Robot(name, robot.chain, robot.limits, ...), without dh)"
+                )
+        if not isinstance(self._opw, Exception):
+            return self._opw
+        return NumericalIK(self.chain, self.base, self.tool, self.limits, self.name)
+
+    @property
+    def ik_method(self) -> str:
+        """How :meth:`ik` solves: ``"opw"``, ``"numerical"`` or ``"none"``.
+
+        ``"opw"``: the closed-form 8-branch solver, on the DH table the robot was
+        made from, else on the chain's OPW equivalent (:mod:`kinematics.opw`).
+        ``"numerical"``: damped least squares (:mod:`kinematics.numerical_ik`), for
+        chains outside the OPW class. ``"none"``: a DH table outside the class
+        (``ik`` raises, naming the conditions it breaks).
+        """
+        solver = self._ik_solver
+        if isinstance(solver, Exception):
+            return "none"
+        return "numerical" if isinstance(solver, NumericalIK) else "opw"
+
+    def _solver(self):
+        solver = self._ik_solver
+        if isinstance(solver, Exception):
+            raise solver
+        return solver
 
     def ik(self, T) -> np.ndarray:
-        """All 8 closed-form IK branches, (..., 4, 4) → (..., 8, 6) rad, NaN if absent.
+        """All IK solutions, (..., 4, 4) → (..., 8, n) rad, NaN rows where absent.
 
-        See :func:`kinematics.ik.ik` (branch order, singularities, errors).
+        ``"opw"`` (:attr:`ik_method`): the 8 closed-form branches of
+        :func:`kinematics.ik.ik` in its branch order. ``"numerical"``: the distinct
+        solutions found by :func:`kinematics.numerical_ik.numerical_ik` (up to 8,
+        first the ones within limits), each with pose error below its tolerance.
         """
-        from .ik import ik
-
-        return ik(self, T)
+        return self._solver().ik(T)
 
     def ik_nearest(self, T, q_ref) -> np.ndarray:
-        """IK branch within joint limits closest to ``q_ref``, (..., 6) rad.
+        """The IK solution within joint limits nearest ``q_ref`` (..., n), rad.
 
-        See :func:`kinematics.ik.ik_nearest`; raises if no branch fits.
+        See :func:`kinematics.ik.ik_nearest` (rules, errors); numerical IK also
+        seeds from ``q_ref``. Raises if no solution fits.
         """
-        from .ik import ik_nearest
-
-        return ik_nearest(self, T, q_ref)
+        return self._solver().ik_nearest(T, q_ref)
 
     # --- dynamics (kinematics/dynamics.py) ---------------------------------
 
+    def rne(self, q, qd, qdd, *, friction: bool = True, gravity=None, **kwargs) -> np.ndarray:
+        """Inverse dynamics τ (..., n), N·m; see :func:`kinematics.dynamics.rne`."""
+        return rne(self, q, qd, qdd, friction=friction, gravity=gravity, **kwargs)
+
+    def gravity_torque(self, q, *, gravity=None) -> np.ndarray:
+        """Static gravity torque g(q) (..., n), N·m; see :func:`.dynamics.gravity_torque`."""
+        return gravity_torque(self, q, gravity=gravity)
+
+    def inertia_matrix(self, q) -> np.ndarray:
+        """Mass matrix M(q) (..., n, n), kg·m²; see :func:`kinematics.dynamics.inertia_matrix`."""
+        return inertia_matrix(self, q)
+
+    def rne_casadi(self, *, friction: bool = True, **kwargs):
+        """CasADi ``Function`` "rne"(q, qd, qdd) -> tau; see :func:`.dynamics.rne_casadi`."""
+        return rne_casadi(self, friction=friction, **kwargs)
+
     def with_payload(self, mass_kg: float, com_m=(0.0, 0.0, 0.0), inertia_kg_m2=None) -> Robot:
         """Copy of the robot with the flange payload replaced (kg; COM in flange frame, m)."""
-        from . import dynamics
-
-        return dataclasses.replace(
-            self, dynamics=dynamics._require(self).with_payload(mass_kg, com_m, inertia_kg_m2)
-        )
+        dyn = _require_dynamics(self).with_payload(mass_kg, com_m, inertia_kg_m2)
+        return dataclasses.replace(self, dynamics=dyn)
 
 
-def _is_identity(T: np.ndarray) -> bool:
-    return bool(np.array_equal(T, np.eye(4)))
+def _rigid(T, what: str) -> np.ndarray:
+    """``T`` as a read-only finite 4×4 float array (``ValueError`` naming ``what``)."""
+    array = as_finite_array(T, what)
+    if array.shape != (4, 4):
+        raise ValueError(f"{what} must be a 4x4 transform, got shape {array.shape}")
+    return readonly_array(array)
 
 
-# --- loading -----------------------------------------------------------------
-
-
-def builtin_robots() -> list[str]:
-    """Names accepted by :func:`load_robot` for the models shipped with the package."""
-    folder = resources.files("kinematics") / "robots"
-    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
-
-
-def load_robot(
-    name_or_path: str | Path, base_link: str | None = None, tip_link: str | None = None, **urdf
-):
-    """Load a robot model.
-
-    Parameters
-    ----------
-    name_or_path : str or Path
-        A built-in model name (``"rb08a3"``, ``"puma560"``; see
-        :func:`builtin_robots`), the path of a TOML file in the same format, or
-        the path of a ``.urdf`` file (then a :class:`kinematics.ChainRobot`, see
-        :func:`kinematics.urdf.load_urdf` for ``base_link``, ``tip_link`` and the
-        keyword options).
-
-    Raises
-    ------
-    RobotModelError
-        If the file is missing or malformed; the message names file and key.
-    """
-    text_path = str(name_or_path)
-    if text_path.lower().endswith(".urdf"):
-        from .urdf import load_urdf
-
-        return load_urdf(name_or_path, base_link, tip_link, **urdf)
-    if base_link is not None or tip_link is not None or urdf:
-        raise ValueError(
-            f"base_link, tip_link and URDF options apply to .urdf files, not {text_path!r}"
-        )
-    if text_path in builtin_robots():
-        resource = resources.files("kinematics") / "robots" / f"{text_path}.toml"
-        path, text = f"<builtin>/{text_path}.toml", resource.read_text(encoding="utf-8")
-    else:
-        file = Path(name_or_path)
-        if not file.is_file():
-            raise RobotModelError(
-                f"no robot file {text_path!r} and no built-in model of that name "
-                f"(built-in: {', '.join(builtin_robots())})"
-            )
-        path, text = str(file), file.read_text(encoding="utf-8")
-    data = parse_toml(text, path, RobotModelError)
-    return _robot_from_dict(TomlReader(data, path, RobotModelError))
-
-
-#: Keys a robot file may hold, per table ("" is the top level); see the shipped files.
-_ROBOT_KEYS = {
-    "": (
-        *("name", "manufacturer", "dh", "limits", "configurations"),
-        *("base", "tool", "dynamics", "payload", "drives"),
-    ),
-    "dh": ("convention", "length_unit", "angle_unit", "a", "alpha", "d", "theta_offset"),
-    "limits": (
-        *("angle_unit", "position_min", "position_max"),
-        *("velocity", "acceleration", "jerk", "torque"),
-    ),
-    "base": ("translation_m", "rotation"),
-    "tool": ("translation_m", "rotation"),
-}
-
-
-def _check_robot_keys(r: TomlReader) -> None:
-    """Unknown keys are errors: a typo (``torqe``) must not silently drop a limit."""
-    for table, allowed in _ROBOT_KEYS.items():
-        if not table:
-            r.check_keys("", r.data, allowed)
-        elif table in r.data:
-            r.check_keys(table, r.data[table], allowed)
-
-
-def _robot_from_dict(r: TomlReader) -> Robot:
-    _check_robot_keys(r)
-    name = r.get("name", kind=str)
-    if r.get("dh.convention", "standard", kind=str) != "standard":
-        raise r.error("dh.convention", "only 'standard' DH is supported")
-    length = r.unit("dh.length_unit", _LENGTH_UNITS)
-    angle = r.unit("dh.angle_unit", _ANGLE_UNITS)
-    a = r.vector("dh.a", None, length)
-    n = a.shape[0]
-    dh = DHParameters(
-        a_m=a,
-        alpha_rad=r.vector("dh.alpha", n, angle),
-        d_m=r.vector("dh.d", n, length),
-        theta_offset_rad=r.vector("dh.theta_offset", n, angle, default=[0.0] * n),
-    )
-    limit_angle = r.unit("limits.angle_unit", _ANGLE_UNITS)
-    lower = r.vector("limits.position_min", n, limit_angle)
-    upper = r.vector("limits.position_max", n, limit_angle)
-    if np.any(lower >= upper):
-        raise r.error("limits.position_min", f"must be below position_max per joint: {lower}")
-    rates = {}
-    for key in ("velocity", "acceleration", "jerk"):
-        rates[key] = r.vector(f"limits.{key}", n, limit_angle)
-        if np.any(rates[key] <= 0.0):
-            raise r.error(f"limits.{key}", f"must be positive, got {rates[key]}")
-    torque = r.vector("limits.torque", n, 1.0, default=None)
-    if torque is not None and np.any(torque <= 0.0):
-        raise r.error("limits.torque", f"must be positive, got {torque}")
-    limits = JointLimits(np.column_stack([lower, upper]), torque=torque, **rates)
-
-    configurations = {}
-    if "configurations" in r.data:
-        config_angle = r.unit("configurations.angle_unit", _ANGLE_UNITS)
-        for key in r.get("configurations", kind=dict):
-            if key != "angle_unit":
-                configurations[key] = _frozen_array(
-                    r.vector(f"configurations.{key}", n, config_angle)
-                )
-    base = _transform_from(r, "base")
-    tool = _transform_from(r, "tool")
-    dynamics = _dynamics_from(r, n)
-    from .drives import drives_from_reader
-
-    drives = drives_from_reader(r, n, dynamics)
-    return Robot(name, dh, limits, base, tool, configurations, r.source, dynamics, drives)
-
-
-def _transform_from(r: TomlReader, key: str) -> np.ndarray:
-    """Optional ``[base]``/``[tool]`` table: translation (m) and rotation matrix."""
-    T = np.eye(4)
-    if key in r.data:
-        T[:3, 3] = r.vector(f"{key}.translation_m", 3, default=[0.0, 0.0, 0.0])
-        R = r.array(f"{key}.rotation", (3, 3), default=None)
-        if R is not None:
-            if not np.allclose(R @ R.T, np.eye(3), atol=1e-9):
-                raise r.error(f"{key}.rotation", "must be a 3x3 orthonormal matrix")
-            T[:3, :3] = R
-    return _frozen_array(T)
-
-
-def _dynamics_from(r: TomlReader, n: int) -> Any:
-    """Inertial parameters (filled in by kinematics.dynamics when present)."""
-    from .dynamics import dynamics_from_reader
-
-    return dynamics_from_reader(r, n)
+#: Deprecated name of :class:`Robot` (the URDF robot class of earlier versions).
+ChainRobot = Robot

@@ -6,8 +6,8 @@ Parser: `yourdfpy <https://github.com/clemense/yourdfpy>`_. It is pure Python
 (``load_meshes=False``), so a ROS-Industrial ``*.urdf`` loads without its mesh
 package. (urdfpy is unmaintained and pins old networkx; urdf_parser_py needs ROS.)
 
-From the URDF to a :class:`kinematics.ChainRobot`
--------------------------------------------------
+From the URDF to a :class:`kinematics.Robot`
+--------------------------------------------
 * Chain: ``base_link → tip_link``. Defaults: the root link, and among the leaf
   links the one whose path from the root has the most moving joints (it must be
   unique, else the error lists the candidates). ROS-Industrial files have a
@@ -52,9 +52,10 @@ from typing import Any
 import numpy as np
 
 from .chain import JointChain
+from .dynamics import LinkInertia, RigidBodyDynamics, _moved
 from .errors import RobotModelError
-from .robot import JointLimits
-from .serial import ChainRobot
+from .limits import JointLimits
+from .robot import _WRITERS, Robot
 from .tomlfile import TomlReader, parse_toml
 
 __all__ = ["CONTINUOUS_LIMIT_RAD", "load_urdf", "to_urdf"]
@@ -131,8 +132,6 @@ def _chain_joints(path, robot, base_link, tip_link):
 
 def _inertia_of(link, T: np.ndarray):
     """The link's ``<inertial>`` as a LinkInertia in the frame ``T`` maps from, or None."""
-    from .dynamics import LinkInertia, _moved
-
     inertial = link.inertial
     if inertial is None or inertial.mass is None:
         return None
@@ -174,7 +173,7 @@ def load_urdf(
     limits_file: str | Path | None = None,
     acceleration_rad_s2=None,
     jerk_rad_s3=None,
-) -> ChainRobot:
+) -> Robot:
     """Load the serial chain ``base_link → tip_link`` of a URDF (module docstring).
 
     Parameters
@@ -190,7 +189,7 @@ def load_urdf(
 
     Returns
     -------
-    ChainRobot
+    Robot
 
     Raises
     ------
@@ -198,8 +197,6 @@ def load_urdf(
         Unreadable file, no unique chain, unsupported or mimic joint, bad limits,
         missing acceleration/jerk limits; the message names file and joint/key.
     """
-    from .dynamics import LinkInertia, RigidBodyDynamics
-
     path = Path(path)
     if not path.is_file():
         raise RobotModelError(f"no URDF file {str(path)!r}")
@@ -293,7 +290,7 @@ def load_urdf(
             dynamics = RigidBodyDynamics(tuple(bodies), payload, gravity, **drive)
         except ValueError as exc:
             raise RobotModelError(f"{path}: drive parameters: {exc}") from None
-    return ChainRobot(
+    return Robot(
         name=robot.name or path.stem,
         chain=chain,
         limits=limits,
@@ -432,7 +429,7 @@ def _rotz(angle: float) -> np.ndarray:
 
 
 def to_urdf(robot, path: str | Path) -> Path:
-    """Write a robot (DH :class:`~kinematics.Robot` or ChainRobot) as URDF + sidecar TOML.
+    """Write a :class:`~kinematics.Robot` as URDF + sidecar TOML.
 
     Links ``base_link``, ``link_1`` … ``link_n``, ``flange`` and ``tool0`` (and
     ``world`` when the robot has a base transform); a payload is merged into
@@ -445,7 +442,7 @@ def to_urdf(robot, path: str | Path) -> Path:
 
     Parameters
     ----------
-    robot : Robot or ChainRobot
+    robot : Robot
     path : str or Path
         Output ``.urdf`` file.
 
@@ -454,8 +451,6 @@ def to_urdf(robot, path: str | Path) -> Path:
     Path
         The URDF written.
     """
-    from .dynamics import _moved
-
     path = Path(path)
     if path.suffix != ".urdf":
         raise ValueError(f"to_urdf path must end in .urdf, got {str(path)!r}")
@@ -540,3 +535,6 @@ def _write_sidecar(robot, file: Path) -> None:
         ):
             lines.append(f"{key} = {_toml_list(getattr(dyn, key))}")
     file.write_text("\n".join(lines) + "\n", encoding="utf-8")
+
+
+_WRITERS["urdf"] = to_urdf  # for Robot.to_urdf: robot.py stands below this module

@@ -43,6 +43,7 @@ from planning import (
     quintic_rows,
 )
 
+from ._compiled import compiled
 from .constraints import piece_rows
 
 
@@ -140,8 +141,6 @@ class _NodeDynamics:
             ca.Function(f"{name}_hess_x", [*base, mu, g, de, H_s], [ca.densify(hess)]),
         ]
         if compile:  # the chain: per kind of piece (node_*: compiled by the builder)
-            from ._compiled import compiled
-
             chain = [compiled(fn) for fn in chain]
         functions = node + chain
         (self._first, self._vjp, self._second,
@@ -359,8 +358,6 @@ class _PieceBuilder:
         if compile not in self._node_functions:
             node = joint_space_functions(self.rne, self.p.energy_objective.integrand, self.p.dof)
             if compile:
-                from ._compiled import compiled
-
                 node = [compiled(fn) for fn in node]
             self._node_functions[compile] = node
         return self._node_functions[compile]

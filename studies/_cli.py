@@ -14,6 +14,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from studies.tasks import load_task
+
 __all__ = [
     "HelpFormatter",
     "connect_scheduler",
@@ -91,8 +93,6 @@ def task_spec(text: str) -> str:
     The task is loaded once here, so that a missing or invalid task is an argparse
     error naming the task (and, for a bad file, the key) before any work starts.
     """
-    from studies.tasks import load_task
-
     try:
         load_task(text)
     except (ValueError, OSError) as exc:

@@ -29,6 +29,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from studies._common import sample_times, trajectory_frame
+from studies._trajectories import write_trajectories
 
 __all__ = [
     "BINDING",
@@ -433,8 +434,6 @@ def save_trajectories_and_robot(
     write_trajectories`, the exporter's input) for ``trajectories`` (name → trajectory),
     and ``robot.png``: the robot along the trajectory named ``drawn``.
     """
-    from studies._trajectories import write_trajectories
-
     write_trajectories(out, trajectories, robot, fmt)
     trajectory = trajectories[drawn]
     t = sample_times(trajectory.duration)

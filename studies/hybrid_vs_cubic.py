@@ -67,10 +67,6 @@ def build_trajectories() -> dict[str, planning.PiecewisePolynomial]:
 
 
 def table(trajectories, robot) -> pd.DataFrame:
-    try:
-        from kinematics.energy import energy_metrics
-    except ImportError:  # pragma: no cover - dynamics not available
-        energy_metrics = None
     rows = []
     lim = robot.limits
     for name, traj in trajectories.items():
@@ -87,8 +83,7 @@ def table(trajectories, robot) -> pd.DataFrame:
         row["max_vel_ratio"] = float(np.max(ext.velocity_rad_s[:3] / lim.velocity[:3]))
         row["max_acc_ratio"] = float(np.max(ext.acceleration_rad_s2[:3] / lim.acceleration[:3]))
         row["max_jerk_ratio"] = float(np.max(ext.jerk_rad_s3[:3] / lim.jerk[:3]))
-        if energy_metrics is not None:
-            row["torque_squared_N2m2s"] = energy_metrics(traj, robot).torque_squared_N2m2s
+        row["torque_squared_N2m2s"] = kinematics.energy_metrics(traj, robot).torque_squared_N2m2s
         rows.append(row)
     return pd.DataFrame(rows).set_index("trajectory")
 

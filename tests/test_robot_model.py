@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from importlib import resources
+
 import numpy as np
 import pytest
 from dh_reference import dh_matrix
@@ -144,7 +146,7 @@ def _write(tmp_path, text):
     return path
 
 
-GOOD = (kinematics.robot.resources.files("kinematics") / "robots" / "rb08a3.toml").read_text()
+GOOD = (resources.files("kinematics") / "robots" / "rb08a3.toml").read_text()
 
 
 def test_user_file_loads(tmp_path):

@@ -51,6 +51,8 @@ import numpy as np
 
 import kinematics
 from kinematics.tomlfile import TomlReader, parse_toml
+from optim import TimeEnergyProblem
+from optim.objective import energy_objective
 
 __all__ = ["Task", "TaskFileError", "builtin_tasks", "load_task"]
 
@@ -154,8 +156,6 @@ class Task:
 
         ``options`` are passed on (e.g. ``hull_subdivisions=8``).
         """
-        from optim import TimeEnergyProblem
-
         return TimeEnergyProblem(
             self.robot,
             self.waypoints_rad,
@@ -178,8 +178,6 @@ class Task:
 
 def check_energy_model(robot, model: str) -> str:
     """``model`` if it names an energy model that ``robot`` can evaluate, else ValueError."""
-    from optim.objective import energy_objective
-
     energy_objective(robot, model)  # the optimiser's own check: name, drives
     return model
 

@@ -1,0 +1,62 @@
+"""Joint limits of a robot: data only (:class:`JointLimits`), SI units."""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from ._validation import readonly_array
+
+__all__ = ["JointLimits"]
+
+
+@dataclass(frozen=True)
+class JointLimits:
+    """Joint limits of a robot, in SI units.
+
+    Attributes
+    ----------
+    position : ndarray, shape (n, 2)
+        Lower and upper joint position, rad.
+    velocity, acceleration, jerk : ndarray, shape (n,)
+        Symmetric bounds on |q̇| (rad/s), |q̈| (rad/s²) and |q⃛| (rad/s³).
+    torque : ndarray, shape (n,) or None
+        Symmetric bound on |τ| (N·m), when the model has dynamics.
+    """
+
+    position: np.ndarray
+    velocity: np.ndarray
+    acceleration: np.ndarray
+    jerk: np.ndarray
+    torque: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        n = np.asarray(self.velocity).shape[0]
+        object.__setattr__(self, "position", readonly_array(self.position, (n, 2)))
+        for name in ("velocity", "acceleration", "jerk", "torque"):
+            value = getattr(self, name)
+            if value is None:
+                continue
+            array = readonly_array(value, (n,))
+            if not np.all(np.isfinite(array)) or np.any(array <= 0.0):
+                raise ValueError(f"{name} limits must be finite and positive, got {array}")
+            object.__setattr__(self, name, array)
+        if np.any(self.position[:, 0] >= self.position[:, 1]):
+            raise ValueError(f"position limits need min < max per joint, got {self.position}")
+
+    def scaled(self, factor: float) -> JointLimits:
+        """Copy with velocity, acceleration and jerk limits multiplied by ``factor``.
+
+        Position and torque limits are unchanged.
+        """
+        factor = float(factor)
+        if not np.isfinite(factor) or factor <= 0.0:
+            raise ValueError(f"limit scale factor must be finite and > 0, got {factor}")
+        return dataclasses.replace(
+            self,
+            velocity=self.velocity * factor,
+            acceleration=self.acceleration * factor,
+            jerk=self.jerk * factor,
+        )
