@@ -10,6 +10,7 @@ theme:
     - content.code.copy
 nav:
   - Overview, tour, guarantees, benchmarks: index.md
+  - Architecture: architecture.md
   - API reference:
       - kinematics: api/kinematics.md
       - planning: api/planning.md

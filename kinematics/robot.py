@@ -39,7 +39,7 @@ from .limits import JointLimits
 from .numerical_ik import NumericalIK
 from .opw import OpwEquivalent, opw_equivalent
 
-__all__ = ["ChainRobot", "DHParameters", "JointLimits", "Robot"]
+__all__ = ["ChainRobot", "Robot"]
 
 #: Writers of robot files by format ("urdf"), registered by the writer modules
 #: (:mod:`kinematics.urdf`) when they are imported, which ``import kinematics`` does.
