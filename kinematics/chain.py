@@ -33,7 +33,14 @@ import numpy as np
 from ._validation import frozen_array
 from .dh import DHParameters
 
-__all__ = ["JointChain", "chain_fk", "chain_frames", "chain_from_dh", "chain_jacobian"]
+__all__ = [
+    "JointChain",
+    "chain_fk",
+    "chain_frames",
+    "chain_from_dh",
+    "chain_jacobian",
+    "chain_link_frames",
+]
 
 _SNAP_TOL = 1e-12
 
@@ -246,19 +253,44 @@ def _homogeneous(frame) -> np.ndarray:
     return T
 
 
+def _times(frame, M: np.ndarray):
+    """The frame (x, y, z, p) right-multiplied by the constant transform ``M`` (4, 4).
+
+    Component-first like :func:`_propagate` (zero and unit entries of ``M`` cost
+    nothing), so no batched 4×4 product is formed.
+    """
+    columns = frame[:3]
+    rotated = tuple(_combine(columns, M[:3, j]) for j in range(3))
+    if not np.any(M[:3, 3]):
+        return (*rotated, frame[3])
+    return (*rotated, frame[3] + _combine(columns, M[:3, 3]))
+
+
 def chain_fk(chain: JointChain, base: np.ndarray, tool: np.ndarray, q: np.ndarray) -> np.ndarray:
     """World ← tool pose (..., 4, 4) of ``base · chain(q) · flange · tool``."""
     (frame,) = _propagate(chain, base, q, keep_frames=False)
-    return _homogeneous(frame) @ (chain.aligned().flange @ tool)
+    return _homogeneous(_times(frame, chain.aligned().flange @ tool))
 
 
 def chain_frames(chain: JointChain, base: np.ndarray, q: np.ndarray) -> np.ndarray:
     """Base frame and the n joint frames in the world frame, (..., n + 1, 4, 4)."""
     frames = _propagate(chain, base, q, keep_frames=True)
     A = chain.aligned().A
-    out = [_homogeneous(frames[0])]
-    out += [_homogeneous(f) @ _lift(A[i].T) for i, f in enumerate(frames[1:])]
-    return np.stack(out, axis=-3)
+    out = [frames[0]] + [_times(f, _lift(A[i].T)) for i, f in enumerate(frames[1:])]
+    return np.stack([_homogeneous(f) for f in out], axis=-3)
+
+
+def chain_link_frames(chain: JointChain, base: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Base frame and the n link frames in the world frame, (..., n + 1, 4, 4).
+
+    Link ``i``'s frame is joint frame ``i`` times ``body_frames[i]``: the frame its
+    inertial data are given in (DH frame ``i`` for a DH table, the link frame of a URDF).
+    """
+    frames = _propagate(chain, base, q, keep_frames=True)
+    al = chain.aligned()
+    out = [frames[0]]
+    out += [_times(f, al.body_transform(chain, i)) for i, f in enumerate(frames[1:])]
+    return np.stack([_homogeneous(f) for f in out], axis=-3)
 
 
 def chain_jacobian(

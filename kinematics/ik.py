@@ -139,6 +139,11 @@ def _twist_sign(alpha: float) -> int:
 
 
 def _geometry(dh: DHParameters) -> _Geometry:
+    if not isinstance(dh, DHParameters):
+        raise UnsupportedGeometryError(
+            f"closed-form IK needs a DH table, got {type(dh).__name__} (for a robot without "
+            "one, robot.ik chooses the OPW equivalent or the numerical solver)"
+        )
     if dh.n_joints != 6:
         raise UnsupportedGeometryError(
             f"closed-form IK needs 6 joints, the DH table has {dh.n_joints}"

@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from ._validation import as_finite_array, readonly_array
-from .chain import JointChain, chain_fk, chain_frames, chain_from_dh, chain_jacobian
+from .chain import JointChain, chain_fk, chain_from_dh, chain_jacobian, chain_link_frames
 from .dh import DHParameters
 from .drives import DriveTrain
 from .dynamics import RigidBodyDynamics, gravity_torque, inertia_matrix, rne, rne_casadi
@@ -159,6 +159,14 @@ class Robot:
         for key in ("base", "tool"):
             object.__setattr__(self, key, _rigid(getattr(self, key), f"{key} of {self.name!r}"))
 
+    def __repr__(self) -> str:
+        made = "DH table" if self.dh is not None else "joint chain"
+        dynamics = "with dynamics" if self.dynamics is not None else "no dynamics"
+        return (
+            f"Robot({self.name!r}, {self.n_joints} joints, {made}, {dynamics}, "
+            f"source={self.source!r})"
+        )
+
     @classmethod
     def from_dh(cls, name: str, dh: DHParameters, limits: JointLimits, **fields) -> Robot:
         """A robot from a standard-DH table (the chain is ``chain_from_dh(dh)``).
@@ -213,10 +221,7 @@ class Robot:
             Index 0 is the base frame, index ``i`` link ``i``'s frame; the tool
             transform is *not* applied.
         """
-        frames = chain_frames(self.chain, self.base, self._check_q(q))
-        return np.concatenate(
-            [frames[..., :1, :, :], frames[..., 1:, :, :] @ self.chain.body_frames], axis=-3
-        )
+        return chain_link_frames(self.chain, self.base, self._check_q(q))
 
     def jacobian(self, q) -> np.ndarray:
         """Geometric Jacobian of the tool point, expressed in the world frame.

@@ -51,6 +51,11 @@ def test_every_loader_gives_the_one_robot_class(exported, tmp_path):
         assert type(robot) is kinematics.Robot
     assert kinematics.ChainRobot is kinematics.Robot  # the deprecated name, same class
     assert urdf.dh is None and toml.dh is not None and urdf.joint_chain is urdf.chain
+    # a one-line repr (error messages print it), not kilobytes of arrays
+    assert (
+        repr(urdf)
+        == f"Robot('GSK RB08A3', 6 joints, joint chain, with dynamics, source={urdf.source!r})"
+    )
 
 
 def test_dh_robot_kinematics_run_on_its_chain(rb08a3, rng):
