@@ -10,10 +10,12 @@ arrow. The rules:
     (benchmarks and tests sit on top; no package imports them);
 (c) inside kinematics/ every module imports only modules of a lower layer
     (:data:`KINEMATICS_LAYERS`; a new module must be placed there);
-(d) no project module is imported inside a function (a lazy import is how a circle
-    hides), except the entries of :data:`LAZY_ALLOWED`, each with its reason.
-    Function-level imports of optional third-party packages (matplotlib, casadi,
-    tqdm, ...) are fine.
+(d) no module of the four packages imports a project module inside a function (a lazy
+    import is how a circle hides), except the entries of :data:`LAZY_ALLOWED`, each
+    with its reason. Function-level imports of optional third-party packages
+    (matplotlib, casadi, tqdm, ...) are fine. The benchmark scripts are exempt from
+    (d) only: they sit above every package and nothing imports them (rule b), so a
+    function-level import there cannot close a circle (they use it to start fast).
 """
 
 from __future__ import annotations
@@ -157,6 +159,9 @@ def test_the_checker_sees_the_project():
     assert "kinematics.chain" in _edges()["kinematics.robot"]
     assert _find_cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == ["a", "b", "c", "a"]
     assert _find_cycle({"a": {"b"}, "b": set()}) is None
+    lazy = _Imports("kinematics.robot", is_package=False)
+    lazy.visit(ast.parse("import numpy\nfrom . import chain\ndef f():\n    from .urdf import x\n"))
+    assert lazy.found == [("kinematics.chain", 2, False), ("kinematics.urdf", 4, True)]
 
 
 def test_no_import_circle():
