@@ -31,7 +31,7 @@ and differentiating once more (with :math:`\\dot\\omega_{<i} = \\sum_{j<i} (\\do
 
 Both are exact (no differencing) and need only ``robot.jacobian(q)``, so they hold for
 every robot class with revolute joints and a world-frame geometric Jacobian
-(``Robot`` from DH tables and ``ChainRobot`` from URDF alike). :math:`\\dot J` is the
+(every ``Robot``, from a DH table or a URDF alike). :math:`\\dot J` is the
 derivative of :math:`J(q(t))` in time; the same functions give derivatives with respect
 to any path parameter ``s`` when ``qd = dq/ds`` and ``qdd = d²q/ds²``.
 """

@@ -18,8 +18,8 @@ joints, a number that is not finite or an ``xyz``/``rpy`` without exactly three
 numbers, a negative ``<limit effort>`` or ``velocity``; the error names file, line,
 element, attribute and value.
 
-From the URDF to a :class:`kinematics.ChainRobot`
--------------------------------------------------
+From the URDF to a :class:`kinematics.Robot`
+--------------------------------------------
 * Chain: ``base_link → tip_link``. Defaults: the root link, and among the leaf
   links the one whose path from the root has the most moving joints (it must be
   unique, else the error lists the candidates). ROS-Industrial files have a
@@ -73,9 +73,18 @@ from typing import Any
 import numpy as np
 
 from .chain import JointChain
+from .dynamics import (
+    _DRIVE_KEYS,
+    _MAX_MASS_KG,
+    LinkInertia,
+    RigidBodyDynamics,
+    _body_from,
+    _check_ranges_of_file,
+    _moved,
+)
 from .errors import RobotModelError
-from .robot import JointLimits
-from .serial import ChainRobot
+from .limits import JointLimits
+from .robot import _WRITERS, Robot
 from .tomlfile import TomlReader, parse_toml
 
 __all__ = ["CONTINUOUS_LIMIT_RAD", "load_urdf", "to_urdf"]
@@ -198,7 +207,6 @@ def _check_tree(path: Path, root: ET.Element, lines: dict) -> None:
     those elements given at most once; ``<limit>`` effort and velocity are >= 0; masses are
     within [0, 1e5] kg.
     """
-    from .dynamics import _MAX_MASS_KG
 
     def fail(element, what):
         raise RobotModelError(f"{path}: line {lines[element]}: {what}")
@@ -333,8 +341,6 @@ def _chain_joints(path, robot, base_link, tip_link):
 
 def _inertia_of(link, T: np.ndarray):
     """The link's ``<inertial>`` as a LinkInertia in the frame ``T`` maps from, or None."""
-    from .dynamics import LinkInertia, _moved
-
     inertial = link.inertial
     if inertial is None or inertial.mass is None:
         return None
@@ -376,7 +382,7 @@ def load_urdf(
     limits_file: str | Path | None = None,
     acceleration_rad_s2=None,
     jerk_rad_s3=None,
-) -> ChainRobot:
+) -> Robot:
     """Load the serial chain ``base_link → tip_link`` of a URDF (module docstring).
 
     Parameters
@@ -392,7 +398,7 @@ def load_urdf(
 
     Returns
     -------
-    ChainRobot
+    Robot
 
     Raises
     ------
@@ -400,8 +406,6 @@ def load_urdf(
         Unreadable file, no unique chain, unsupported or mimic joint, bad limits,
         missing acceleration/jerk limits; the message names file and joint/key.
     """
-    from .dynamics import LinkInertia, RigidBodyDynamics, _check_ranges_of_file
-
     path = Path(path)
     if not path.is_file():
         raise RobotModelError(f"no URDF file {str(path)!r}")
@@ -500,7 +504,7 @@ def load_urdf(
             raise RobotModelError(f"{path}: drive parameters: {exc}") from None
         if sidecar is not None:
             _check_ranges_of_file(sidecar, dynamics, "drive", "dynamics.gravity_m_s2")
-    return ChainRobot(
+    return Robot(
         name=robot.name or path.stem,
         chain=chain,
         limits=limits,
@@ -540,7 +544,6 @@ _SIDECAR_KEYS = {
 
 
 def _sidecar(path: Path, limits_file) -> TomlReader | None:
-    from .dynamics import _DRIVE_KEYS
 
     file = _sidecar_file(path)
     if limits_file is not None:
@@ -568,7 +571,6 @@ def _sidecar(path: Path, limits_file) -> TomlReader | None:
 
 def _sidecar_payload(sidecar: TomlReader | None):
     """The sidecar's ``[payload]`` (in the tip link frame, as robot files' keys), or none."""
-    from .dynamics import LinkInertia, _body_from
 
     if sidecar is None or "payload" not in sidecar.data:
         return LinkInertia(0.0, np.zeros(3), np.zeros((3, 3)))
@@ -698,7 +700,7 @@ def _rotz(angle: float) -> np.ndarray:
 
 
 def to_urdf(robot, path: str | Path) -> Path:
-    """Write a robot (DH :class:`~kinematics.Robot` or ChainRobot) as URDF + sidecar TOML.
+    """Write a :class:`~kinematics.Robot` as URDF + sidecar TOML.
 
     Links ``base_link``, ``link_1`` … ``link_n``, ``flange`` and ``tool0`` (and
     ``world`` when the robot has a base transform); a payload is merged into
@@ -711,7 +713,7 @@ def to_urdf(robot, path: str | Path) -> Path:
 
     Parameters
     ----------
-    robot : Robot or ChainRobot
+    robot : Robot
     path : str or Path
         Output ``.urdf`` file.
 
@@ -720,8 +722,6 @@ def to_urdf(robot, path: str | Path) -> Path:
     Path
         The URDF written.
     """
-    from .dynamics import _moved
-
     path = Path(path)
     if path.suffix != ".urdf":
         raise ValueError(f"to_urdf path must end in .urdf, got {str(path)!r}")
@@ -806,3 +806,6 @@ def _write_sidecar(robot, file: Path) -> None:
         ):
             lines.append(f"{key} = {_toml_list(getattr(dyn, key))}")
     file.write_text("\n".join(lines) + "\n", encoding="utf-8")
+
+
+_WRITERS["urdf"] = to_urdf  # for Robot.to_urdf: robot.py stands below this module

@@ -383,7 +383,7 @@ def joint_path(
     ----------
     robot
         A 6-joint robot with ``fk``, ``jacobian``, ``ik``, ``limits``, ``n_joints``
-        (``kinematics.Robot`` or a URDF ``ChainRobot``; closed-form or numerical IK).
+        (any ``kinematics.Robot``: closed-form or numerical IK).
     path
         A path of one parameter ``s`` in [0, ``length_m``] with ``derivative(s, k,
         side)`` (k = 0…3, (M, 3), m) and, when ``path.has_orientation``, ``rotation(s,

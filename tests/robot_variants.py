@@ -1,6 +1,6 @@
 """URDF versions of the RB08A3 for the tests: the exported model, and a non-OPW variant.
 
-``rb08a3_urdf(directory)`` writes ``robot.to_urdf`` and reloads it (a ``ChainRobot`` on the
+``rb08a3_urdf(directory)`` writes ``robot.to_urdf`` and reloads it (a ``Robot`` on the
 closed-form OPW path); ``wrist_offset_m`` moves joint 6 off the wrist centre along its
 parent's x axis, so the wrist is no longer spherical and the robot uses numerical IK.
 """
