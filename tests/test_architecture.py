@@ -34,8 +34,8 @@ KINEMATICS_LAYERS: tuple[tuple[str, ...], ...] = (
     ("errors", "_validation", "tomlfile"),  # checks, exceptions, typed TOML access
     ("dh", "limits"),  # data: a DH table, joint limits
     ("chain",),  # the one kinematic model and its FK / Jacobian
-    ("dynamics", "drives"),  # inertial and drive-train data, RNEA
-    ("ik", "energy"),  # closed form on a DH table; energy of a trajectory
+    ("dynamics",),  # inertial data and mechanical drive terms, RNEA
+    ("drives", "ik", "energy"),  # electrical drive data; closed-form IK; energy of a trajectory
     ("opw", "numerical_ik", "energy_models"),  # IK on a chain; energy models
     ("robot",),  # Robot: chain + limits + dynamics + drives, IK dispatch
     ("jacobian_rates",),  # algorithms over a Robot's public API (J̇, J̈ along a motion)
