@@ -194,11 +194,14 @@ class DriveTrain:
         )
 
 
-def drives_from_reader(r: Any, n: int, dynamics: Any) -> DriveTrain | None:
+def drives_from_reader(
+    r: Any, n: int, dynamics: Any, drive_table: str = "dynamics.drive"
+) -> DriveTrain | None:
     """Build :class:`DriveTrain` from the optional ``[drives]`` table (private use).
 
     ``r`` is the loader's :class:`kinematics.tomlfile.TomlReader`; errors name the file
-    and the key.
+    and the key. ``drive_table`` is where that file keeps the mechanical drive terms
+    (``dynamics.drive`` in robot files, ``drive`` in a URDF sidecar).
     """
     if "drives" not in r.data:
         return None
@@ -207,16 +210,15 @@ def drives_from_reader(r: Any, n: int, dynamics: Any) -> DriveTrain | None:
         if name in table:
             raise r.error(
                 f"drives.{name}",
-                "belongs in [dynamics.drive], where robot.rne reads it; robot.drives takes "
+                f"belongs in [{drive_table}], where robot.rne reads it; robot.drives takes "
                 "it from there (one source), remove it from [drives]",
             )
     r.check_keys("drives", table, _DRIVES_KEYS)
     if dynamics is None:
-        raise r.error("drives", "a [drives] table needs a [dynamics] section")
-    drive = r.data["dynamics"].get("drive", {})
-    if "gear_ratio" not in drive:
+        raise r.error("drives", "a [drives] table needs the robot's dynamics")
+    if r.get(f"{drive_table}.gear_ratio", None, kind=list) is None:
         raise r.error(
-            "dynamics.drive.gear_ratio",
+            f"{drive_table}.gear_ratio",
             "is missing: the electrical drive model needs the real gear ratios "
             "(the default G = 1 only suits a torque model without drive terms)",
         )
@@ -228,5 +230,5 @@ def drives_from_reader(r: Any, n: int, dynamics: Any) -> DriveTrain | None:
         return DriveTrain.from_dynamics(dynamics, kt, resistance, efficiency, idle)
     except ValueError as exc:
         name = str(exc).split(" ", 1)[0]
-        key = f"drives.{name}" if name in _DRIVES_KEYS else "dynamics.drive"
+        key = f"drives.{name}" if name in _DRIVES_KEYS else drive_table
         raise r.error(key, str(exc)) from None

@@ -40,8 +40,7 @@ From the URDF to a :class:`kinematics.Robot`
   naming it. ``<stem>`` is the file name without its last suffix, whatever its
   case (``ARM.URDF`` → ``ARM.limits.toml``); errors name that same file. Unknown
   keys and tables are refused with the closest allowed one ("did you mean"), as in
-  the robot files; the electrical ``[drives]`` table of robot files is not
-  supported here. The sidecar::
+  the robot files. The sidecar::
 
       angle_unit = "deg"               # or "rad": unit of every angle below
       acceleration = [...]             # per moving joint, chain order, unit/s²
@@ -51,6 +50,9 @@ From the URDF to a :class:`kinematics.Robot`
       #   coulomb_positive_Nm, coulomb_negative_Nm; [dynamics] gravity_m_s2
       # optional [payload] mass_kg, com_m, inertia_kg_m2 (= [Ixx, Iyy, Izz, Ixy,
       #   Iyz, Ixz] about the COM), in the tip link's frame, as in robot files
+      # optional [drives] torque_constant_Nm_per_A, resistance_ohm,
+      #   amplifier_efficiency, bus_idle_power_W: the electrical drive data of
+      #   robot files (needs [drive] gear_ratio), for the electrical energy models
 
 * Dynamics: every moving body is the child link of a moving joint plus all links
   fixed to it (on or off the chain); their ``<inertial>`` blocks (origin xyz/rpy,
@@ -73,6 +75,7 @@ from typing import Any
 import numpy as np
 
 from .chain import JointChain
+from .drives import drives_from_reader
 from .dynamics import (
     _DRIVE_KEYS,
     _MAX_MASS_KG,
@@ -504,12 +507,16 @@ def load_urdf(
             raise RobotModelError(f"{path}: drive parameters: {exc}") from None
         if sidecar is not None:
             _check_ranges_of_file(sidecar, dynamics, "drive", "dynamics.gravity_m_s2")
+    drives = None
+    if sidecar is not None:
+        drives = drives_from_reader(sidecar, n, dynamics, drive_table="drive")
     return Robot(
         name=robot.name or path.stem,
         chain=chain,
         limits=limits,
         source=str(path),
         dynamics=dynamics,
+        drives=drives,
         joint_names=tuple(j.name for j in moving),
         link_names=(base, *(j.child for j in moving), tip),
         no_dynamics_reason=reason,
@@ -538,6 +545,7 @@ _SIDECAR_KEYS = {
         "drive",
         "dynamics",
         "payload",
+        "drives",
     ),
     "dynamics": ("gravity_m_s2",),
 }
@@ -555,14 +563,6 @@ def _sidecar(path: Path, limits_file) -> TomlReader | None:
     reader = TomlReader(
         parse_toml(file.read_text(encoding="utf-8"), file, RobotModelError), file, RobotModelError
     )
-    if "drives" in reader.data:
-        raise reader.error(
-            "drives",
-            "the electrical [drives] table of robot files is not supported in a URDF "
-            "sidecar (only [drive]: motor_inertia_kg_m2, gear_ratio, viscous_Nm_s_rad, "
-            "coulomb_positive_Nm, coulomb_negative_Nm); use a TOML robot file for the "
-            "electrical energy models",
-        )
     for table, allowed in (_SIDECAR_KEYS | {"drive": _DRIVE_KEYS}).items():
         if table == "" or table in reader.data:
             reader.check_keys(table, reader.get(table) if table else reader.data, allowed)
@@ -805,6 +805,13 @@ def _write_sidecar(robot, file: Path) -> None:
             "coulomb_negative_Nm",
         ):
             lines.append(f"{key} = {_toml_list(getattr(dyn, key))}")
+    drives = robot.drives
+    if drives is not None:
+        lines += ["", "[drives]  # electrical drive data, as kinematics.DriveTrain"]
+        lines.append(f"torque_constant_Nm_per_A = {_toml_list(drives.torque_constant_Nm_per_A)}")
+        lines.append(f"resistance_ohm = {_toml_list(drives.resistance_ohm)}")
+        lines.append(f"amplifier_efficiency = {_toml_list(drives.amplifier_efficiency)}")
+        lines.append(f"bus_idle_power_W = {float(drives.bus_idle_power_W)!r}")
     file.write_text("\n".join(lines) + "\n", encoding="utf-8")
 
 

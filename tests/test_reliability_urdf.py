@@ -377,9 +377,14 @@ _SIDECAR = [
         r"key 'dynamic': unknown key; did you mean 'dynamics'\?",
     ),
     (
-        "table [drives]",
+        "[drives] without the gear ratios it needs",
         KR16_SIDECAR + "[drives]\ntorque_constant_Nm_per_A = [1, 1, 1, 1, 1, 1]\n",
-        r"key 'drives': the electrical \[drives\] table of robot files is not supported",
+        r"key 'drive.gear_ratio': is missing: the electrical drive model needs the real gear",
+    ),
+    (
+        "[drives] key misspelt",
+        KR16_SIDECAR + "[drives]\nresistence_ohm = [1, 1, 1, 1, 1, 1]\n",
+        r"key 'drives.resistence_ohm': unknown key; did you mean 'resistance_ohm'\?",
     ),
     (
         "link inertias in [dynamics]",

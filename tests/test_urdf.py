@@ -10,6 +10,8 @@ References (none of them shares code with kinematics.chain / kinematics.dynamics
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -220,6 +222,12 @@ def test_exported_dh_models_reload_identically(robot, tmp_path, rng):
     np.testing.assert_allclose(back.rne(q, qd, qdd), robot.rne(q, qd, qdd), rtol=0, atol=1e-12)
     np.testing.assert_array_equal(back.limits.position, robot.limits.position)
     np.testing.assert_array_equal(back.limits.jerk, robot.limits.jerk)
+    # the electrical drive data travel in the sidecar's [drives] (electrical energy models)
+    assert (back.drives is None) == (robot.drives is None)
+    for field in dataclasses.fields(robot.drives) if robot.drives is not None else ():
+        np.testing.assert_array_equal(
+            getattr(back.drives, field.name), getattr(robot.drives, field.name), field.name
+        )
     # an independent reading of the exported file: yourdfpy FK, Pinocchio RNEA
     np.testing.assert_allclose(
         _peer_fk(path, back.joint_names, q[:5]), robot.fk(q[:5]), rtol=0, atol=1e-12
