@@ -19,13 +19,13 @@ For each case and previous version it prints before | after | after/before, best
 
 * ``energy_metrics`` + ``energy_values`` of the solution's trajectory (before: the two
   calls; after: ``energy_metrics_and_values``, one pass);
-* the work of ``TimeEnergyProblem._verified`` (before: and ``_with_energy_values``)
+* the work of ``optim._verify.verified`` (before: and ``_with_energy_values``)
   through the public API: exact extrema of q, q̇, q̈, q⃛ (``peak_abs``,
   ``value_range``), the energy metrics with the torque limits, the exact value of
   every energy model, and ``problem.evaluate`` (the NLP's own T and E);
 * the warm solve per point (IPOPT + verification; ``solve(w)`` starts from the nearer
   single-objective optimum, so every run does the same iterations) over ``--points``
-  weights, median, with ``optim.problem.energy_metrics_and_values`` swapped for the
+  weights, median, with ``optim._verify.energy_metrics_and_values`` swapped for the
   previous two functions;
 
 and the largest relative difference of every result (E, W, peak torques and ratios,
@@ -50,7 +50,7 @@ import numpy as np  # noqa: E402
 from _common import checkout, uptime  # noqa: E402
 
 import kinematics  # noqa: E402
-import optim.problem  # noqa: E402
+import optim._verify  # noqa: E402
 from kinematics.energy_models import energy_metrics_and_values  # noqa: E402
 from optim import TimeEnergyProblem  # noqa: E402
 from studies._cli import int_at_least, make_parser  # noqa: E402
@@ -147,15 +147,15 @@ def metrics_difference(old_pair, new_pair) -> float:
 
 @contextlib.contextmanager
 def optimiser_energy_pass(fn):
-    """Let ``TimeEnergyProblem._verified`` call ``fn`` instead of the single pass."""
+    """Let ``optim._verify.verified`` call ``fn`` instead of the single pass."""
     name = "energy_metrics_and_values"
-    if getattr(optim.problem, name, None) is not energy_metrics_and_values:
-        raise RuntimeError(f"optim.problem no longer calls kinematics.{name}")
-    setattr(optim.problem, name, fn)
+    if getattr(optim._verify, name, None) is not energy_metrics_and_values:
+        raise RuntimeError(f"optim._verify no longer calls kinematics.{name}")
+    setattr(optim._verify, name, fn)
     try:
         yield
     finally:
-        setattr(optim.problem, name, energy_metrics_and_values)
+        setattr(optim._verify, name, energy_metrics_and_values)
 
 
 def bench_case(name, problem, olds, repeats, points) -> list[dict]:

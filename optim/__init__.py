@@ -1,10 +1,19 @@
 """Time-energy optimisation of joint trajectories (5-3-5, quintic, septic) with CasADi/IPOPT."""
 
+from .constraints import DerivativeLimit as DerivativeLimit
+from .constraints import PositionLimit as PositionLimit
+from .constraints import TorqueLimit as TorqueLimit
+from .families import Hybrid535 as Hybrid535
+from .families import Quintic as Quintic
+from .families import Septic as Septic
 from .lower_bound import LowerBound as LowerBound
 from .lower_bound import StopToStop as StopToStop
 from .lower_bound import lower_bound as lower_bound
 from .lower_bound import stop_to_stop_time as stop_to_stop_time
 from .lower_bound import time_lower_bound as time_lower_bound
+from .objective import EnergyObjective as EnergyObjective
+from .objective import energy_objective as energy_objective
+from .options import ProblemOptions as ProblemOptions
 from .pareto import Chain as Chain
 from .pareto import front_chains as front_chains
 from .pareto import hypervolume_2d as hypervolume_2d

@@ -14,7 +14,32 @@ Every limit knows two things:
 The torque limit is not polynomial: it is imposed at nodes (rows built by the NLP from
 the joint states there) and verified densely by :func:`kinematics.energy.energy_metrics`.
 
-Adding a limit is one class here and one entry in :func:`kinematic_constraints`.
+A limit is a part
+-----------------
+The problem knows no limit by name. It takes the robot's (:func:`kinematic_constraints`
+of its ``limits``, and :class:`TorqueLimit`) plus any part given as
+``TimeEnergyProblem(..., constraints=[part, ...])``; a part is any object with
+
+``name`` (str)
+    unique among the problem's limits; its peak ratio is reported as
+    ``Solution.limit_ratios[name]`` and its check named in ``Solution.message``;
+``order`` (int ≥ 0)
+    the derivative q⁽ʳ⁾ its value depends on (used for the initial guess of the knot
+    families: its ratio must scale as c⁻ʳ when the time is stretched by c);
+``piece_rows(c, h, subdivisions, drop)``
+    CasADi column of rows that must lie in [-1, 1] for one polynomial piece (``c``:
+    (degree+1) × dof power coefficients in local time, ``h`` its duration, both
+    symbolic); they must imply the limit at every instant of the piece (e.g. by the
+    convex-hull property of :func:`planning.bernstein_coefficients`). ``drop`` =
+    (start, end) says which end values of the derivative ``order`` the family bounds
+    elsewhere *for the robot's own limits* (a neighbour's equal row, the knot
+    variables' bounds, the checked waypoints); a new part keeps those rows (ignores it);
+``ratio(trajectory)``
+    the exact peak / limit over a :class:`planning.PiecewisePolynomial` (≤ 1 holds),
+    an array: ``success`` requires its maximum ≤ 1 + 1e-6.
+
+A new limit is one new file with such a class, passed to the problem: nothing here or
+in the problem changes (``tests/test_custom_limit.py`` shows one).
 """
 
 from __future__ import annotations
@@ -27,7 +52,17 @@ import numpy as np
 from kinematics import JointLimits
 from planning import bernstein_coefficients
 
-__all__ = ["DerivativeLimit", "PositionLimit", "TorqueLimit", "kinematic_constraints"]
+from ._validation import check_time_scale, check_vector
+
+__all__ = [
+    "DerivativeLimit",
+    "PositionLimit",
+    "TorqueLimit",
+    "kinematic_constraints",
+    "limit_parts",
+]
+
+_PART_ATTRIBUTES = ("name", "order", "piece_rows", "ratio")
 
 # Sub-intervals of the position hull. Joint ranges are wide and rarely bind, so fewer
 # sub-intervals than for the rates suffice (the hull's overshoot shrinks as 1/S²; on
@@ -133,6 +168,13 @@ class TorqueLimit:
         """(dof,) peak |τⱼ| / τⱼ,max from :func:`kinematics.energy.energy_metrics`."""
         return np.asarray(metrics.peak_torque_ratio, dtype=float)
 
+    def violations(self, metrics, tolerance: float) -> tuple[np.ndarray, np.ndarray]:
+        """(times s, ratios) of the refined torque maxima above the limit·(1 + tolerance)."""
+        peaks = metrics.torque_peaks
+        over = peaks.abs_torque_Nm / self.limit_Nm[peaks.joint]
+        bad = over > 1.0 + tolerance
+        return peaks.time_s[bad], over[bad]
+
 
 def kinematic_constraints(limits: JointLimits, snap_rad_s4=None) -> tuple:
     """Position, velocity, acceleration, jerk (and snap when given) limits, in NLP order."""
@@ -145,6 +187,50 @@ def kinematic_constraints(limits: JointLimits, snap_rad_s4=None) -> tuple:
     if snap_rad_s4 is not None:
         out.append(DerivativeLimit("snap", 4, np.asarray(snap_rad_s4, dtype=float)))
     return tuple(out)
+
+
+def limit_parts(
+    limits: JointLimits, waypoints, parts=(), snap_limit_rad_s4=None, torque_limits=None
+):
+    """(the polynomial limits, the torque limit or None) of a problem, checked.
+
+    The robot's position, velocity, acceleration and jerk limits, the snap limit when
+    given (``snap_limit_rad_s4``, rad/s⁴, a number or one per joint), then ``parts`` in
+    their order; the torque limit ``limits.torque`` unless ``torque_limits`` is False
+    (None: on whenever the limits have torque values). Raises (naming the value) for a
+    part without the attributes of a limit, a repeated name, or a rate limit so small
+    that a segment would last beyond :data:`optim._validation.MAX_SEGMENT_TIME_S`.
+    """
+    dof = limits.velocity.shape[0]
+    if snap_limit_rad_s4 is not None:
+        snap_limit_rad_s4 = check_vector(snap_limit_rad_s4, "snap_limit_rad_s4", dof)
+        if np.any(snap_limit_rad_s4 <= 0):
+            raise ValueError(f"snap_limit_rad_s4 must be > 0, got {snap_limit_rad_s4}")
+    if not (torque_limits is None or isinstance(torque_limits, (bool, np.bool_))):
+        raise TypeError(f"torque_limits must be True or False, got "
+                        f"{type(torque_limits).__name__} {torque_limits!r}")  # fmt: skip
+    if torque_limits is None:
+        torque_limits = limits.torque is not None
+    if torque_limits and limits.torque is None:
+        raise ValueError("torque_limits=True but the limits have no torque values")
+    own = kinematic_constraints(limits, snap_limit_rad_s4)
+    labels = {"snap": "snap_limit_rad_s4"}
+    check_time_scale(waypoints, [(labels.get(k.name, f"{k.name} limit"), k.order, k.limit)
+                                 for k in own[1:]])  # fmt: skip
+    if isinstance(parts, (str, bytes)) or not hasattr(parts, "__iter__"):
+        raise TypeError(f"constraints must be a sequence of limit parts, got {parts!r}")
+    names = [k.name for k in own]
+    for part in parts:
+        missing = [a for a in _PART_ATTRIBUTES if not hasattr(part, a)]
+        if missing:
+            raise TypeError(f"constraints: {part!r} is not a limit part (it has no "
+                            f"{', '.join(missing)}; see optim.constraints)")  # fmt: skip
+        if part.name in names:
+            raise ValueError(f"constraints: a limit named {part.name!r} is already in the "
+                             f"problem ({', '.join(names)})")  # fmt: skip
+        names.append(part.name)
+    torque = TorqueLimit(limits.torque) if torque_limits else None
+    return own + tuple(parts), torque
 
 
 def piece_rows(constraints, c, h, subdivisions: int, drop: dict):

@@ -41,12 +41,109 @@ from planning import HermiteSpline, HybridSpline535, PiecewisePolynomial, hybrid
 
 from ._blocks import Blocks
 from ._nlp import HermiteNLP, LiftedNLP, piece_states
+from ._validation import check_count, check_size
 from .constraints import piece_rows
 
-__all__ = ["FAMILIES", "FORMULATIONS"]
+__all__ = ["FAMILIES", "FORMULATIONS", "Hybrid535", "Quintic", "Septic", "family_spec"]
 
 FAMILIES = ("hybrid535", "quintic", "septic")
 FORMULATIONS = ("auto", "dense", "lifted")
+
+
+@dataclass(frozen=True)
+class Hybrid535:
+    """The paper's 5-3-5 family, as a part to pass: ``family=Hybrid535("dense")``.
+
+    ``formulation``: ``"auto"`` (= ``"lifted"``), ``"lifted"`` or ``"dense"`` (module
+    docstring). :meth:`make` gives the family bound to a problem (what the problem calls).
+    """
+
+    formulation: str = "auto"
+    name = "hybrid535"
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.formulation, str) or self.formulation not in FORMULATIONS:
+            raise ValueError(
+                f"formulation must be one of {', '.join(map(repr, FORMULATIONS))}, "
+                f"got {self.formulation!r}"
+            )
+
+    def n_pieces(self, n_segments: int) -> int:
+        """Polynomial pieces of a path of ``n_segments`` segments (its size)."""
+        return n_segments
+
+    def make(self, problem) -> _Hybrid535:
+        return _Hybrid535(problem, "lifted" if self.formulation == "auto" else self.formulation)
+
+
+@dataclass(frozen=True)
+class Quintic:
+    """One quintic per piece, C² (``family=Quintic(via_points_per_segment=1)``)."""
+
+    via_points_per_segment: int = 0
+    name = "quintic"
+    order = 2
+
+    def __post_init__(self) -> None:
+        via = self.via_points_per_segment
+        if isinstance(via, bool) or via != 0:
+            check_count(via, "via_points_per_segment")
+        check_size(int(via), "via_points_per_segment")
+        object.__setattr__(self, "via_points_per_segment", int(via))
+
+    def n_pieces(self, n_segments: int) -> int:
+        return n_segments * (self.via_points_per_segment + 1)
+
+    def make(self, problem) -> _Hermite:
+        return _Hermite(problem, self.order, self.via_points_per_segment)
+
+
+@dataclass(frozen=True)
+class Septic(Quintic):
+    """One degree-7 polynomial per piece, C³ (``family=Septic(via_points_per_segment=0)``)."""
+
+    name = "septic"
+    order = 3
+
+
+def family_spec(family, via_points_per_segment=None, formulation=None):
+    """The family part of ``family`` (a part, or its name with the old keywords).
+
+    A name (``"hybrid535"``, ``"quintic"``, ``"septic"``) is a shortcut for the part with
+    ``via_points_per_segment`` / ``formulation``; a part (any object with ``name``,
+    ``n_pieces`` and ``make``) is used as given, and takes its options itself.
+    """
+    if not isinstance(family, str):
+        if not all(hasattr(family, a) for a in ("name", "n_pieces", "make")):
+            raise ValueError(f"family must be one of {', '.join(map(repr, FAMILIES))} or a "
+                             f"family part (optim.families), got {family!r}")  # fmt: skip
+        for key, value in (("via_points_per_segment", via_points_per_segment),
+                           ("formulation", formulation)):  # fmt: skip
+            if value is not None:
+                raise TypeError(f"{key}= is an option of the family part; give it to "
+                                f"{type(family).__name__}(...), not to the problem")  # fmt: skip
+        return family
+    via = 0 if via_points_per_segment is None else via_points_per_segment
+    requested = "auto" if formulation is None else formulation
+    if isinstance(via, bool) or via != 0:
+        check_count(via, "via_points_per_segment")
+    if not isinstance(requested, str) or requested not in FORMULATIONS:
+        Hybrid535(requested)  # raises, naming the formulations
+    if family not in FAMILIES:
+        raise ValueError(f"family must be one of {', '.join(map(repr, FAMILIES))}, got {family!r}")
+    if family == "hybrid535":
+        if via:
+            raise ValueError(
+                "via_points_per_segment is for family='quintic' or 'septic'; the 5-3-5 has "
+                f"no free knots, got {via!r}"
+            )
+        return Hybrid535(requested)
+    if requested == "dense":
+        raise ValueError(
+            f"formulation='dense' is only for family='hybrid535'; the {family} NLP "
+            "is over its knot states and piece durations (use 'lifted' or 'auto')"
+        )
+    return (Quintic if family == "quintic" else Septic)(via)
 
 
 @dataclass(frozen=True)
@@ -106,15 +203,20 @@ def _options(options: dict, lifted: bool) -> dict:
     return dict(options)
 
 
-class Hybrid535:
-    """The paper's 5-3-5 hybrid spline; x = the segment durations, s."""
+class _Hybrid535:
+    """The paper's 5-3-5 hybrid spline bound to a problem; x = the segment durations, s."""
 
     name = "hybrid535"
 
-    def __init__(self, problem) -> None:
+    def __init__(self, problem, formulation: str) -> None:
         self.p = problem
         self.n_pieces = problem.n_segments
         self.n_var = problem.n_segments
+        self.formulation = formulation
+
+    def x_of_z(self, z) -> np.ndarray:
+        """The decision vector of an NLP point (the durations lead in both formulations)."""
+        return np.asarray(z, float)[: self.n_var].copy()
 
     def trajectory(self, x) -> PiecewisePolynomial:
         return HybridSpline535(self.p.waypoints, x, **self.p.boundary.as_kwargs())
@@ -139,11 +241,8 @@ class Hybrid535:
     def bounds(self, lower, upper) -> tuple[np.ndarray, np.ndarray]:
         return lower, upper
 
-    def formulation(self, requested: str) -> str:
-        return "lifted" if requested == "auto" else requested
-
-    def build(self, formulation: str, options: dict, lower, upper) -> BuiltNLP:
-        if formulation == "lifted":
+    def build(self, options: dict, lower, upper) -> BuiltNLP:
+        if self.formulation == "lifted":
             return self._build_lifted(options, lower, upper)
         return self._build_dense(options, lower, upper)
 
@@ -276,8 +375,10 @@ def _torque_segments(blocks: Blocks, problem, nodes_per_piece) -> None:
                                                block.upper, segment)  # fmt: skip
 
 
-class Hermite:
-    """One Hermite polynomial of degree 2r+1 per piece (r = 2 quintic, 3 septic)."""
+class _Hermite:
+    """One Hermite polynomial of degree 2r+1 per piece (r = 2 quintic, 3 septic), bound."""
+
+    formulation = "lifted"
 
     def __init__(self, problem, order: int, via_points_per_segment: int) -> None:
         self.p = problem
@@ -400,15 +501,11 @@ class Hermite:
         hi = np.concatenate([hi_d, self._knot_hi[self.n_pieces :]])
         return lo[self._free], hi[self._free]
 
-    def formulation(self, requested: str) -> str:
-        if requested == "dense":
-            raise ValueError(
-                f"formulation='dense' is only for family='hybrid535'; the {self.name} NLP "
-                "is over its knot states and piece durations (use 'lifted' or 'auto')"
-            )
-        return "lifted"
+    def x_of_z(self, z) -> np.ndarray:
+        """The decision vector of an NLP point (its free entries)."""
+        return np.asarray(z, float)[self._free].copy()
 
-    def build(self, formulation: str, options: dict, lower, upper) -> BuiltNLP:
+    def build(self, options: dict, lower, upper) -> BuiltNLP:
         p, P = self.p, self.n_pieces
         gl_nodes, gl_weights = gauss_legendre(p.quadrature_nodes)
         torque_fractions = np.linspace(0.0, 1.0, p.torque_nodes) if p.torque_limits else None
@@ -494,17 +591,3 @@ def _states_at(coefficients, h, fractions, weights):
         return q, qd, qdd, None
     w = ca.horzcat(*[h[i] * ca.DM(np.asarray(weights, float)).T for i in range(len(coefficients))])
     return q, qd, qdd, w
-
-
-def make_family(name, problem, via_points_per_segment: int):
-    """The family object named ``name`` for ``problem``."""
-    if not isinstance(name, str) or name not in FAMILIES:
-        raise ValueError(f"family must be one of {', '.join(map(repr, FAMILIES))}, got {name!r}")
-    if name == "hybrid535":
-        if via_points_per_segment:
-            raise ValueError(
-                "via_points_per_segment is for family='quintic' or 'septic'; the 5-3-5 has "
-                f"no free knots, got {via_points_per_segment!r}"
-            )
-        return Hybrid535(problem)
-    return Hermite(problem, 2 if name == "quintic" else 3, via_points_per_segment)

@@ -28,7 +28,7 @@ from kinematics.energy_models import (
     energy_integrand_casadi,
 )
 
-__all__ = ["EnergyObjective", "energy_key", "energy_objective"]
+__all__ = ["EnergyObjective", "energy_key", "energy_objective", "objective_part"]
 
 
 @dataclass(frozen=True)
@@ -97,3 +97,24 @@ def energy_objective(robot, model, smoothing_W=DEFAULT_POWER_SMOOTHING_W) -> Ene
     if not (s > 0.0 and s < float("inf")):
         raise ValueError(f"energy_smoothing_W must be finite and > 0 (W), got {smoothing_W!r}")
     return EnergyObjective(model, s, energy_integrand_casadi(robot, model, smoothing_W=s))
+
+
+def objective_part(robot, objective=None, energy=None, smoothing_W=None) -> EnergyObjective:
+    """The energy part of a problem: ``objective`` (an :class:`EnergyObjective` made by
+    :func:`energy_objective` for this robot, or a model name), or the older keywords
+    ``energy`` / ``energy_smoothing_W``; the default is ``"torque_squared"``."""
+    if isinstance(objective, EnergyObjective):
+        if energy is not None or smoothing_W is not None:
+            raise TypeError("give the energy model either as objective= or as energy= / "
+                            "energy_smoothing_W=, not both")  # fmt: skip
+        if objective.function.size1_in(0) != robot.n_joints:
+            raise ValueError(f"objective was made for {objective.function.size1_in(0)} joints, "
+                             f"the robot has {robot.n_joints}")  # fmt: skip
+        return objective
+    if objective is not None:
+        if energy is not None:
+            raise TypeError("give the energy model either as objective= or as energy=, not both")
+        energy = objective
+    model = "torque_squared" if energy is None else energy
+    s = DEFAULT_POWER_SMOOTHING_W if smoothing_W is None else smoothing_W
+    return energy_objective(robot, model, s)

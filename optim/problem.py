@@ -62,12 +62,24 @@ from the previous solve) is faster in interactive loops but history-dependent.
 
 Parts
 -----
-A problem is a family (its pieces as CasADi functions of its decision variables, its
-knot states and continuity rows, its numeric trajectory) and a list of limits
-(:mod:`optim.constraints`: position, velocity, acceleration, jerk, optional snap,
-torque), each giving its NLP rows and its own exact verification. The rows are kept in
-a named block registry (``problem.blocks``: ``"continuity"``, ``"hull"``,
-``"total_time"``, ``"segment_durations"``, ``"torque"``, ``"extra_torque"``).
+A problem is assembled from parts, each an object the user may make and pass (a name
+is a shortcut for the default part):
+
+* a **family** (:mod:`optim.families`; ``family=Quintic(via_points_per_segment=1)`` or
+  ``"quintic"``): its pieces as CasADi functions of its decision variables, its knot
+  states and continuity rows, its numeric trajectory;
+* **limits** (:mod:`optim.constraints`): the robot's position, velocity, acceleration,
+  jerk, optional snap and torque, plus any limit part given as ``constraints=[...]``,
+  each giving its NLP rows and its own exact verification (:mod:`optim._verify`);
+* the **objective**'s energy model (:mod:`optim.objective`; ``objective=`` or
+  ``energy=``);
+* the numerical **options** (:class:`optim.ProblemOptions`; ``options=`` or keywords).
+
+The problem composes them and knows none by name. The rows are kept in a named block
+registry (``problem.blocks``: ``"continuity"``, ``"hull"``, ``"total_time"``,
+``"segment_durations"``, ``"torque"``, ``"extra_torque"``). The solve loop is in
+:mod:`optim._solve`, the argument checks in :mod:`optim._validation` (with the size
+limits that guard every allocation, ``SIZE_LIMITS``).
 
 Two equivalent formulations of the 5-3-5 (``formulation=``)
 -----------------------------------------------------------
@@ -107,48 +119,34 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import logging
 import time
-from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
 
 from kinematics import JointLimits, Robot
-from kinematics.energy_models import DEFAULT_POWER_SMOOTHING_W, energy_metrics_and_values
-from planning import HybridSpline535, PiecewisePolynomial
+from planning import PiecewisePolynomial
 
 from ._compiled import use_compiled
-from .constraints import TorqueLimit, kinematic_constraints
-from .families import FORMULATIONS, Hybrid535, make_family
+from ._durations import duration_bounds, initial_durations
+from ._solve import decision_vector, make_solver, solve_rounds
+from ._validation import as_real_array, check_limits, check_robot, check_size, check_waypoints
+from ._verify import failed
+from .constraints import limit_parts
+from .families import family_spec
 from .lower_bound import time_lower_bound
-from .objective import energy_objective
+from .objective import objective_part
+from .options import DEFAULT_IPOPT_OPTIONS, Boundary, ProblemOptions, split_keywords
 from .pareto import nearest_anchor
 from .solution import Evaluation, Solution
 
 __all__ = ["ReferenceSolveError", "TimeEnergyProblem"]
 
-_log = logging.getLogger(__name__)
-
-_LIMIT_TOLERANCE = 1e-6  # relative: a success must satisfy every limit to this
 _T_CAP_NONE = np.inf
-# Solves (rounds) at most in one torque refinement: extra nodes first, then tightening.
-_MAX_TORQUE_ROUNDS = 12
 
 
 class ReferenceSolveError(RuntimeError):
     """A single-objective optimum (the normalisers T_ref, E_ref) could not be found."""
-
-
-@dataclass(frozen=True)
-class _Boundary:
-    start_velocity: np.ndarray
-    start_acceleration: np.ndarray
-    end_velocity: np.ndarray
-    end_acceleration: np.ndarray
-
-    def as_kwargs(self) -> dict:
-        return {name: getattr(self, name) for name in self.__dataclass_fields__}
 
 
 class TimeEnergyProblem:
@@ -159,62 +157,61 @@ class TimeEnergyProblem:
     robot : kinematics.Robot
         Robot with inertial parameters (``robot.rne_casadi`` is used).
     waypoints : array_like, shape (n+1, dof)
-        Joint waypoints, rad; at least 4 (first, last and one middle segment).
+        Joint waypoints, rad; at least 4 (first, last and one middle segment), at most
+        10 000.
     limits : kinematics.JointLimits, optional
         Defaults to ``robot.limits``.
-    family : {"hybrid535", "quintic", "septic"}
-        The trajectory family (:mod:`optim.families`): the paper's 5-3-5 (x = the
-        segment durations); one quintic per piece with free knot velocity and
-        acceleration (C²); one septic per piece with free knot velocity, acceleration
-        and jerk (C³).
-    via_points_per_segment : int
-        Quintic and septic only: free knots inside every segment (k ≥ 0).
-    formulation : {"auto", "dense", "lifted"}
-        How the 5-3-5 NLP is written (module docstring); "dense" is for the 5-3-5 only.
-    snap_limit_rad_s4 : float or array_like, optional
-        |q⁗ⱼ| ≤ limit everywhere (rad/s⁴), imposed and verified like the other rates.
-    torque_limits : bool, optional
-        Bound |τⱼ| ≤ ``limits.torque``. Default: on whenever the limits have torque
-        values; ``False`` turns it off (``Solution.torque_limits_enforced`` then says
-        so, and the torque ratio is still reported).
-    start_velocity, start_acceleration, end_velocity, end_acceleration : array_like
-        Boundary conditions of the quintic end segments, (dof,) or scalar.
-    min_duration_s, max_duration_s : float, optional
-        Bounds on each segment duration. The lower bound defaults to the largest
-        of 1 ms and the mean-velocity bound maxⱼ |Δqⱼ| / vⱼ (no feasible segment
-        can be faster); the upper bound to 20× the initial guess of the segment.
-    quadrature_nodes : int
-        Gauss–Legendre nodes per segment for E inside the NLP.
-    hull_subdivisions : int
-        Sub-intervals per segment for the Bernstein bounds.
-    torque_nodes : int
-        Points per segment where the torque bound is imposed.
-    torque_refinement_nodes : int
-        Extra torque nodes per segment that a solve may add where the dense check
-        finds a violation between the nodes (see the module docstring).
-    references : (float, float), optional
-        (T_ref s, E_ref (N·m)²·s); default: the single-objective optima.
-    friction : bool
-        Include the model's friction in τ.
-    ipopt_options : dict, optional
-        Extra IPOPT options (e.g. ``{"tol": 1e-10}``).
-    energy : str
+    family : str or family part
+        The trajectory family (:mod:`optim.families`): ``Hybrid535(formulation)``, the
+        paper's 5-3-5 (x = the segment durations); ``Quintic(via_points_per_segment)``,
+        one quintic per piece with free knot velocity and acceleration (C²);
+        ``Septic(via_points_per_segment)``, free knot jerk too (C³). The names
+        ``"hybrid535"``, ``"quintic"``, ``"septic"`` are shortcuts, with the keywords
+        ``via_points_per_segment`` (k ≥ 0 free knots inside every segment, ≤ 100) and
+        ``formulation`` ({"auto", "dense", "lifted"}, module docstring).
+    constraints : sequence of limit parts
+        Limits beyond the robot's (:mod:`optim.constraints`: any object with ``name``,
+        ``order``, ``piece_rows`` and ``ratio``): imposed on every piece, verified
+        exactly, reported in ``Solution.limit_ratios`` and required by ``success``.
+    objective : EnergyObjective or str, optional
         The energy model E of the objective (:mod:`optim.objective`,
-        :mod:`kinematics.energy_models`): ``"torque_squared"`` (∫Στ² dt, (N·m)²·s, the
-        default), ``"copper_loss"``, ``"electrical_regen"``, ``"electrical_no_regen"``
-        or ``"mechanical_positive_work"`` (J). The electrical ones need ``robot.drives``
-        (else a ValueError here). ``E_ref`` and ``references[1]`` are in its unit.
-    energy_smoothing_W : float
-        ``s`` (W) of the smooth max(·, 0) of the non-smooth models in the NLP (each
-        ``max`` term overestimated by at most s/2 W); the reported values are exact.
-    compiled : bool, optional
-        Evaluate the dynamics' derivatives at the nodes (the bulk of every IPOPT
-        iteration) as C code compiled once and cached on disk (:mod:`optim._compiled`):
-        the dynamics per robot and energy model (about 4 s on the first solve), the
-        chain rule per kind of piece (about 1 s each, shared by every robot). ``False``:
-        CasADi's virtual machine, several times slower per iteration. The
-        results are bit-identical either way. Default: ``$TIME_ENERGY_COMPILE`` ("0" or
-        "1") if set, else True whenever a C compiler (``$CC``, default ``cc``) is found.
+        :func:`optim.objective.energy_objective`); the keywords ``energy`` (a model
+        name: ``"torque_squared"`` (∫Στ² dt, (N·m)²·s, the default), ``"copper_loss"``,
+        ``"electrical_regen"``, ``"electrical_no_regen"``,
+        ``"mechanical_positive_work"`` (J); the electrical ones need ``robot.drives``)
+        and ``energy_smoothing_W`` (``s`` of the smooth max(·, 0) in the NLP, W) are
+        shortcuts. ``E_ref`` and ``references[1]`` are in its unit.
+    options : ProblemOptions, optional
+        Numerical options (:class:`optim.ProblemOptions`); each of its fields may also be
+        given as a keyword (which then wins): ``quadrature_nodes`` (Gauss–Legendre
+        nodes per segment for E in the NLP), ``hull_subdivisions`` (sub-intervals per
+        segment for the Bernstein bounds), ``torque_nodes`` (points per segment where
+        the torque bound is imposed), ``torque_refinement_nodes`` (extra torque nodes
+        per segment a solve may add where the dense check finds a violation),
+        ``min_duration_s`` / ``max_duration_s`` (bounds on each segment duration; the
+        lower one defaults to the largest of 1 ms and maxⱼ |Δqⱼ| / vⱼ, the upper one to
+        20× the initial guess), ``references`` ((T_ref s, E_ref); default: the
+        single-objective optima), ``friction``, ``ipopt_options`` (e.g.
+        ``{"tol": 1e-10}``) and ``compiled`` (the node derivatives as C code compiled
+        once and cached, :mod:`optim._compiled`; bit-identical to CasADi's virtual
+        machine, several times faster; default ``$TIME_ENERGY_COMPILE`` ("0"/"1") if
+        set, else whenever a C compiler is found).
+    snap_limit_rad_s4 : float or array_like, optional
+        Keyword: |q⁗ⱼ| ≤ limit everywhere (rad/s⁴), imposed and verified like the rates.
+    torque_limits : bool, optional
+        Keyword: bound |τⱼ| ≤ ``limits.torque``. Default: on whenever the limits have
+        torque values; ``False`` turns it off (``Solution.torque_limits_enforced`` then
+        says so, and the torque ratio is still reported).
+    start_velocity, start_acceleration, end_velocity, end_acceleration : array_like
+        Keywords: boundary conditions of the end segments, (dof,) or scalar.
+
+    Raises
+    ------
+    TypeError, ValueError
+        One line naming the argument and value, before anything is built: a robot
+        without dynamics or mass, waypoints outside the limits, a size beyond
+        :data:`optim._validation.SIZE_LIMITS`, a rate limit so small that a segment
+        would last over 1e9 s, an unknown keyword, ….
     """
 
     def __init__(
@@ -223,112 +220,60 @@ class TimeEnergyProblem:
         waypoints,
         limits: JointLimits | None = None,
         *,
-        family: str = "hybrid535",
-        via_points_per_segment: int = 0,
-        formulation: str = "auto",
-        snap_limit_rad_s4=None,
-        torque_limits: bool | None = None,
-        start_velocity=0.0,
-        start_acceleration=0.0,
-        end_velocity=0.0,
-        end_acceleration=0.0,
-        min_duration_s: float | None = None,
-        max_duration_s: float | None = None,
-        quadrature_nodes: int = 8,
-        hull_subdivisions: int = 4,
-        torque_nodes: int = 12,
-        torque_refinement_nodes: int = 4,
-        references: tuple[float, float] | None = None,
-        friction: bool = True,
-        ipopt_options: dict | None = None,
-        energy: str = "torque_squared",
-        energy_smoothing_W: float = DEFAULT_POWER_SMOOTHING_W,
-        compiled: bool | None = None,
+        family="hybrid535",
+        constraints=(),
+        objective=None,
+        options: ProblemOptions | None = None,
+        **keywords,
     ) -> None:
-        self.robot = _check_robot(robot)
-        self.energy_objective = energy_objective(robot, energy, energy_smoothing_W)
-        self.limits = _check_limits(robot.limits if limits is None else limits, robot)
-        self.waypoints = _check_waypoints(waypoints, robot.n_joints, self.limits)
+        routed = split_keywords(keywords)
+        self.robot = check_robot(robot)
+        energy = routed["objective"]
+        self.energy_objective = objective_part(robot, objective, energy.get("energy"),
+                                               energy.get("energy_smoothing_W"))  # fmt: skip
+        self.limits = check_limits(robot.limits if limits is None else limits, robot)
+        self.waypoints = check_waypoints(waypoints, robot.n_joints, self.limits)
         self.dof = self.waypoints.shape[1]
-        if isinstance(via_points_per_segment, bool) or via_points_per_segment != 0:
-            _check_count(via_points_per_segment, "via_points_per_segment")
-        if not isinstance(formulation, str) or formulation not in FORMULATIONS:
-            raise ValueError(
-                f"formulation must be one of {', '.join(map(repr, FORMULATIONS))}, "
-                f"got {formulation!r}"
-            )
-        if snap_limit_rad_s4 is not None:
-            snap_limit_rad_s4 = _check_vector(snap_limit_rad_s4, "snap_limit_rad_s4", self.dof)
-            if np.any(snap_limit_rad_s4 <= 0):
-                raise ValueError(f"snap_limit_rad_s4 must be > 0, got {snap_limit_rad_s4}")
-        self.snap_limit_rad_s4 = snap_limit_rad_s4
-        self.constraints = kinematic_constraints(self.limits, snap_limit_rad_s4)
         self.n_segments = self.waypoints.shape[0] - 1
-        self.boundary = _Boundary(
-            *(
-                _check_vector(value, name, self.dof)
-                for name, value in (
-                    ("start_velocity", start_velocity),
-                    ("start_acceleration", start_acceleration),
-                    ("end_velocity", end_velocity),
-                    ("end_acceleration", end_acceleration),
-                )
-            )
+        spec = family_spec(family, **routed["family"])
+        check_size(spec.n_pieces(self.n_segments), "pieces of the trajectory", "pieces")
+        self.constraints, self.torque_constraint = limit_parts(
+            self.limits, self.waypoints, constraints, **routed["limits"]
         )
-        _check_boundary(self.boundary, self.limits)
-        for name, value in (("torque_limits", torque_limits), ("friction", friction)):
-            if not (value is None and name == "torque_limits") and not isinstance(
-                value, (bool, np.bool_)
-            ):
-                raise TypeError(
-                    f"{name} must be True or False, got {type(value).__name__} {value!r}"
-                )
-        if torque_limits is None:
-            torque_limits = self.limits.torque is not None
-        if torque_limits and self.limits.torque is None:
-            raise ValueError("torque_limits=True but the limits have no torque values")
-        self.torque_limits = bool(torque_limits)
-        self.torque_constraint = TorqueLimit(self.limits.torque) if self.torque_limits else None
-        self.friction = bool(friction)
-        for name, value in (
-            ("quadrature_nodes", quadrature_nodes),
-            ("hull_subdivisions", hull_subdivisions),
-            ("torque_nodes", torque_nodes),
-        ):
-            _check_count(value, name)
-        if isinstance(torque_refinement_nodes, bool) or torque_refinement_nodes != 0:
-            _check_count(torque_refinement_nodes, "torque_refinement_nodes")
-        self.quadrature_nodes = int(quadrature_nodes)
-        self.hull_subdivisions = int(hull_subdivisions)
-        self.torque_nodes = int(torque_nodes)
+        self.boundary = Boundary.checked(self.dof, self.limits, **routed["boundary"])
+        self.torque_limits = self.torque_constraint is not None
+        options = ProblemOptions() if options is None else options
+        if not isinstance(options, ProblemOptions):
+            raise TypeError(f"options must be an optim.ProblemOptions, got {options!r}")
+        if routed["options"]:
+            options = dataclasses.replace(options, **routed["options"])
+        self.options = options
+        self.friction = options.friction
+        self.quadrature_nodes = options.quadrature_nodes
+        self.hull_subdivisions = options.hull_subdivisions
+        self.torque_nodes = options.torque_nodes
         # extra torque nodes per segment (NLP parameters); none without torque limits
-        self._slots = int(torque_refinement_nodes) if self.torque_limits else 0
-        for name, value in (("min_duration_s", min_duration_s), ("max_duration_s", max_duration_s)):
-            if value is not None:
-                _check_positive(value, name)
-        if references is not None:
-            references = _check_references(references)
-        ipopt_options = _check_ipopt_options(ipopt_options)
+        self._slots = options.torque_refinement_nodes if self.torque_limits else 0
 
-        self._compile_requested = compiled  # None: automatic, falls back when it fails
-        self.compiled = use_compiled(compiled)
-        self.family = make_family(family, self, int(via_points_per_segment))
-        self.formulation = self.family.formulation(formulation)
+        self._compile_requested = options.compiled  # None: automatic, falls back on failure
+        self.compiled = use_compiled(options.compiled)
+        self.family = spec.make(self)
+        self.formulation = self.family.formulation
         durations = self._initial_guess()
         self._segment_lower, self._segment_upper = self._duration_bounds(
-            min_duration_s, max_duration_s
+            options.min_duration_s, options.max_duration_s
         )
         durations = np.clip(durations, self._segment_lower, self._segment_upper)
         self._lower, self._upper = self.family.bounds(self._segment_lower, self._segment_upper)
         self._x_init = np.clip(self.family.initial_guess(durations), self._lower, self._upper)
         self._references = None
-        if references is not None:
-            self.set_references(*references)
+        if options.references is not None:
+            self.set_references(*options.references)
         self._warm: dict | None = None
         self._optima: tuple[Solution, Solution] | None = None
 
         start = time.perf_counter()
-        self._build(ipopt_options)
+        self._build(options.ipopt_options)
         self.build_time_s = time.perf_counter() - start
 
     # --- public API ----------------------------------------------------------
@@ -340,7 +285,7 @@ class TimeEnergyProblem:
 
     @property
     def family_name(self) -> str:
-        """``"hybrid535"``, ``"quintic"`` or ``"septic"``."""
+        """The family's name (``"hybrid535"``, ``"quintic"``, ``"septic"``, or a part's)."""
         return self.family.name
 
     @property
@@ -406,19 +351,7 @@ class TimeEnergyProblem:
         jumps averaged) into ``"septic"``, and any family into ``"hybrid535"`` by its
         segment durations.
         """
-        if solution.family == self.family.name and solution.warm_start is not None:
-            z = np.asarray(solution.warm_start["x0"], dtype=float)
-            if z.shape == (self._n_nlp,):
-                return self._x_of_z(z)
-        if solution.trajectory is None or not np.all(np.isfinite(solution.durations_s)):
-            raise ValueError("the solution has no trajectory (a failed solve) to start from")
-        if len(solution.durations_s) != self.n_segments:
-            raise ValueError("the solution comes from a different problem (other waypoints)")
-        knots = np.concatenate([[0.0], np.cumsum(solution.durations_s)])
-        at_knots = solution.trajectory.evaluate(np.clip(knots, 0, solution.trajectory.duration))
-        if not np.allclose(at_knots, self.waypoints, rtol=0.0, atol=1e-8):
-            raise ValueError("the solution comes from a different problem (other waypoints)")
-        return self.family.x_from_trajectory(solution.trajectory, solution.durations_s)
+        return decision_vector(self, solution)
 
     def trajectory(self, x) -> PiecewisePolynomial:
         """The numeric trajectory (the family's piecewise polynomial) of a decision vector."""
@@ -440,7 +373,7 @@ class TimeEnergyProblem:
             when enforced): ≤ 1 is feasible for the NLP, which implies the position
             and rate limits everywhere.
         """
-        x = _as_real_array(x, "x")
+        x = as_real_array(x, "x")
         single = x.ndim == 1
         X = np.atleast_2d(x)
         if X.ndim != 2 or X.shape[1] != self.n_var:
@@ -537,99 +470,19 @@ class TimeEnergyProblem:
     # --- construction ----------------------------------------------------------
 
     def _initial_guess(self) -> np.ndarray:
-        """Per-segment durations that satisfy the limits, from a uniform time scaling.
-
-        Start from the jerk-limited rest-to-rest time of each segment's largest
-        joint move, then scale all durations by the factor that brings the
-        exact peak ratios to 0.95 (velocity ∝ 1/c, acceleration ∝ 1/c², jerk ∝ 1/c³
-        under uniform time scaling h → c·h).
-        """
-        dq = np.abs(np.diff(self.waypoints, axis=0))  # (n, dof)
-        lim = self.limits
-        h = np.max(
-            np.maximum.reduce(
-                [
-                    dq / lim.velocity,
-                    2 * np.sqrt(dq / lim.acceleration),
-                    2 * np.cbrt(2 * dq / lim.jerk),
-                ]
-            ),
-            axis=1,
-        )
-        h = np.maximum(h, 1e-2)
-        for _ in range(3):
-            traj = HybridSpline535(self.waypoints, h, **self.boundary.as_kwargs())
-            r_v, r_a, r_j = (
-                np.max(traj.peak_abs(k) / lim_k)
-                for k, lim_k in ((1, lim.velocity), (2, lim.acceleration), (3, lim.jerk))
-            )
-            scale = max(r_v, np.sqrt(r_a), np.cbrt(r_j)) / 0.95
-            h = h * scale
-            if abs(scale - 1.0) < 1e-3:
-                break
-        return h
+        """Durations that satisfy the limits (:func:`optim._durations.initial_durations`)."""
+        return initial_durations(self.waypoints, self.limits, self.boundary)
 
     def _duration_bounds(self, lower, upper, durations=None) -> tuple[np.ndarray, np.ndarray]:
-        """Per-segment duration bounds; records (not raises) limits that make them empty.
-
-        A user's own ``min_duration_s >= max_duration_s`` is bad input (ValueError).
-        The default lower bound comes from the velocity limits (no segment can be
-        faster than its largest move at the peak speed); when that alone exceeds the
-        upper bound, the limits are impossible for this task, which is an outcome:
-        every solve then returns ``success=False`` with status ``Infeasible_Limits``.
-        """
-        dq = np.abs(np.diff(self.waypoints, axis=0))
-        mean_velocity_bound = np.maximum(np.max(dq / self.limits.velocity, axis=1), 1e-3)
-        lo = (
-            mean_velocity_bound
-            if lower is None
-            else np.full(self.n_segments, _check_positive(lower, "min_duration_s"))
-        )
-        hi = (
-            20.0 * (self._initial_guess() if durations is None else durations)
-            if upper is None
-            else np.full(self.n_segments, _check_positive(upper, "max_duration_s"))
-        )
-        if lower is not None and upper is not None and lower >= upper:
-            raise ValueError(f"min_duration_s {lower} s must be below max_duration_s {upper} s")
-        self._infeasible_reason = None
-        if np.any(mean_velocity_bound > hi):
-            i = int(np.argmax(mean_velocity_bound - hi))
-            self._infeasible_reason = (
-                f"segment {i} needs at least {mean_velocity_bound[i]:.6g} s at the velocity "
-                f"limits but max_duration_s is {hi[i]:.6g} s"
-            )
-        lo = np.minimum(lo, hi)
+        """Per-segment duration bounds; records (not raises) limits that make them empty."""
+        initial = self._initial_guess if durations is None else (lambda: durations)
+        lo, hi, self._infeasible_reason = duration_bounds(self.waypoints, self.limits, lower,
+                                                          upper, initial)  # fmt: skip
         return lo, hi
 
     def _build(self, ipopt_options: dict) -> None:
-        options = {
-            "ipopt.print_level": 0,
-            "ipopt.sb": "yes",
-            "print_time": False,
-            "ipopt.tol": 1e-9,
-            "ipopt.acceptable_tol": 1e-6,
-            "ipopt.max_iter": 500,
-            "ipopt.warm_start_init_point": "yes",
-            "ipopt.warm_start_bound_push": 1e-6,
-            "ipopt.warm_start_mult_bound_push": 1e-6,
-            # a warm start's slacks and bound fractions stay near the previous optimum
-            # too: 11-25 % fewer iterations per chained front point on the five tasks
-            # measured (pick_and_place 110 -> 82 per 21-point ε front), E within 2.2e-8
-            "ipopt.warm_start_bound_frac": 1e-6,
-            "ipopt.warm_start_slack_bound_frac": 1e-6,
-            "ipopt.warm_start_slack_bound_push": 1e-6,
-            "ipopt.mu_strategy": "adaptive",
-            "error_on_fail": False,
-            # the multipliers of the parameters are never used; CasADi computes them
-            # after every solve by default: 0.7 s of a 21-point ε front (2.5 s -> 1.8 s)
-            "calc_lam_p": False,
-        }
-        options.update(
-            {f"ipopt.{k}" if not k.startswith("ipopt.") else k: v for k, v in ipopt_options.items()}
-        )
-        built = self.family.build(self.formulation, options, self._segment_lower,
-                                  self._segment_upper)  # fmt: skip
+        options = {**DEFAULT_IPOPT_OPTIONS, **ipopt_options}
+        built = self.family.build(options, self._segment_lower, self._segment_upper)
         self._nlp = built
         self.blocks = built.blocks
         self._eval_fn = built.evaluate
@@ -647,23 +500,7 @@ class TimeEnergyProblem:
         evaluated compiles nothing. ``build_time_s`` covers the NLP's functions; this the
         rest (also kept as ``solver_build_time_s``; 0.0 if the solver existed).
         """
-        if "_solver" in self.__dict__:
-            return 0.0
-        start = time.perf_counter()
-        try:
-            solver = self._nlp.make_solver()
-        except Exception as exc:
-            if not (self.compiled and self._compile_requested is None):
-                raise
-            # automatic compiling failed (e.g. a read-only cache): the VM gives the same bits
-            _log.warning("compiling the NLP's node derivatives failed (%s: %s); using CasADi's "
-                         "virtual machine instead (same results, slower)",
-                         type(exc).__name__, exc)  # fmt: skip
-            self.compiled = False
-            solver = self._nlp.make_solver()
-        self.__dict__["_solver"] = solver
-        self.solver_build_time_s = time.perf_counter() - start
-        return self.solver_build_time_s
+        return make_solver(self)
 
     @functools.cached_property
     def _solver(self) -> ca.Function:
@@ -678,448 +515,20 @@ class TimeEnergyProblem:
 
     def _x_of_z(self, z) -> np.ndarray:
         """The decision vector of an NLP point."""
-        if self._nlp.lift is None:
-            return np.asarray(z, float)[: self.n_var].copy()
-        if isinstance(self.family, Hybrid535):  # lifted 5-3-5: the durations lead
-            return np.asarray(z, float)[: self.n_var].copy()
-        return np.asarray(z, float)[self.family._free].copy()
+        return self.family.x_of_z(z)
 
     def _evaluate_many(self, count: int) -> ca.Function:
         if count not in self._eval_cache:
             self._eval_cache[count] = self._eval_fn.map(count, "serial")
         return self._eval_cache[count]
 
-    # --- solving ------------------------------------------------------------------
+    # --- solving (optim._solve) and checking (optim._verify) ----------------------
 
     def _solve(self, w, t_ref, e_ref, t_cap, warm_start, *, weight=None, max_time_s=None):
-        """IPOPT, then torque refinement rounds; every outcome becomes a Solution.
-
-        Each round solves with the extra torque nodes found so far (none at first),
-        checks the result independently, and, if the only violation is torque between
-        the nodes, adds a node at every violating maximum and re-solves from the
-        round's primal-dual point. Pure: the rounds depend only on the arguments.
-        """
-        try:
-            self.build_solver()  # once; not part of the solve time
-        except Exception as exc:  # e.g. the C compiler failed: a failed point, not a crash
-            message = f"building the solver failed: {type(exc).__name__}: {exc}"
-            return self._failed("Exception", message, weight, max_time_s, time.perf_counter())
-        start = time.perf_counter()
-        if self._infeasible_reason is not None:
-            return self._failed(
-                "Infeasible_Limits", self._infeasible_reason, weight, max_time_s, start
-            )
-        n, slots = self.family.n_pieces, self._slots
-        fractions, used = np.zeros((n, slots)), np.zeros(n, dtype=int)
-        bound = np.ones(n)  # |τ/τ_max| ≤ bound at the nodes of each piece
-        point = self._start_point(warm_start)
-        iterations = 0
-        blocks = self.blocks
-        extra_rows, torque_rows = blocks.slice("extra_torque"), blocks.slice("torque")
-        try:
-            for _ in range(_MAX_TORQUE_ROUNDS):
-                lbg, ubg = blocks.bounds()
-                ubg[blocks.slice("total_time")] = t_cap
-                if "extra_torque" in blocks:
-                    active = np.repeat((np.arange(slots)[None, :] < used[:, None]).ravel(),
-                                       self.dof)  # fmt: skip
-                    lbg[extra_rows] = np.where(active, -1.0, -np.inf)
-                    ubg[extra_rows] = np.where(active, 1.0, np.inf)
-                for name, rows in (("torque", torque_rows), ("extra_torque", extra_rows)):
-                    if name in blocks:
-                        row_bound = bound[blocks[name].segment]
-                        lbg[rows] *= row_bound
-                        ubg[rows] *= row_bound
-                result = self._solver(
-                    p=np.concatenate([[w, t_ref, e_ref], fractions.ravel()]),
-                    lbx=self._z_lower,
-                    ubx=self._z_upper,
-                    lbg=lbg,
-                    ubg=ubg,
-                    **point,
-                )
-                stats = self._solver.stats()
-                z = np.asarray(result["x"]).ravel()
-                x = self._x_of_z(z)
-                status = str(stats.get("return_status", "unknown"))
-                converged = bool(stats.get("success", False)) and np.all(np.isfinite(x))
-                iterations += int(stats.get("iter_count", 0))
-                if converged:
-                    point = {
-                        "x0": z,
-                        "lam_x0": np.asarray(result["lam_x"]).ravel(),
-                        "lam_g0": np.asarray(result["lam_g"]).ravel(),
-                    }
-                    self._warm = point
-                solution, violations = self._verified(
-                    x, converged, status, iterations, weight, max_time_s, t_cap, start,
-                    int(used.sum()), float(bound.min()),
-                )  # fmt: skip
-                if violations is None:
-                    return solution
-                self._refine_torque(violations, self.family.piece_durations(x), fractions,
-                                    used, bound)  # fmt: skip
-            return dataclasses.replace(
-                solution,
-                message=solution.message
-                + f"; still violated after {_MAX_TORQUE_ROUNDS} rounds, {int(used.sum())} extra"
-                f" torque nodes and the nodal bound tightened to {bound.min():.9f}",
-            )
-        except Exception as exc:  # a failed point is data, never a crash of the sweep
-            return self._failed(
-                "Exception", f"{type(exc).__name__}: {exc}", weight, max_time_s, start
-            )
-
-    def _refine_torque(self, violations, durations, fractions, used, bound) -> None:
-        """Answer torque violations between the nodes, in place.
-
-        A piece with a free extra node gets one at each of its violating maxima
-        (worst first); a piece whose extra nodes are all used has its nodal bound
-        tightened by its worst ratio r (bound ← bound / r): on an arc where the torque
-        rides its limit the bulge between nodes shrinks only as the square of their
-        spacing, so more nodes alone would converge slowly. ``violations``: (times s,
-        ratios) from :meth:`_verified`; ``durations``: of the pieces.
-        """
-        times, ratios = violations
-        n = durations.size
-        b = np.concatenate([[0.0], np.cumsum(durations)])
-        segment = np.clip(np.searchsorted(b, times, side="right") - 1, 0, n - 1)
-        full = used >= self._slots
-        for i in np.unique(segment[full[segment]]):
-            bound[i] /= float(np.max(ratios[segment == i])) * (1.0 + 1e-8)
-        for k in np.argsort(-ratios, kind="stable"):
-            i = segment[k]
-            fraction = float(np.clip((times[k] - b[i]) / durations[i], 0.0, 1.0))
-            if not full[i] and used[i] < self._slots and fraction not in fractions[i, : used[i]]:
-                fractions[i, used[i]] = fraction
-                used[i] += 1
-
-    def _start_point(self, warm_start) -> dict:
-        """x0 (and multipliers) to start from; extra torque nodes start inactive.
-
-        ``warm_start``: a bool, a :class:`Solution` (of this problem: its primal-dual
-        point; of another family through the same waypoints: its trajectory mapped into
-        this family, :meth:`decision_vector`) or a decision vector.
-        """
-        point = None
-        if isinstance(warm_start, Solution):
-            point = warm_start.warm_start
-            if point is not None and (
-                point["lam_g0"].shape != (self.blocks.size,)
-                or point["x0"].shape != (self._n_nlp,)
-                or warm_start.family != self.family.name
-            ):
-                if warm_start.trajectory is None:
-                    raise ValueError("warm_start Solution comes from a different problem")
-                # another family or other limits through the same waypoints: its path
-                # (raises for other waypoints)
-                return {"x0": self._lift(np.clip(self.decision_vector(warm_start), *self.bounds))}
-        elif isinstance(warm_start, np.ndarray):
-            x = np.asarray(warm_start, dtype=float)
-            if x.shape != (self.n_var,):
-                raise ValueError(f"warm_start decision vector must have {self.n_var} entries, "
-                                 f"got shape {x.shape}")  # fmt: skip
-            return {"x0": self._lift(np.clip(x, *self.bounds))}
-        elif warm_start:
-            point = self._warm
-        if point is None:  # cold, or a failed solve: no usable primal-dual point
-            return {"x0": self._z_init}
-        point = {key: np.array(value, dtype=float) for key, value in point.items()}
-        point["lam_g0"][self.blocks.slice("extra_torque")] = 0.0
-        return point
-
-    def _verified(
-        self, x, converged, status, iterations, weight, max_time_s, t_cap, start, extra_nodes,
-        nodal_bound=1.0,
-    ):  # fmt: skip
-        """Check an IPOPT result independently of the NLP; (Solution, torque violations).
-
-        The violations are (times s, ratios) of the torque maxima above their limits
-        when torque is the only limit broken (so that more torque nodes can help),
-        else None.
-        """
-        if not np.all(np.isfinite(x)):
-            message = "IPOPT returned non-finite durations"
-            return self._failed(status, message, weight, max_time_s, start, iterations), None
-        trajectory = self.trajectory(x)
-        limits = self.limits
-        # every limit's own exact check (optim.constraints): position range, rates
-        ratios = {k.name: k.ratio(trajectory) for k in self.constraints}
-        # one pass: the dense torque check and the exact value of every energy model
-        metrics, exact = energy_metrics_and_values(
-            trajectory, self.robot, friction=self.friction, torque_limits_Nm=limits.torque
-        )
-        torque_ratio = TorqueLimit.ratio(metrics)
-        worst = max(float(np.max(r)) for r in ratios.values())
-        message = f"converged; {'/'.join(ratios)} limits verified exactly"
-        if self.torque_limits:
-            message += ", torque densely (2 ms grid, maxima refined)"
-        if extra_nodes:
-            message += f" after adding {extra_nodes} torque nodes where it was exceeded"
-        if nodal_bound < 1.0:
-            message += f" and tightening the nodal torque bound to {nodal_bound:.9f}"
-        success, violations = converged, None
-        if not converged:
-            message = f"IPOPT did not converge ({status})"
-            if np.isfinite(t_cap) and self._optima is not None and self._optima[0].success:
-                t_min = self._optima[0].total_time_s
-                if t_cap < t_min:
-                    message += f": time cap {t_cap:.6g} s is below the minimum time {t_min:.6g} s"
-        elif worst > 1.0 + _LIMIT_TOLERANCE:
-            success, status = False, "Limit_Violation"
-            message = f"independent check: peak/limit ratio {worst:.9f} > 1"
-        elif self.torque_limits and np.max(torque_ratio) > 1.0 + _LIMIT_TOLERANCE:
-            success, status = False, "Limit_Violation"
-            j = int(np.argmax(torque_ratio))
-            message = (
-                f"independent dense check: peak torque ratio {torque_ratio[j]:.9f} > 1 on "
-                f"joint {j + 1} between the NLP's torque nodes"
-            )
-            peaks = metrics.torque_peaks
-            over = peaks.abs_torque_Nm / limits.torque[peaks.joint]
-            bad = over > 1.0 + _LIMIT_TOLERANCE
-            violations = (peaks.time_s[bad], over[bad])
-        nlp_energy = float(self._eval_fn(x)[1])
-        objective = self.energy_objective
-        solution = Solution(
-            success=success,
-            status=status,
-            message=message,
-            weight=weight,
-            max_time_s=max_time_s,
-            durations_s=self.family.segment_durations(x).copy(),
-            total_time_s=float(np.sum(self.family.piece_durations(x))),
-            energy_N2m2s=float(metrics.torque_squared_N2m2s),
-            mechanical_work_J=float(metrics.mechanical_work_J),
-            peak_velocity_ratio=ratios["velocity"],
-            peak_acceleration_ratio=ratios["acceleration"],
-            peak_jerk_ratio=ratios["jerk"],
-            peak_torque_ratio=torque_ratio,
-            peak_position_ratio=ratios["position"],
-            iterations=iterations,
-            solve_time_s=time.perf_counter() - start,
-            trajectory=trajectory,
-            warm_start=self._warm if converged else None,
-            torque_limits_enforced=self.torque_limits,
-            extra_torque_nodes=extra_nodes,
-            nlp_energy_N2m2s=nlp_energy if objective.model == "torque_squared" else np.nan,
-            family=self.family.name,
-            peak_snap_ratio=ratios.get("snap"),
-            lower_bound_s=self.lower_bound_s,
-            energy_model=objective.model,
-            nlp_objective_energy=nlp_energy,
-            energy_values=_energy_value_dict(exact),
-        )
-        return solution, violations
+        """IPOPT, then torque refinement rounds (:func:`optim._solve.solve_rounds`)."""
+        return solve_rounds(self, w, t_ref, e_ref, t_cap, warm_start, weight=weight,
+                            max_time_s=max_time_s)  # fmt: skip
 
     def _failed(self, status, message, weight, max_time_s, start, iterations=0) -> Solution:
-        nan = np.full(self.dof, np.nan)
-        return Solution(
-            success=False,
-            status=status,
-            message=message,
-            weight=weight,
-            max_time_s=max_time_s,
-            durations_s=np.full(self.n_segments, np.nan),
-            total_time_s=np.nan,
-            energy_N2m2s=np.nan,
-            mechanical_work_J=np.nan,
-            peak_velocity_ratio=nan,
-            peak_acceleration_ratio=nan,
-            peak_jerk_ratio=nan,
-            peak_torque_ratio=nan,
-            peak_position_ratio=nan,
-            iterations=iterations,
-            solve_time_s=time.perf_counter() - start,
-            trajectory=None,
-            torque_limits_enforced=self.torque_limits,
-            family=self.family.name,
-            lower_bound_s=self.lower_bound_s,
-            energy_model=self.energy_model,
-        )
-
-
-def _energy_value_dict(values) -> dict[str, float]:
-    """``Solution.energy_values`` from an :class:`kinematics.EnergyValues`."""
-    return {f"energy_{k}": v for k, v in values.to_dict().items() if k != "duration_s"}
-
-
-def _as_real_array(value, name: str) -> np.ndarray:
-    """``value`` as a float array; bool, complex, string or other non-numbers raise TypeError."""
-    try:
-        array = np.asarray(value)
-    except ValueError:  # ragged nested lists
-        raise ValueError(f"{name} must be a regular array of numbers, got {value!r}") from None
-    if array.dtype == object:  # mixed: check the elements
-        flat = list(np.ravel(array))
-        if flat and all(isinstance(v, (int, float, np.integer, np.floating)) for v in flat):
-            if not any(isinstance(v, (bool, np.bool_)) for v in flat):
-                return np.asarray(flat, dtype=float).reshape(array.shape)
-    elif array.dtype.kind in "iuf":
-        return array.astype(float)
-    kinds = {"b": "bool", "c": "complex", "U": "string", "S": "bytes", "O": "non-numeric"}
-    raise TypeError(
-        f"{name} must be real numbers, got {kinds.get(array.dtype.kind, array.dtype)} "
-        f"values: {value!r}"
-    )
-
-
-def _check_positive(value, name: str) -> float:
-    value = _as_real_array(value, name)
-    if value.shape != ():
-        raise ValueError(f"{name} must be a single number, got shape {value.shape}")
-    value = float(value)
-    if not np.isfinite(value) or value <= 0:
-        raise ValueError(f"{name} must be finite and > 0, got {value}")
-    return value
-
-
-def _check_count(value, name: str) -> int:
-    """A positive integer (an int or an integral float); bool and strings are refused."""
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.number)):
-        raise TypeError(f"{name} must be a positive integer, got {type(value).__name__} {value!r}")
-    if not np.isfinite(value) or int(value) != value or value < 1:
-        raise ValueError(f"{name} must be a positive integer, got {value!r}")
-    return int(value)
-
-
-def _check_vector(value, name: str, dof: int) -> np.ndarray:
-    array = _as_real_array(value, name)
-    if array.shape not in ((), (dof,)):
-        raise ValueError(f"{name} must be a number or {dof} values, got shape {array.shape}")
-    array = np.broadcast_to(array, (dof,)).copy()
-    if not np.all(np.isfinite(array)):
-        raise ValueError(f"{name} must be finite, got {value!r}")
-    return array
-
-
-def _check_robot(robot) -> Robot:
-    """A :class:`kinematics.Robot` with dynamics and mass (the energy objective needs both)."""
-    if not isinstance(robot, Robot):
-        raise TypeError(f"robot must be a kinematics.Robot, got {type(robot).__name__} {robot!r}")
-    where = f"robot {robot.name!r} ({robot.source})"
-    if robot.dynamics is None:
-        raise ValueError(
-            f"{where} has no dynamics: its file has no [dynamics] section, but the "
-            "energy objective and the torques need one"
-        )
-    _check_energy_model(robot)
-    return robot
-
-
-def _check_energy_model(robot: Robot) -> None:
-    """Raise when E = ∫Στ² dt cannot normalise the objective: a robot without mass.
-
-    With zero moving mass (links and payload) there is no gravity or inertial torque,
-    E is (nearly) zero and E/E_ref divides by zero deep inside IPOPT.
-    """
-    dyn = robot.dynamics
-    total = dyn.total_mass_kg + dyn.payload.mass_kg
-    if not total > 0.0:
-        raise ValueError(
-            f"robot {robot.name!r} ({robot.source}): total moving mass is {total} kg "
-            "(links + payload); the energy objective needs a model with mass"
-        )
-
-
-def _check_limits(limits, robot: Robot) -> JointLimits:
-    if not isinstance(limits, JointLimits):
-        raise TypeError(
-            f"limits must be a kinematics.JointLimits (None: the robot's), "
-            f"got {type(limits).__name__} {limits!r}"
-        )
-    if limits.velocity.shape != (robot.n_joints,):
-        raise ValueError(
-            f"limits are for {limits.velocity.shape[0]} joints, the robot has {robot.n_joints}"
-        )
-    return limits
-
-
-def _check_boundary(boundary: _Boundary, limits: JointLimits) -> None:
-    """Boundary velocities/accelerations must lie within the velocity/acceleration limits."""
-    for name in ("start_velocity", "end_velocity", "start_acceleration", "end_acceleration"):
-        kind, unit = ("velocity", "rad/s") if "velocity" in name else ("acceleration", "rad/s²")
-        value, limit = getattr(boundary, name), getattr(limits, kind)
-        over = np.abs(value) > limit
-        if np.any(over):
-            j = int(np.argmax(over))
-            raise ValueError(
-                f"{name} of joint {j + 1} is {value[j]:.6g} {unit}, beyond its {kind} "
-                f"limit {limit[j]:.6g} {unit}"
-            )
-
-
-def _check_references(references) -> tuple[float, float]:
-    values = _as_real_array(references, "references")
-    if values.shape != (2,):
-        raise ValueError(f"references must be (T_ref s, E_ref (N·m)²·s), got {references!r}")
-    return (
-        _check_positive(values[0], "references[0] (T_ref)"),
-        _check_positive(values[1], "references[1] (E_ref)"),
-    )
-
-
-def _check_ipopt_options(options) -> dict:
-    """IPOPT options with the ``ipopt.`` prefix, each checked by IPOPT itself.
-
-    An unknown name or a value of the wrong type would otherwise only fail at the
-    end of the (expensive) NLP build. Each option is tried on a one-variable NLP
-    (a few ms), so the message names the culprit.
-    """
-    if options is None:
-        return {}
-    if not isinstance(options, dict):
-        raise TypeError(f"ipopt_options must be a dict, got {type(options).__name__} {options!r}")
-    checked = {}
-    x = ca.SX.sym("x")
-    quiet = {"ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False}
-    for key, value in options.items():
-        if not isinstance(key, str) or not key:
-            raise TypeError(f"ipopt_options keys must be option names, got {key!r}")
-        name = key if key.startswith("ipopt.") else f"ipopt.{key}"
-        try:
-            ca.nlpsol("option_check", "ipopt", {"x": x, "f": x**2}, {**quiet, name: value})
-        except RuntimeError as exc:
-            reason = str(exc).strip().splitlines()[-1].split(": ", 1)[-1]
-            raise ValueError(
-                f"ipopt_options: IPOPT rejects {key!r} = {value!r} ({reason})"
-            ) from None
-        checked[name] = value
-    return checked
-
-
-def _check_waypoints(
-    waypoints,
-    dof: int,
-    limits: JointLimits,
-    minimum: int = 4,
-    why: str = "the 5-3-5 spline needs at least 4 waypoints (quintic, cubic, quintic)",
-) -> np.ndarray:
-    """Waypoints (n+1, dof) as floats: finite, within the position limits, no repeats."""
-    try:
-        W = _as_real_array(waypoints, "waypoints")
-    except ValueError:
-        raise ValueError(f"waypoints must be a numeric (n+1, dof) array: {waypoints!r}") from None
-    if W.ndim != 2 or W.shape[1] != dof:
-        raise ValueError(f"waypoints must have shape (n+1, {dof}), got {W.shape}")
-    if W.shape[0] < minimum:
-        raise ValueError(f"{why}, got {W.shape[0]}")
-    if not np.all(np.isfinite(W)):
-        row, col = np.argwhere(~np.isfinite(W))[0]
-        raise ValueError(f"waypoint {row} joint {col + 1} is not finite: {W[row, col]}")
-    lower, upper = limits.position[:, 0], limits.position[:, 1]
-    outside = (W < lower) | (W > upper)
-    if np.any(outside):
-        row, col = np.argwhere(outside)[0]
-        raise ValueError(
-            f"waypoint {row} joint {col + 1} = {W[row, col]:.6g} rad is outside its position "
-            f"limits [{lower[col]:.6g}, {upper[col]:.6g}] rad"
-        )
-    repeated = np.all(np.diff(W, axis=0) == 0.0, axis=1)
-    if np.any(repeated):
-        i = int(np.argmax(repeated))
-        raise ValueError(
-            f"waypoints {i} and {i + 1} are identical; a zero-length segment has no "
-            "well-defined duration (remove the repeated waypoint)"
-        )
-    return W
+        """A failed Solution that says why (:func:`optim._verify.failed`)."""
+        return failed(self, status, message, weight, max_time_s, start, iterations)

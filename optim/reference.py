@@ -46,8 +46,8 @@ import numpy as np
 
 from planning import PiecewisePolynomial, joint_stop_and_go
 
+from ._validation import check_waypoints
 from .lower_bound import _limits_of
-from .problem import _check_waypoints
 
 __all__ = ["ReferenceSolution", "reference_min_time"]
 
@@ -174,7 +174,7 @@ def reference_min_time(
         With ``success=False`` and IPOPT's status when the solve or the check fails.
     """
     limits = _limits_of(limits_or_robot)
-    W = _check_waypoints(
+    W = check_waypoints(
         waypoints, limits.velocity.shape[0], limits, 2, "at least 2 waypoints are needed"
     )
     if int(intervals_per_segment) != intervals_per_segment or intervals_per_segment < 1:

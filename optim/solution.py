@@ -90,6 +90,14 @@ class Solution:
     nlp_objective_energy: float = float("nan")
     """The minimised model's E as the NLP computes it (its quadrature nodes, smoothed
     Coulomb friction and smoothed max), in that model's unit."""
+    limit_ratios: dict[str, np.ndarray] | None = field(default=None, compare=False)
+    """Exact peak/limit ratio of every polynomial limit of the problem, by its name
+    (``"position"``, ``"velocity"``, …, ``"snap"`` and any limit part given as
+    ``constraints=``, :mod:`optim.constraints`); None for a failed solve."""
+    time_cap_ratio: float = float("nan")
+    """T / ``max_time_s`` of an ε-constraint solve (NaN without a cap): ``success``
+    requires it ≤ 1 + 1e-6, the tolerance of every limit (IPOPT holds the cap only to
+    its own tolerance, about 1e-8 relative)."""
 
     @property
     def optimality_gap(self) -> float:
@@ -124,6 +132,7 @@ class Solution:
         for extra in (self.peak_position_ratio, self.peak_snap_ratio):
             if extra is not None:
                 ratios.append(extra)
+        ratios.extend((self.limit_ratios or {}).values())  # the limit parts given
         values = np.concatenate([np.ravel(r) for r in ratios])
         return float(np.nanmax(values)) if np.any(np.isfinite(values)) else float("nan")
 
@@ -156,6 +165,9 @@ class Solution:
         row.update(self.energy_values or {})
         if self.peak_position_ratio is not None:
             row["peak_position_ratio"] = float(np.max(self.peak_position_ratio))
+        for name, values in (self.limit_ratios or {}).items():  # the limit parts given
+            if f"peak_{name}_ratio" not in row and name != "snap":
+                row[f"peak_{name}_ratio"] = float(np.max(values))
         for name in ("position", "velocity", "acceleration", "jerk", "torque"):
             values = getattr(self, f"peak_{name}_ratio")
             if values is None:

@@ -1,0 +1,247 @@
+"""Argument checks shared by every part of :class:`optim.TimeEnergyProblem`.
+
+Each check raises early, with one line naming the argument, the value and the rule
+broken (TypeError for the wrong kind of value, ValueError for a wrong value), before
+anything is allocated or built. The size limits below guard the NLP's allocation: a
+problem beyond them would take minutes and gigabytes to build (10⁶ via points per
+segment sat 10 min at 14 GB), far past any real use.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from kinematics import JointLimits, Robot
+
+__all__ = ["MAX_SEGMENT_TIME_S", "SIZE_LIMITS"]
+
+# Sizes of the NLP, each far above real use (the 5-3-5 paper uses 8 quadrature nodes,
+# 4 subdivisions, 12 torque nodes; 300 waypoints run; a via point per segment or two
+# suffices on the shipped tasks).
+SIZE_LIMITS = {
+    "waypoints": 10_000,
+    "via_points_per_segment": 100,
+    "pieces": 20_000,  # segments × (via points + 1)
+    "quadrature_nodes": 64,
+    "hull_subdivisions": 64,
+    "torque_nodes": 256,
+    "torque_refinement_nodes": 64,
+}
+# The longest segment a rate limit may imply, s (31.7 years): a limit so small that
+# the timing (Δq / limit)^(1/order) exceeds it would overflow the polynomial pieces
+# (h⁷ of a septic) or stall IPOPT long before.
+MAX_SEGMENT_TIME_S = 1e9
+
+
+def check_size(value: int, name: str, limit_name: str | None = None) -> int:
+    """``value`` if it is at most ``SIZE_LIMITS[limit_name or name]``, else ValueError."""
+    key = limit_name or name
+    limit = SIZE_LIMITS[key]
+    if value > limit:
+        what = name if limit_name is None else f"{name} ({key})"
+        raise ValueError(f"{what} is {value}, above the limit {limit} of optim.TimeEnergyProblem "
+                         "(SIZE_LIMITS in optim/_validation.py)")  # fmt: skip
+    return value
+
+
+def check_time_scale(waypoints: np.ndarray, rate_limits) -> None:
+    """Raise when a rate limit is so small that a segment would last over 1e9 s.
+
+    ``rate_limits``: (name, order r, limit (dof,)) triples; the rest-to-rest time of a
+    move Δq under |q⁽ʳ⁾| ≤ L alone is of order (Δq / L)^(1/r).
+    """
+    dq = np.abs(np.diff(waypoints, axis=0))  # (n, dof)
+    for name, order, limit in rate_limits:
+        with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+            time_s = (dq / limit) ** (1.0 / order)
+        bad = ~(time_s <= MAX_SEGMENT_TIME_S)
+        if np.any(bad):
+            segment, joint = np.argwhere(bad)[0]
+            raise ValueError(
+                f"{name} of joint {joint + 1} is {limit[joint]:.6g}: segment {segment} "
+                f"would last about {time_s[segment, joint]:.3g} s at it, beyond "
+                f"{MAX_SEGMENT_TIME_S:.0e} s (a limit this small overflows the timing)"
+            )
+
+
+def as_real_array(value, name: str) -> np.ndarray:
+    """``value`` as a float array; bool, complex, string or other non-numbers raise TypeError."""
+    try:
+        array = np.asarray(value)
+    except ValueError:  # ragged nested lists
+        raise ValueError(f"{name} must be a regular array of numbers, got {value!r}") from None
+    if array.dtype == object:  # mixed: check the elements
+        flat = list(np.ravel(array))
+        if flat and all(isinstance(v, (int, float, np.integer, np.floating)) for v in flat):
+            if not any(isinstance(v, (bool, np.bool_)) for v in flat):
+                return np.asarray(flat, dtype=float).reshape(array.shape)
+    elif array.dtype.kind in "iuf":
+        return array.astype(float)
+    kinds = {"b": "bool", "c": "complex", "U": "string", "S": "bytes", "O": "non-numeric"}
+    raise TypeError(
+        f"{name} must be real numbers, got {kinds.get(array.dtype.kind, array.dtype)} "
+        f"values: {value!r}"
+    )
+
+
+def check_positive(value, name: str) -> float:
+    value = as_real_array(value, name)
+    if value.shape != ():
+        raise ValueError(f"{name} must be a single number, got shape {value.shape}")
+    value = float(value)
+    if not np.isfinite(value) or value <= 0:
+        raise ValueError(f"{name} must be finite and > 0, got {value}")
+    return value
+
+
+def check_count(value, name: str) -> int:
+    """A positive integer (an int or an integral float); bool and strings are refused."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.number)):
+        raise TypeError(f"{name} must be a positive integer, got {type(value).__name__} {value!r}")
+    if not np.isfinite(value) or int(value) != value or value < 1:
+        raise ValueError(f"{name} must be a positive integer, got {value!r}")
+    return int(value)
+
+
+def check_vector(value, name: str, dof: int) -> np.ndarray:
+    array = as_real_array(value, name)
+    if array.shape not in ((), (dof,)):
+        raise ValueError(f"{name} must be a number or {dof} values, got shape {array.shape}")
+    array = np.broadcast_to(array, (dof,)).copy()
+    if not np.all(np.isfinite(array)):
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    return array
+
+
+def check_robot(robot) -> Robot:
+    """A :class:`kinematics.Robot` with dynamics and mass (the energy objective needs both)."""
+    if not isinstance(robot, Robot):
+        raise TypeError(f"robot must be a kinematics.Robot, got {type(robot).__name__} {robot!r}")
+    where = f"robot {robot.name!r} ({robot.source})"
+    if robot.dynamics is None:
+        raise ValueError(
+            f"{where} has no dynamics: its file has no [dynamics] section, but the "
+            "energy objective and the torques need one"
+        )
+    check_energy_model(robot)
+    return robot
+
+
+def check_energy_model(robot: Robot) -> None:
+    """Raise when E = ∫Στ² dt cannot normalise the objective: a robot without mass.
+
+    With zero moving mass (links and payload) there is no gravity or inertial torque,
+    E is (nearly) zero and E/E_ref divides by zero deep inside IPOPT.
+    """
+    dyn = robot.dynamics
+    total = dyn.total_mass_kg + dyn.payload.mass_kg
+    if not total > 0.0:
+        raise ValueError(
+            f"robot {robot.name!r} ({robot.source}): total moving mass is {total} kg "
+            "(links + payload); the energy objective needs a model with mass"
+        )
+
+
+def check_limits(limits, robot: Robot) -> JointLimits:
+    if not isinstance(limits, JointLimits):
+        raise TypeError(
+            f"limits must be a kinematics.JointLimits (None: the robot's), "
+            f"got {type(limits).__name__} {limits!r}"
+        )
+    if limits.velocity.shape != (robot.n_joints,):
+        raise ValueError(
+            f"limits are for {limits.velocity.shape[0]} joints, the robot has {robot.n_joints}"
+        )
+    return limits
+
+
+def check_boundary(boundary, limits: JointLimits) -> None:
+    """Boundary velocities/accelerations must lie within the velocity/acceleration limits."""
+    for name in ("start_velocity", "end_velocity", "start_acceleration", "end_acceleration"):
+        kind, unit = ("velocity", "rad/s") if "velocity" in name else ("acceleration", "rad/s²")
+        value, limit = getattr(boundary, name), getattr(limits, kind)
+        over = np.abs(value) > limit
+        if np.any(over):
+            j = int(np.argmax(over))
+            raise ValueError(
+                f"{name} of joint {j + 1} is {value[j]:.6g} {unit}, beyond its {kind} "
+                f"limit {limit[j]:.6g} {unit}"
+            )
+
+
+def check_references(references) -> tuple[float, float]:
+    values = as_real_array(references, "references")
+    if values.shape != (2,):
+        raise ValueError(f"references must be (T_ref s, E_ref (N·m)²·s), got {references!r}")
+    return (
+        check_positive(values[0], "references[0] (T_ref)"),
+        check_positive(values[1], "references[1] (E_ref)"),
+    )
+
+
+def check_ipopt_options(options) -> dict:
+    """IPOPT options with the ``ipopt.`` prefix, each checked by IPOPT itself.
+
+    An unknown name or a value of the wrong type would otherwise only fail at the
+    end of the (expensive) NLP build. Each option is tried on a one-variable NLP
+    (a few ms), so the message names the culprit.
+    """
+    if options is None:
+        return {}
+    if not isinstance(options, dict):
+        raise TypeError(f"ipopt_options must be a dict, got {type(options).__name__} {options!r}")
+    checked = {}
+    x = ca.SX.sym("x")
+    quiet = {"ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False}
+    for key, value in options.items():
+        if not isinstance(key, str) or not key:
+            raise TypeError(f"ipopt_options keys must be option names, got {key!r}")
+        name = key if key.startswith("ipopt.") else f"ipopt.{key}"
+        try:
+            ca.nlpsol("option_check", "ipopt", {"x": x, "f": x**2}, {**quiet, name: value})
+        except RuntimeError as exc:
+            reason = str(exc).strip().splitlines()[-1].split(": ", 1)[-1]
+            raise ValueError(
+                f"ipopt_options: IPOPT rejects {key!r} = {value!r} ({reason})"
+            ) from None
+        checked[name] = value
+    return checked
+
+
+def check_waypoints(
+    waypoints,
+    dof: int,
+    limits: JointLimits,
+    minimum: int = 4,
+    why: str = "the 5-3-5 spline needs at least 4 waypoints (quintic, cubic, quintic)",
+) -> np.ndarray:
+    """Waypoints (n+1, dof) as floats: finite, within the position limits, no repeats."""
+    try:
+        W = as_real_array(waypoints, "waypoints")
+    except ValueError:
+        raise ValueError(f"waypoints must be a numeric (n+1, dof) array: {waypoints!r}") from None
+    if W.ndim != 2 or W.shape[1] != dof:
+        raise ValueError(f"waypoints must have shape (n+1, {dof}), got {W.shape}")
+    if W.shape[0] < minimum:
+        raise ValueError(f"{why}, got {W.shape[0]}")
+    check_size(W.shape[0], "number of waypoints", "waypoints")
+    if not np.all(np.isfinite(W)):
+        row, col = np.argwhere(~np.isfinite(W))[0]
+        raise ValueError(f"waypoint {row} joint {col + 1} is not finite: {W[row, col]}")
+    lower, upper = limits.position[:, 0], limits.position[:, 1]
+    outside = (W < lower) | (W > upper)
+    if np.any(outside):
+        row, col = np.argwhere(outside)[0]
+        raise ValueError(
+            f"waypoint {row} joint {col + 1} = {W[row, col]:.6g} rad is outside its position "
+            f"limits [{lower[col]:.6g}, {upper[col]:.6g}] rad"
+        )
+    repeated = np.all(np.diff(W, axis=0) == 0.0, axis=1)
+    if np.any(repeated):
+        i = int(np.argmax(repeated))
+        raise ValueError(
+            f"waypoints {i} and {i + 1} are identical; a zero-length segment has no "
+            "well-defined duration (remove the repeated waypoint)"
+        )
+    return W
