@@ -19,7 +19,7 @@ import numpy as np
 
 from planning import hermite_cubic_rows, quintic_rows
 
-from ._compiled import compiled
+from . import _compiled
 from .constraints import piece_rows
 
 
@@ -117,7 +117,7 @@ class _NodeDynamics:
             ca.Function(f"{name}_hess_x", [*base, mu, g, de, H_s], [ca.densify(hess)]),
         ]
         if compile:  # the chain: per kind of piece (node_*: compiled by the builder)
-            chain = [compiled(fn) for fn in chain]
+            chain = [_compiled.compiled(fn) for fn in chain]
         functions = node + chain
         (self._first, self._vjp, self._second,
          self._state, self._jac, self._grad, self._hess) = functions  # fmt: skip
@@ -334,7 +334,7 @@ class _PieceBuilder:
         if compile not in self._node_functions:
             node = joint_space_functions(self.rne, self.p.energy_objective.integrand, self.p.dof)
             if compile:
-                node = [compiled(fn) for fn in node]
+                node = [_compiled.compiled(fn) for fn in node]
             self._node_functions[compile] = node
         return self._node_functions[compile]
 

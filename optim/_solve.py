@@ -91,8 +91,8 @@ def solve_rounds(problem, w, t_ref, e_ref, t_cap, warm_start, *, weight=None, ma
             )  # fmt: skip
             if violations is None:
                 return solution
-            problem._refine_torque(violations, problem.family.piece_durations(x), fractions,
-                                used, bound)  # fmt: skip
+            refine_torque(violations, problem.family.piece_durations(x), fractions, used,
+                          bound, slots)  # fmt: skip
         return dataclasses.replace(
             solution,
             message=solution.message

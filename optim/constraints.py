@@ -225,6 +225,9 @@ def limit_parts(
         if missing:
             raise TypeError(f"constraints: {part!r} is not a limit part (it has no "
                             f"{', '.join(missing)}; see optim.constraints)")  # fmt: skip
+        if not isinstance(part.name, str) or not isinstance(part.order, int) or part.order < 0:
+            raise TypeError(f"constraints: {part!r} needs a str name and an int order >= 0, got "
+                            f"{part.name!r}, {part.order!r}")  # fmt: skip
         if part.name in names:
             raise ValueError(f"constraints: a limit named {part.name!r} is already in the "
                              f"problem ({', '.join(names)})")  # fmt: skip

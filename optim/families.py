@@ -25,7 +25,18 @@ into k+1 pieces at free knots (position, rates and the piece durations all free,
 continuity kept). x = [piece durations (n(k+1)), free knot entries (knot-major, then
 q, q̇, q̈(, q⃛), then joint)]; the waypoint positions and the boundary rates are not in x.
 Their NLP is the piece-assembled one (``formulation="lifted"``; ``"dense"`` is refused:
-there is no smaller set of variables to eliminate into).
+there is no smaller set of variables to eliminate into). A piece-assembled NLP is not
+expanded (its derivatives come from the pieces, :mod:`optim._pieces`): expanding its MX
+graph into one SX graph cost 9 s of build at 50 waypoints, growing linearly.
+
+A family is a part
+------------------
+``TimeEnergyProblem(family=part)`` takes any object with ``name``, ``n_pieces(n_segments)``
+and ``make(problem)``; what ``make`` returns is bound to the problem and gives ``name``,
+``n_pieces``, ``n_var``, ``formulation``, ``trajectory(x)``, ``piece_durations(x)``,
+``segment_durations(x)``, ``check_x(X)``, ``x_from_trajectory``, ``initial_guess``,
+``bounds``, ``x_of_z(z)`` and ``build(options, lower, upper)`` (a :class:`BuiltNLP`), as
+the three below do. The problem names none of them.
 """
 
 from __future__ import annotations
@@ -196,13 +207,6 @@ def _no_extra(problem, n_pieces: int) -> ca.DM:
     return ca.DM(np.concatenate([[1.0, 1.0, 1.0], np.zeros(n_pieces * problem._slots)]))
 
 
-def _options(options: dict, lifted: bool) -> dict:
-    """The solver options; a piece-assembled NLP is not expanded (its derivatives come
-    from the pieces, :meth:`optim._nlp.PieceAssembly.derivative_functions`): expanding
-    its MX graph into one SX graph cost 9 s of build at 50 waypoints, growing linearly."""
-    return dict(options)
-
-
 class _Hybrid535:
     """The paper's 5-3-5 hybrid spline bound to a problem; x = the segment durations, s."""
 
@@ -263,7 +267,7 @@ class _Hybrid535:
         _torque_segments(blocks, p, [p.torque_nodes] + [p.torque_nodes - 1] * (n - 1))
         n_z = z.shape[0]
         nlp = {"x": z, "p": params, "f": objective, "g": blocks.g}
-        options = _options(options, True)
+        options = dict(options)  # not expanded: the pieces give the derivatives
 
         def make_solver():
             derivatives = lifted.derivative_functions(
@@ -339,7 +343,7 @@ class _Hybrid535:
         objective, blocks = compose(terms, params)
         _torque_segments(blocks, p, [p.torque_nodes] * n)
         nlp = {"x": h, "p": params, "f": objective, "g": blocks.g}
-        options = _options(options, False)
+        options = dict(options)
 
         def make_solver():
             return ca.nlpsol("time_energy", "ipopt", nlp, options)
@@ -527,7 +531,7 @@ class _Hermite:
         objective, blocks = composed(nlp_parts.terms, params)
         _torque_segments(blocks, p, [p.torque_nodes - 1] * P)
         nlp = {"x": z, "p": params, "f": objective, "g": blocks.g}
-        options = _options(options, True)
+        options = dict(options)  # not expanded: the pieces give the derivatives
 
         def make_solver():
             derivatives = nlp_parts.derivative_functions(

@@ -19,10 +19,12 @@ class Solution:
     A failed solve is a value too: ``success`` is False and ``status`` and
     ``message`` say why. ``success`` is True only when IPOPT converged *and* the
     independent check found every position, velocity, acceleration and jerk limit satisfied
-    everywhere (exact extrema of the polynomial pieces) to 1e-6 relative, and, when
-    torque limits are enforced (``torque_limits_enforced``), the torque limit at its
-    maxima: a ≤ 2 ms grid plus the quadrature nodes and breakpoints, every local
-    maximum refined between the samples (torque is not polynomial). The torque ratio
+    everywhere (exact extrema of the polynomial pieces) to 1e-6 relative, likewise every
+    limit part given to the problem (:attr:`limit_ratios`) and an ε-constraint's time cap
+    (:attr:`time_cap_ratio`); and, when torque limits are enforced
+    (``torque_limits_enforced``), the torque limit at its maxima: a ≤ 2 ms grid plus
+    the quadrature nodes and breakpoints, every local maximum refined between the
+    samples (torque is not polynomial). The torque ratio
     is reported, and counted in :attr:`worst_limit_ratio`, whether enforced or not.
 
     Attributes

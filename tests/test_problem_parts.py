@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from test_input_hardening import no_build  # noqa: F401  (the fixture: errors come first)
 
 from optim import (
     DerivativeLimit,
@@ -85,17 +86,6 @@ def test_keyword_beats_options_and_conflicts_are_refused(pick, rb08a3):
         TimeEnergyProblem(rb08a3, W, options={"torque_nodes": 3})
 
 
-@pytest.fixture
-def no_build(monkeypatch):
-    """Any work past the argument checks fails the test: the guards come first."""
-
-    def built(*args, **kwargs):
-        raise AssertionError("the problem was being built before the bad input was found")
-
-    monkeypatch.setattr(TimeEnergyProblem, "_initial_guess", built)
-    monkeypatch.setattr(TimeEnergyProblem, "_build", built)
-
-
 @pytest.mark.parametrize(
     "kwargs, message",
     [
@@ -113,7 +103,8 @@ def no_build(monkeypatch):
         ({"snap_limit_rad_s4": [1e3] * 5 + [1e-40]}, r"snap_limit_rad_s4 of joint 6 is 1e-40"),
     ],
 )  # fmt: skip
-def test_sizes_and_tiny_limits_are_refused_before_allocating(rb08a3, no_build, kwargs, message):
+@pytest.mark.usefixtures("no_build")
+def test_sizes_and_tiny_limits_are_refused_before_allocating(rb08a3, kwargs, message):
     waypoints = load_task("pick_and_place").waypoints_rad
     if "waypoints" in kwargs:  # a long path within the position limits, no repeats
         n = kwargs.pop("waypoints")
@@ -124,13 +115,15 @@ def test_sizes_and_tiny_limits_are_refused_before_allocating(rb08a3, no_build, k
     assert "\n" not in str(caught.value)
 
 
-def test_a_tiny_rate_limit_of_the_robot_is_named(rb08a3, no_build):
+@pytest.mark.usefixtures("no_build")
+def test_a_tiny_rate_limit_of_the_robot_is_named(rb08a3):
     slow = dataclasses.replace(rb08a3.limits, jerk=np.r_[1e-30, rb08a3.limits.jerk[1:]])
     with pytest.raises(ValueError, match=r"jerk limit of joint 1 is 1e-30: segment \d would last"):
         TimeEnergyProblem(rb08a3, load_task("pick_and_place").waypoints_rad, slow)
 
 
-def test_a_robot_without_dynamics_fails_in_the_constructor_in_one_line(rb08a3, no_build):
+@pytest.mark.usefixtures("no_build")
+def test_a_robot_without_dynamics_fails_in_the_constructor_in_one_line(rb08a3):
     with pytest.raises(ValueError, match="has no dynamics") as caught:
         TimeEnergyProblem(dataclasses.replace(rb08a3, dynamics=None),
                           load_task("pick_and_place").waypoints_rad)  # fmt: skip
