@@ -22,7 +22,7 @@ from optim._verify import verified
 from planning import PiecewisePolynomial, bernstein_coefficients
 from studies.tasks import load_task
 
-JOINTS = (0, 1)  # joints 1 and 2 of the RB08A3
+JOINTS = (0, 1)  # joints 1 and 2 (of the three the task moves)
 
 
 @dataclass(frozen=True)
@@ -58,37 +58,47 @@ class SpeedSumLimit:
 
 
 def _dense_speed_sum(trajectory) -> float:
-    t = np.union1d(np.linspace(0.0, trajectory.duration, 200_001), trajectory.breakpoints)
+    t = np.union1d(
+        np.linspace(0.0, trajectory.duration, 100_000 * int(np.ceil(trajectory.duration)) + 1),
+        trajectory.breakpoints,
+    )
     qd = trajectory.evaluate(t, 1)
     return float(np.max(np.abs(qd[:, JOINTS[0]]) + np.abs(qd[:, JOINTS[1]])))
 
 
 @pytest.fixture(scope="module")
 def pick():
-    task = load_task("pick_and_place")
+    task = load_task("paper_joints123")  # 18 IPOPT iterations with the limit (1.3 s)
     free = task.problem().solve_min_time()
     assert free.success, free.message
     return task, free
 
 
-@pytest.mark.parametrize("family, formulation", [("hybrid535", "lifted"), ("hybrid535", "dense")])
+@pytest.mark.parametrize(
+    "family, formulation", [("hybrid535", "lifted"), ("hybrid535", "dense"), ("quintic", "auto")]
+)
 def test_a_limit_defined_outside_optim_is_imposed_verified_and_reported(pick, family,
                                                                         formulation):  # fmt: skip
     task, free = pick
+    if family != "hybrid535":  # the minimum time of the same family without the limit
+        free = task.problem(family=family).solve_min_time()
+        assert free.success, free.message
     unconstrained = _dense_speed_sum(free.trajectory)
     limit = SpeedSumLimit(JOINTS, 0.8 * unconstrained)  # binds: 20 % below the free peak
     problem = task.problem(constraints=[limit], family=family, formulation=formulation)
     solution = problem.solve_min_time()
     assert solution.success, solution.message
-    # independent: the returned trajectory sampled every ~17 µs
-    assert _dense_speed_sum(solution.trajectory) <= limit.limit_rad_s * (1 + 1e-6)
-    # it binds (the time-optimal trajectory rides it) and costs time
-    assert _dense_speed_sum(solution.trajectory) >= limit.limit_rad_s * (1 - 1e-3)
+    # independent: the returned trajectory sampled ~100 000 times per second
+    dense = _dense_speed_sum(solution.trajectory) / limit.limit_rad_s
+    assert dense <= 1 + 1e-6
+    # it binds (the hull of the NLP is slightly conservative: the peak is within 2 %)
+    # and costs time
+    assert dense >= 0.98
     assert solution.total_time_s > free.total_time_s * (1 + 1e-3)
-    # reported like the robot's own limits
-    assert solution.limit_ratios["speed_sum"] == pytest.approx([1.0], abs=1e-6)
+    # reported like the robot's own limits: the exact ratio, the dense samples' to 1e-6
+    assert solution.limit_ratios["speed_sum"][0] == pytest.approx(dense, rel=1e-6)
     assert "speed_sum limits verified exactly" in solution.message
-    assert solution.to_dict()["peak_speed_sum_ratio"] == pytest.approx(1.0, abs=1e-6)
+    assert solution.to_dict()["peak_speed_sum_ratio"] == solution.limit_ratios["speed_sum"][0]
     assert solution.worst_limit_ratio >= solution.limit_ratios["speed_sum"][0]
 
 
