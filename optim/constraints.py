@@ -217,6 +217,7 @@ def limit_parts(
     labels = {"snap": "snap_limit_rad_s4"}
     check_time_scale(waypoints, [(labels.get(k.name, f"{k.name} limit"), k.order, k.limit)
                                  for k in own[1:]])  # fmt: skip
+    parts = () if parts is None else parts
     if isinstance(parts, (str, bytes)) or not hasattr(parts, "__iter__"):
         raise TypeError(f"constraints must be a sequence of limit parts, got {parts!r}")
     names = [k.name for k in own]
