@@ -19,10 +19,12 @@ class Solution:
     A failed solve is a value too: ``success`` is False and ``status`` and
     ``message`` say why. ``success`` is True only when IPOPT converged *and* the
     independent check found every position, velocity, acceleration and jerk limit satisfied
-    everywhere (exact extrema of the polynomial pieces) to 1e-6 relative, and, when
-    torque limits are enforced (``torque_limits_enforced``), the torque limit at its
-    maxima: a ≤ 2 ms grid plus the quadrature nodes and breakpoints, every local
-    maximum refined between the samples (torque is not polynomial). The torque ratio
+    everywhere (exact extrema of the polynomial pieces) to 1e-6 relative, likewise every
+    limit part given to the problem (:attr:`limit_ratios`) and an ε-constraint's time cap
+    (:attr:`time_cap_ratio`); and, when torque limits are enforced
+    (``torque_limits_enforced``), the torque limit at its maxima: a ≤ 2 ms grid plus
+    the quadrature nodes and breakpoints, every local maximum refined between the
+    samples (torque is not polynomial). The torque ratio
     is reported, and counted in :attr:`worst_limit_ratio`, whether enforced or not.
 
     Attributes
@@ -90,6 +92,14 @@ class Solution:
     nlp_objective_energy: float = float("nan")
     """The minimised model's E as the NLP computes it (its quadrature nodes, smoothed
     Coulomb friction and smoothed max), in that model's unit."""
+    limit_ratios: dict[str, np.ndarray] | None = field(default=None, compare=False)
+    """Exact peak/limit ratio of every polynomial limit of the problem, by its name
+    (``"position"``, ``"velocity"``, …, ``"snap"`` and any limit part given as
+    ``constraints=``, :mod:`optim.constraints`); None for a failed solve."""
+    time_cap_ratio: float = float("nan")
+    """T / ``max_time_s`` of an ε-constraint solve (NaN without a cap): ``success``
+    requires it ≤ 1 + 1e-6, the tolerance of every limit (IPOPT holds the cap only to
+    its own tolerance, about 1e-8 relative)."""
 
     @property
     def optimality_gap(self) -> float:
@@ -124,6 +134,7 @@ class Solution:
         for extra in (self.peak_position_ratio, self.peak_snap_ratio):
             if extra is not None:
                 ratios.append(extra)
+        ratios.extend((self.limit_ratios or {}).values())  # the limit parts given
         values = np.concatenate([np.ravel(r) for r in ratios])
         return float(np.nanmax(values)) if np.any(np.isfinite(values)) else float("nan")
 
@@ -156,6 +167,9 @@ class Solution:
         row.update(self.energy_values or {})
         if self.peak_position_ratio is not None:
             row["peak_position_ratio"] = float(np.max(self.peak_position_ratio))
+        for name, values in (self.limit_ratios or {}).items():  # the limit parts given
+            if f"peak_{name}_ratio" not in row and name != "snap":
+                row[f"peak_{name}_ratio"] = float(np.max(values))
         for name in ("position", "velocity", "acceleration", "jerk", "torque"):
             values = getattr(self, f"peak_{name}_ratio")
             if values is None:
