@@ -3,7 +3,7 @@
 Run::
 
     python -m studies.energy_models --task pick_and_place [--points 9]
-        [--method epsilon|weighted] [--out DIR]
+        [--method epsilon|weighted] [--models MODEL ...] [--robot ARM] [--out DIR]
 
 For every energy model the robot supports (:data:`kinematics.energy_models.ENERGY_MODELS`:
 ``torque_squared`` ∫Στ² dt, ``copper_loss``, ``electrical_regen``, ``electrical_no_regen``
@@ -332,13 +332,23 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--out", type=output_dir, help="output folder (default results/energy_models/<task>)"
     )
+    parser.add_argument("--models", nargs="+", choices=ENERGY_MODELS,
+                        help="energy models to compare (default: every model the robot "
+                        "supports; the electrical ones need a robot with drives)")  # fmt: skip
     add_robot_option(parser)
     args = parser.parse_args(argv)
     task = load_task_or_exit(parser, args.task, args.robot)
     out = args.out or Path("results/energy_models") / run_tag(task, args.robot)
-    models = supported_models(task)
+    supported = supported_models(task)
+    models = supported if args.models is None else tuple(dict.fromkeys(args.models))
+    missing = [m for m in models if m not in supported]
+    if missing:
+        parser.error(
+            f"argument --models: robot {task.robot.name!r} has no drive data for "
+            f"{', '.join(missing)} (it supports {', '.join(supported)})"
+        )
     print(f"{task.name}: {len(models)} energy models × {args.points} points, writing to {out}/")
-    numbers = run_study(task, args.points, out, method=args.method)
+    numbers = run_study(task, args.points, out, method=args.method, models=models)
     print(numbers["markdown"])
     print(f"wrote {out}/: fronts.csv, cross_table.csv, stop_and_go.csv, energy_models.png, "
           "trajectories.json, trajectories.parquet, robot.png, summary.md")  # fmt: skip
