@@ -22,9 +22,18 @@ results are bit-identical, so ``compiled=True`` changes speed only (tested in
 Cache
 -----
 ``$TIME_ENERGY_CACHE_DIR`` if set, else ``$XDG_CACHE_HOME/time-energy-opt`` (default
-``~/.cache/time-energy-opt``). A library is written under a temporary name and renamed
-into place, so concurrent processes never load a half-written file; deleting the folder
-is always safe. The compiler is ``$CC`` (default ``cc``).
+``~/.cache/time-energy-opt``). A library is built in a temporary folder
+(``<library>.build-XXXX``) and renamed into place, so concurrent processes never load a
+half-written file; deleting the folder is always safe. The compiler is ``$CC`` (default
+``cc``).
+
+Each library ``L.so`` has a sidecar ``L.so.sha256`` (written atomically at build):
+its size in bytes and SHA-256. Before a library is loaded (``dlopen``) its size and hash
+are checked against the sidecar; a library that does not match (truncated by a full
+disk, overwritten, or without sidecar) is rebuilt under the lock, with one log line,
+instead of crashing the process (a truncated ``.so`` mapped by ``dlopen`` dies with
+SIGBUS) or falling back to the virtual machine for ever. A build folder left by a
+killed compile is removed by the next build once its lock is free.
 """
 
 from __future__ import annotations
@@ -36,11 +45,19 @@ import os
 import shutil
 import subprocess
 import tempfile
+import time
 from pathlib import Path
 
 import casadi as ca
 
-__all__ = ["cache_dir", "compiled", "use_compiled"]
+__all__ = [
+    "CompileError",
+    "EnvironmentSettingError",
+    "cache_dir",
+    "check_environment",
+    "compiled",
+    "use_compiled",
+]
 
 CACHE_ENV = "TIME_ENERGY_CACHE_DIR"
 SWITCH_ENV = "TIME_ENERGY_COMPILE"  # "0" / "1": the default of compiled=None
@@ -50,8 +67,33 @@ LEVEL_ENV = "TIME_ENERGY_COMPILE_LEVEL"  # the optimisation flag, default -O1
 _LEVELS = ("-O0", "-O1", "-O2")
 _FLAGS = ("-ffp-contract=off", "-fPIC", "-shared")
 
+_STALE_BUILD_S = 300.0  # an unlocked build folder this old is a killed compile's leftover
 _LOADED: dict[Path, ca.Function] = {}
 _log = logging.getLogger(__name__)
+
+
+class EnvironmentSettingError(ValueError):
+    """An environment variable of the compiled cache has a value it does not accept.
+
+    A property of the environment, not of any problem: a sweep stops on it instead of
+    recording failed points (see :mod:`studies.sweep`).
+    """
+
+
+class CompileError(RuntimeError):
+    """The C compiler is missing or failed: a property of the machine, not of a problem."""
+
+
+def check_environment() -> None:
+    """Check ``$TIME_ENERGY_COMPILE`` and ``$TIME_ENERGY_COMPILE_LEVEL`` now.
+
+    Raises
+    ------
+    EnvironmentSettingError
+        Naming the variable, its value and the accepted values.
+    """
+    use_compiled(None)
+    compiler_flags()
 
 
 def cache_dir() -> Path:
@@ -76,7 +118,7 @@ def use_compiled(requested: bool | None) -> bool:
     switch = os.environ.get(SWITCH_ENV)
     if switch is not None:
         if switch not in ("0", "1"):
-            raise ValueError(f"${SWITCH_ENV} must be '0' or '1', got {switch!r}")
+            raise EnvironmentSettingError(f"${SWITCH_ENV} must be '0' or '1', got {switch!r}")
         return switch == "1"
     return shutil.which(os.environ.get("CC", "cc")) is not None
 
@@ -86,14 +128,16 @@ def compiler_flags() -> tuple[str, ...]:
     ones that keep the bits (no contraction into fused multiply–adds)."""
     level = os.environ.get(LEVEL_ENV, "-O1")
     if level not in _LEVELS:
-        raise ValueError(f"${LEVEL_ENV} must be one of {', '.join(_LEVELS)}, got {level!r}")
+        raise EnvironmentSettingError(
+            f"${LEVEL_ENV} must be one of {', '.join(_LEVELS)}, got {level!r}"
+        )
     return (level, *_FLAGS)
 
 
 def _compiler() -> str:
     cc = os.environ.get("CC", "cc")
     if shutil.which(cc) is None:
-        raise RuntimeError(
+        raise CompileError(
             f"compiled=True needs a C compiler, but {cc!r} was not found (set $CC, or "
             "use compiled=False: the same results, evaluated by CasADi's virtual machine)"
         )
@@ -116,17 +160,99 @@ def compiled(function: ca.Function) -> ca.Function:
     library = folder / f"{name}_{key[:20]}.so"
     if library in _LOADED:
         return _LOADED[library]
-    if not library.exists():
+    if _problem(library) is not None:
         folder.mkdir(parents=True, exist_ok=True)
-        with _locked(folder / f"{name}_{key[:20]}.lock"):
-            if not library.exists():  # another process may have built it meanwhile
-                _log.info("compiling %s into %s (once per robot or kind of piece)", name, folder)
+        with _locked(_lock_path(library)):
+            reason = _problem(library)  # another process may have built it meanwhile
+            if reason is not None:
+                _remove_stale_builds(folder, library)
+                if library.exists() or _sidecar(library).exists():
+                    _log.warning("rebuilding %s: %s", library.name, reason)
+                else:
+                    _log.info("compiling %s into %s (once per robot or kind of piece)",
+                              name, folder)  # fmt: skip
                 generator = ca.CodeGenerator(f"{name}.c", {"with_header": False})
                 generator.add(function)
                 _build(generator.dump(), name, cc, flags, folder, library)
     external = ca.external(name, str(library))
     _LOADED[library] = external
     return external
+
+
+def _sidecar(library: Path) -> Path:
+    """The file of a library's size and SHA-256: ``<library>.sha256``."""
+    return library.with_name(library.name + ".sha256")
+
+
+def _lock_path(library: Path) -> Path:
+    return library.with_suffix(".lock")
+
+
+def _fingerprint(path: Path) -> str:
+    """``"<size> <sha256>"`` of a file, the sidecar's content."""
+    data = path.read_bytes()
+    return f"{len(data)} {hashlib.sha256(data).hexdigest()}"
+
+
+def _problem(library: Path) -> str | None:
+    """Why ``library`` must not be loaded (None when it matches its sidecar)."""
+    try:
+        recorded = _sidecar(library).read_text(encoding="ascii").strip()
+    except (OSError, UnicodeDecodeError):
+        recorded = None
+    if not library.is_file():
+        return "missing"
+    if recorded is None:
+        return f"no readable {_sidecar(library).name} (size and SHA-256 of the build)"
+    size = library.stat().st_size
+    if recorded.split(" ")[0] != str(size):
+        return f"{size} bytes, but {recorded.split(' ')[0]} were built (truncated or replaced)"
+    if _fingerprint(library) != recorded:
+        return "its SHA-256 differs from the build's (corrupt or replaced)"
+    return None
+
+
+def _remove_stale_builds(folder: Path, library: Path) -> None:
+    """Delete build folders of killed compiles (called holding ``library``'s lock).
+
+    ``<lib>.build-*`` of this library (its lock is ours: nobody else is building it),
+    or of another whose lock is free and older than :data:`_STALE_BUILD_S`; also
+    ``tmp*`` folders of that age left by versions before the named build folders.
+    """
+    now = time.time()
+    for path in folder.iterdir():
+        if not path.is_dir():
+            continue
+        stem, sep, _ = path.name.partition(".build-")
+        try:
+            old = now - path.stat().st_mtime > _STALE_BUILD_S
+        except OSError:
+            continue
+        if sep and stem == library.stem:
+            stale = True
+        elif sep:
+            stale = old and _lock_is_free(folder / f"{stem}.lock")
+        else:
+            stale = old and path.name.startswith("tmp")
+        if stale:
+            shutil.rmtree(path, ignore_errors=True)
+
+
+def _lock_is_free(path: Path) -> bool:
+    """Whether no process holds the ``flock`` on ``path`` (True if there is no such file)."""
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - not POSIX
+        return True
+    try:
+        with open(path) as handle:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            fcntl.flock(handle, fcntl.LOCK_UN)
+    except FileNotFoundError:
+        return True
+    except OSError:
+        return False
+    return True
 
 
 @contextlib.contextmanager
@@ -147,8 +273,12 @@ def _locked(path: Path):
 
 
 def _build(source: str, name: str, cc: str, flags, folder: Path, library: Path) -> None:
-    """Compile ``source`` into ``library``, written under a temporary name first."""
-    with tempfile.TemporaryDirectory(dir=folder) as tmp:
+    """Compile ``source`` into ``library`` and write its sidecar, both renamed into place.
+
+    The library goes first; a reader that sees it before its new sidecar finds a
+    mismatch, waits for the lock (held here) and then finds both.
+    """
+    with tempfile.TemporaryDirectory(prefix=f"{library.stem}.build-", dir=folder) as tmp:
         c_file = Path(tmp) / f"{name}.c"
         c_file.write_text(source)
         built = Path(tmp) / f"{name}.so"
@@ -159,8 +289,11 @@ def _build(source: str, name: str, cc: str, flags, folder: Path, library: Path) 
             check=False,
         )
         if result.returncode != 0:
-            raise RuntimeError(
+            raise CompileError(
                 f"compiling {name} with {cc} failed (exit {result.returncode}): "
                 f"{result.stderr.strip()[-2000:]}"
             )
+        sidecar = Path(tmp) / "sidecar"
+        sidecar.write_text(_fingerprint(built) + "\n", encoding="ascii")
         os.replace(built, library)  # atomic: other processes see all or nothing
+        os.replace(sidecar, _sidecar(library))

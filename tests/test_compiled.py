@@ -9,6 +9,10 @@ change speed only: the same bits as CasADi's virtual machine.
 
 from __future__ import annotations
 
+import hashlib
+import os
+import time
+
 import casadi as ca
 import numpy as np
 import pytest
@@ -153,7 +157,7 @@ def test_a_failing_compile_is_a_failed_solve_not_a_crash(monkeypatch, tmp_path):
     monkeypatch.setenv("CC", "false")  # found, but exits 1
     solution = problem.solve_min_time()
     assert not solution.success and solution.status == "Exception"
-    assert "building the solver failed: RuntimeError: compiling" in solution.message
+    assert "building the solver failed: CompileError: compiling" in solution.message
     with pytest.raises(TypeError, match="compiled must be True, False or None, got str 'yes'"):
         load_task("paper_joints123").problem(compiled="yes")
 
@@ -167,3 +171,74 @@ def test_default_follows_the_switch_then_the_compiler(monkeypatch):
     monkeypatch.delenv(_compiled.SWITCH_ENV)
     monkeypatch.setenv("CC", "no-such-compiler-xyz")
     assert not _compiled.use_compiled(None)
+
+
+def _replace_bytes(path, data: bytes) -> None:
+    """New content under the same name (a new inode: this process's mapping is kept)."""
+    tmp = path.with_name(path.name + ".new")
+    tmp.write_bytes(data)
+    tmp.replace(path)
+
+
+@pytest.mark.parametrize(
+    "damage",
+    ["truncated", "random bytes of the same size", "empty", "no sidecar", "garbled sidecar"],
+)
+def test_a_damaged_library_is_rebuilt_before_it_is_loaded(monkeypatch, tmp_path, caplog, damage):
+    # a truncated .so mapped by dlopen dies with SIGBUS; a corrupt one was never rebuilt
+    monkeypatch.setenv(_compiled.CACHE_ENV, str(tmp_path))
+    fn = _small_function(2.0)
+    _compiled.compiled(fn)
+    (library,) = tmp_path.glob("small_*.so")
+    good = library.read_bytes()
+    sidecar = library.with_name(library.name + ".sha256")
+    if damage == "truncated":
+        _replace_bytes(library, good[: len(good) // 2])
+    elif damage == "random bytes of the same size":
+        _replace_bytes(library, np.random.default_rng(0).bytes(len(good)))
+    elif damage == "empty":
+        _replace_bytes(library, b"")
+    elif damage == "no sidecar":
+        sidecar.unlink()
+    else:
+        sidecar.write_text("not a size and a hash")
+    _compiled._LOADED.clear()  # as a new process would
+    caplog.set_level("INFO", logger=_compiled.__name__)
+    fast = _compiled.compiled(_small_function(2.0))
+    x = np.array([0.3, -1.2, 2.5])
+    assert np.array_equal(np.array(fast(x)), np.array(fn(x)))  # rebuilt: the same bits
+    assert library.read_bytes() == good  # the same build, byte for byte
+    (record,) = caplog.records
+    assert record.getMessage().startswith(f"rebuilding {library.name}: ")
+    assert "\n" not in record.getMessage()
+    assert sidecar.read_text().split() == [str(len(good)), hashlib.sha256(good).hexdigest()]
+
+
+def test_build_folders_left_by_killed_compiles_are_removed(monkeypatch, tmp_path):
+    monkeypatch.setenv(_compiled.CACHE_ENV, str(tmp_path))
+    fn = _small_function(5.0)
+    _compiled.compiled(fn)
+    (library,) = tmp_path.glob("small_*.so")
+    for path in (library, library.with_name(library.name + ".sha256")):
+        path.unlink()
+    old = time.time() - 3600
+    leftovers = {
+        "own": tmp_path / f"{library.stem}.build-kill1",  # this library's: its lock is ours
+        "other": tmp_path / "other_0123.build-kill2",  # another's, its lock free, old
+        "legacy": tmp_path / "tmpab12cd",  # tempfile's default name, before named folders
+        "young": tmp_path / "tmpyoung1",  # could be a compile just starting: kept
+        "busy": tmp_path / "busy_4567.build-live",  # old, but its lock is held: kept
+    }
+    for name, folder in leftovers.items():
+        folder.mkdir()
+        (folder / "small.c").write_text("/* half */")
+        if name != "young":
+            os.utime(folder, (old, old))
+    import fcntl
+
+    with open(tmp_path / "busy_4567.lock", "w") as held:
+        fcntl.flock(held, fcntl.LOCK_EX)
+        _compiled._LOADED.clear()
+        _compiled.compiled(_small_function(5.0))
+    assert sorted(p.name for p in tmp_path.iterdir() if p.is_dir()) == ["busy_4567.build-live",
+                                                                       "tmpyoung1"]  # fmt: skip
