@@ -25,7 +25,8 @@ robot = "rb08a3"
 description = "a test task"
 [joint_waypoints]
 unit = "deg"
-rows = [[0, -90, 0, 0, -90, 0], [10, -80, 5, 0, -90, 0], [20, -70, 10, 5, -80, 3]]
+rows = [[0, -90, 0, 0, -90, 0], [10, -80, 5, 0, -90, 0], [20, -70, 10, 5, -80, 3],
+        [30, -60, 15, 10, -70, 6]]
 """
 
 
@@ -93,7 +94,8 @@ def test_cartesian_task_equals_joint_task_with_scaled_limits():
 
 def test_cartesian_matrix_orientation_and_mm(tmp_path):
     robot = kinematics.load_robot("rb08a3")
-    q = np.radians([[0, -80, 10, 10, -100, 20], [20, -70, 15, 5, -95, 10]])
+    q = np.radians([[0, -80, 10, 10, -100, 20], [20, -70, 15, 5, -95, 10],
+                    [30, -65, 20, 0, -90, 15], [40, -60, 25, -5, -85, 20]])  # fmt: skip
     T = robot.fk(q)
     rows = ",".join(str((1000 * t[:3, 3]).tolist()) for t in T)
     rots = ",".join(str(t[:3, :3].tolist()) for t in T)
@@ -121,7 +123,14 @@ def test_rpy_matrix_matches_scipy(rng):
 
 def test_deg_and_rad_files_agree_and_name_defaults_to_stem(tmp_path):
     deg = load_task(write(tmp_path, GOOD.replace('name = "tiny"\n', ""), "mine.toml"))
-    rows = np.radians([[0, -90, 0, 0, -90, 0], [10, -80, 5, 0, -90, 0], [20, -70, 10, 5, -80, 3]])
+    rows = np.radians(
+        [
+            [0, -90, 0, 0, -90, 0],
+            [10, -80, 5, 0, -90, 0],
+            [20, -70, 10, 5, -80, 3],
+            [30, -60, 15, 10, -70, 6],
+        ]
+    )
     rad_text = GOOD.replace('unit = "deg"', 'unit = "rad"').split("rows")[0]
     rad = load_task(write(tmp_path, rad_text + f"rows = {rows.tolist()}\n"))
     np.testing.assert_allclose(deg.waypoints_rad, rad.waypoints_rad, rtol=1e-15)
@@ -195,7 +204,7 @@ def test_missing_file_and_invalid_toml(tmp_path):
 
 def test_single_waypoint_rejected(tmp_path):
     text = GOOD.split("rows")[0] + "rows = [[0, -90, 0, 0, -90, 0]]\n"
-    with pytest.raises(TaskFileError, match="needs at least 2 waypoints"):
+    with pytest.raises(TaskFileError, match="needs at least 4 waypoints"):
         load_task(write(tmp_path, text))
 
 

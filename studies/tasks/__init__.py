@@ -51,6 +51,7 @@ import numpy as np
 
 import kinematics
 from kinematics.tomlfile import TomlReader, parse_toml
+from planning import MIN_HYBRID_WAYPOINTS
 
 __all__ = ["Task", "TaskFileError", "builtin_tasks", "load_task"]
 
@@ -219,7 +220,14 @@ def load_task(name_or_path: str | Path, robot=None) -> Task:
                 f"no task file {text!r} and no shipped task of that name "
                 f"(shipped: {', '.join(builtin_tasks())})"
             )
-    data = parse_toml(file.read_text(encoding="utf-8"), file, TaskFileError)
+    try:
+        text = file.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:  # a binary file: its name, not only the codec's words
+        byte = exc.object[exc.start]
+        raise TaskFileError(
+            f"{file}: not a text (UTF-8) TOML file: byte {exc.start} is {byte:#04x}"
+        ) from None
+    data = parse_toml(text, file, TaskFileError)
     return _task_from_dict(TomlReader(data, file, TaskFileError), robot)
 
 
@@ -264,6 +272,14 @@ def _task_from_dict(r: TomlReader, robot_override=None) -> Task:
     except ValueError as exc:
         where = "robot" if robot_override is None else f"robot (overridden by {robot_override})"
         raise r.error(where, str(exc)) from None
+    if getattr(robot, "dynamics", None) is None:  # every task is optimised: E needs torques
+        reason = getattr(robot, "no_dynamics_reason", "") or "its file has no [dynamics] section"
+        where = "robot" if robot_override is None else f"robot (overridden by {robot_override})"
+        raise r.error(
+            where,
+            f"robot {robot.name!r} ({robot.source}) has no dynamics: {reason}; a task is "
+            "optimised for time and energy, which needs the joint torques",
+        )
     n = robot.n_joints
 
     scale = float(r.get("limit_scale", 1.0, kind=(int, float)))
@@ -304,8 +320,12 @@ def _task_from_dict(r: TomlReader, robot_override=None) -> Task:
     else:
         waypoints = _cartesian_waypoints(r, robot)
         key = "cartesian_waypoints.positions"
-    if waypoints.shape[0] < 2:
-        raise r.error(key, f"needs at least 2 waypoints, got {waypoints.shape[0]}")
+    if waypoints.shape[0] < MIN_HYBRID_WAYPOINTS:  # the optimiser's family needs them all
+        raise r.error(
+            key,
+            f"needs at least {MIN_HYBRID_WAYPOINTS} waypoints (the 5-3-5 spline: quintic, "
+            f"cubic, quintic), got {waypoints.shape[0]}",
+        )
     lower, upper = robot.limits.position[:, 0], robot.limits.position[:, 1]
     outside = np.argwhere((waypoints < lower) | (waypoints > upper))
     if outside.size:
