@@ -91,8 +91,11 @@ def check_environment() -> None:
     ------
     EnvironmentSettingError
         Naming the variable, its value and the accepted values.
+    CompileError
+        ``$TIME_ENERGY_COMPILE=1`` but no C compiler is found.
     """
-    use_compiled(None)
+    if use_compiled(None) and os.environ.get(SWITCH_ENV) == "1":
+        _compiler()
     compiler_flags()
 
 

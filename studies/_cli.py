@@ -6,13 +6,18 @@ Every ``python -m studies.<name>`` builds its parser with :func:`make_parser`, s
 * every option's help shows its default (:class:`HelpFormatter`);
 * bad arguments give a one-line argparse error (exit status 2), not a traceback: the
   ``type=`` checkers below raise :class:`argparse.ArgumentTypeError`, and
-  :func:`connect_scheduler` calls ``parser.error``.
+  :func:`connect_scheduler` calls ``parser.error``;
+* a bad value of an environment variable of the optimiser (``$TIME_ENERGY_COMPILE``,
+  ``$TIME_ENERGY_COMPILE_LEVEL``, see :mod:`optim._compiled`) is the same one-line error
+  once the arguments are parsed, before any work starts.
 """
 
 from __future__ import annotations
 
 import argparse
 from pathlib import Path
+
+from optim._compiled import CompileError, EnvironmentSettingError, check_environment
 
 __all__ = [
     "HelpFormatter",
@@ -39,7 +44,19 @@ class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescript
         return super()._get_help_string(action)
 
 
-def make_parser(prog: str, doc: str | None) -> argparse.ArgumentParser:
+class _Parser(argparse.ArgumentParser):
+    """Checks the optimiser's environment variables once the arguments are parsed."""
+
+    def parse_args(self, args=None, namespace=None):
+        parsed = super().parse_args(args, namespace)
+        try:
+            check_environment()
+        except (EnvironmentSettingError, CompileError) as exc:
+            self.error(" ".join(str(exc).split()))
+        return parsed
+
+
+def make_parser(prog: str, doc: str | None, solves: bool = True) -> argparse.ArgumentParser:
     """An :class:`argparse.ArgumentParser` with ``prog`` and the module docstring.
 
     Parameters
@@ -48,11 +65,13 @@ def make_parser(prog: str, doc: str | None) -> argparse.ArgumentParser:
         The usage name, e.g. ``"python -m studies.pareto"``.
     doc : str
         The module docstring; its first paragraph becomes the description.
+    solves : bool
+        The command runs the optimiser: ``parse_args`` also checks its environment
+        variables (``optim._compiled.check_environment``), exit 2 naming the variable.
     """
     description = (doc or "").strip().split("\n\n")[0]
-    return argparse.ArgumentParser(
-        prog=prog, description=description, formatter_class=HelpFormatter
-    )
+    kind = _Parser if solves else argparse.ArgumentParser
+    return kind(prog=prog, description=description, formatter_class=HelpFormatter)
 
 
 def int_at_least(minimum: int):

@@ -75,8 +75,30 @@ def fronts_with_progress(
     return frames
 
 
+MAX_SAMPLES = 2_000_000  # 67 min at the 2 ms period; ~0.8 GB as ROS 2 YAML
+
+
 def sample_times(duration_s: float, period_s: float = CONTROLLER_PERIOD_S) -> np.ndarray:
-    """Times 0, period, 2·period, … and the end time itself, s."""
+    """Times 0, period, 2·period, … and the end time itself, s.
+
+    Raises
+    ------
+    ValueError
+        ``duration_s`` or ``period_s`` is not finite and > 0, or the grid would have more
+        than :data:`MAX_SAMPLES` samples (checked before anything is allocated; the
+        message gives the count).
+    """
+    duration_s, period_s = float(duration_s), float(period_s)
+    for name, value in (("duration", duration_s), ("period", period_s)):
+        if not (0.0 < value < np.inf):
+            raise ValueError(f"sampling: the {name} must be finite and > 0 s, got {value!r}")
+    count = duration_s / period_s + 2.0  # float: no overflow for any finite ratio
+    if count > MAX_SAMPLES:
+        raise ValueError(
+            f"sampling {duration_s:.6g} s every {period_s:.6g} s gives {count:.4g} samples, "
+            f"more than the limit of {MAX_SAMPLES:,} (studies._common.MAX_SAMPLES): use a "
+            "longer period or a shorter trajectory"
+        )
     t = np.arange(0.0, duration_s, period_s)
     return np.append(t, duration_s) if duration_s - t[-1] > 1e-12 else t
 

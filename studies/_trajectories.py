@@ -13,6 +13,16 @@ A study folder holds
   the default) or one CSV per trajectory in ``trajectories/`` (``--trajectory-format
   csv``). Columns: ``t_s``, ``q{j}_rad``, ``qd{j}_rad_s``, ``qdd{j}_rad_s2``,
   ``qddd{j}_rad_s3``, ``tau{j}_Nm``.
+
+Each definition also records ``limit_ratios``: per limit (``position``, ``velocity``,
+``acceleration``, ``jerk`` and, when the robot has torque limits, ``torque``) and per
+joint, the trajectory's peak over the limit (exact extrema of the spline; torque at
+its refined maxima, :func:`kinematics.energy.energy_metrics`), against the limits
+stored under the file's ``limits`` key (the study's, e.g. a task's scaled limits). A
+ratio above :data:`FEASIBLE_RATIO` marks a trajectory that violates its limits, which
+``python -m studies.export`` refuses unless asked (``--include-infeasible``).
+Trajectory names become file names, so they follow the rule of task names
+(:func:`studies.tasks.is_safe_name`) when written and when read.
 """
 
 from __future__ import annotations
@@ -23,18 +33,23 @@ from pathlib import Path
 import numpy as np
 
 import planning
+from kinematics.energy import energy_metrics
 from studies._common import (
     trajectory_frame,
     write_atomic,
     write_frame_atomic,
     write_long_parquet,
 )
+from studies.tasks import SAFE_NAME_RULE, is_safe_name
 
 __all__ = [
     "DEFINITIONS_FILE",
+    "FEASIBLE_RATIO",
     "FORMATS",
     "SAMPLES_FILE",
+    "check_trajectory_name",
     "definition",
+    "limit_ratios",
     "load_definitions",
     "write_trajectories",
 ]
@@ -44,6 +59,41 @@ SAMPLES_FILE = "trajectories.parquet"
 FORMATS = ("parquet", "csv")
 _SCHEMA = "time-energy-trajectories/piecewise-polynomial/1"
 _REBUILD_RTOL = 1e-12
+FEASIBLE_RATIO = 1.0 + 1e-6  # peak / limit above this violates the limit (solver tolerance)
+LIMIT_KINDS = ("position", "velocity", "acceleration", "jerk", "torque")
+
+
+def check_trajectory_name(name, where: str = "") -> str:
+    """``name`` if it is a safe file name (:func:`studies.tasks.is_safe_name`), else ValueError.
+
+    The message names the value (shortened past 60 characters, with its length).
+    """
+    if is_safe_name(name):
+        return name
+    shown = repr(name) if len(repr(name)) <= 62 else f"{repr(name)[:60]}… ({len(name)} characters)"
+    raise ValueError(
+        f"{where}trajectory name {shown} is not safe: {SAFE_NAME_RULE} (it names a file)"
+    )
+
+
+def limit_ratios(spline: planning.PiecewisePolynomial, robot, limits) -> dict[str, list[float]]:
+    """Peak over limit per joint of each limit of ``limits`` (a kinematics.JointLimits).
+
+    Position: max |q − m| / h over the exact range of q, with m and h the middle and
+    half-width of the joint's range (≤ 1 inside it); velocity, acceleration, jerk: exact
+    peak |q^(k)| / limit; torque (when ``limits.torque`` is set): refined peak |τ| / τ_max
+    of :func:`kinematics.energy.energy_metrics`. Dimensionless, ≤ 1 within the limits.
+    """
+    lower, upper = limits.position[:, 0], limits.position[:, 1]
+    middle, half = (upper + lower) / 2.0, (upper - lower) / 2.0
+    q_min, q_max = spline.value_range(0)
+    ratios = {"position": np.maximum(np.abs(q_min - middle), np.abs(q_max - middle)) / half}
+    for k, kind in ((1, "velocity"), (2, "acceleration"), (3, "jerk")):
+        ratios[kind] = spline.peak_abs(k) / getattr(limits, kind)
+    if limits.torque is not None:
+        metrics = energy_metrics(spline, robot, torque_limits_Nm=limits.torque)
+        ratios["torque"] = np.asarray(metrics.peak_torque_ratio, dtype=float)
+    return {kind: np.asarray(r, dtype=float).tolist() for kind, r in ratios.items()}
 
 
 def definition(trajectory) -> dict:
@@ -88,36 +138,81 @@ def load_definitions(folder: Path) -> tuple[dict[str, planning.PiecewisePolynomi
     Returns
     -------
     (dict of name → planning.PiecewisePolynomial, dict)
-        The trajectories and the file's metadata (``joint_names``, ``robot``, …).
+        The trajectories and the file's metadata (``joint_names``, ``robot``, …), with
+        ``limit_ratios``: name → the recorded ratios (see :func:`limit_ratios`), or None
+        for a trajectory written without them.
 
     Raises
     ------
     ValueError
-        If the folder has no ``trajectories.json`` or the file is not of this schema.
+        One line naming the file and the key or trajectory: no ``trajectories.json``,
+        not JSON (or nested too deeply), another schema, ``trajectories`` missing, empty
+        or not an object, ``joint_names`` missing or not distinct non-empty strings, an
+        unsafe trajectory name, a definition that is not a spline, or a trajectory whose
+        joint count differs from ``joint_names``.
     """
     path = Path(folder) / DEFINITIONS_FILE
     if not path.is_file():
         raise ValueError(f"{folder}: no {DEFINITIONS_FILE} (is it a study output folder?)")
     try:
         data = json.loads(path.read_text(encoding="utf-8"))
-    except ValueError as exc:
+    except RecursionError:
+        raise ValueError(f"{path}: not a trajectories file (JSON nested too deeply)") from None
+    except ValueError as exc:  # includes a file that is not UTF-8
         raise ValueError(f"{path}: not valid JSON ({exc})") from None
     if not isinstance(data, dict) or data.get("schema") != _SCHEMA:
         raise ValueError(f"{path}: key 'schema' must be {_SCHEMA!r}")
-    trajectories = {}
-    for name, entry in data.get("trajectories", {}).items():
+    entries = data.get("trajectories")
+    if not isinstance(entries, dict) or not entries:
+        got = "missing" if entries is None else f"{type(entries).__name__} {str(entries)[:40]}"
+        raise ValueError(f"{path}: key 'trajectories' must be a non-empty object of name → "
+                         f"definition, got {got}")  # fmt: skip
+    names = data.get("joint_names")
+    if (
+        not isinstance(names, list)
+        or not all(isinstance(n, str) and n.strip() for n in names)
+        or len(set(names)) != len(names)
+    ):
+        raise ValueError(f"{path}: key 'joint_names' must be a list of distinct non-empty "
+                         f"strings, got {str(names)[:80]}")  # fmt: skip
+    trajectories, ratios = {}, {}
+    for name, entry in entries.items():
+        check_trajectory_name(name, f"{path}: ")
         try:
-            trajectories[name] = planning.PiecewisePolynomial(
-                entry["breakpoints_s"], entry["coefficients"]
-            )
-        except (KeyError, TypeError, ValueError) as exc:
-            raise ValueError(f"{path}: trajectory {name!r}: {exc}") from None
+            trajectory = planning.PiecewisePolynomial(entry["breakpoints_s"], entry["coefficients"])
+        except (KeyError, TypeError, ValueError, RecursionError) as exc:
+            reason = f"no key {exc}" if isinstance(exc, KeyError) else str(exc)[:200]
+            raise ValueError(f"{path}: trajectory {name!r}: {reason}") from None
+        if trajectory.dof != len(names):
+            raise ValueError(f"{path}: trajectory {name!r} has {trajectory.dof} joints but "
+                             f"'joint_names' has {len(names)}")  # fmt: skip
+        trajectories[name] = trajectory
+        ratios[name] = _recorded_ratios(entry.get("limit_ratios"), trajectory.dof)
     meta = {k: v for k, v in data.items() if k != "trajectories"}
+    meta["limit_ratios"] = ratios
     return trajectories, meta
 
 
+def _recorded_ratios(value, dof: int) -> dict[str, np.ndarray] | None:
+    """The ``limit_ratios`` of a definition as arrays, or None when absent or malformed."""
+    if not isinstance(value, dict) or not value or set(value) - set(LIMIT_KINDS):
+        return None
+    try:
+        ratios = {kind: np.asarray(r, dtype=float) for kind, r in value.items()}
+    except (TypeError, ValueError):
+        return None
+    if any(r.shape != (dof,) or not np.all(r >= 0.0) for r in ratios.values()):
+        return None  # NaN fails r >= 0
+    return ratios
+
+
 def write_trajectories(
-    out: Path, trajectories: dict, robot, fmt: str = "parquet", extra: dict | None = None
+    out: Path,
+    trajectories: dict,
+    robot,
+    fmt: str = "parquet",
+    extra: dict | None = None,
+    limits=None,
 ) -> list[Path]:
     """Write ``trajectories.json`` and the 2 ms samples of every trajectory.
 
@@ -134,6 +229,9 @@ def write_trajectories(
     extra : dict, optional
         Per-trajectory metadata stored beside each definition (e.g. durations,
         waypoints, boundary conditions of a 5-3-5 solution).
+    limits : kinematics.JointLimits, optional
+        The limits each trajectory is checked against (``limit_ratios``, see
+        :func:`limit_ratios`); default ``robot.limits``. Stored under ``limits``.
 
     Returns
     -------
@@ -142,17 +240,32 @@ def write_trajectories(
     """
     if fmt not in FORMATS:
         raise ValueError(f"fmt must be one of {FORMATS}, got {fmt!r}")
+    for name in trajectories:
+        check_trajectory_name(name)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     extra = extra or {}
+    limits = robot.limits if limits is None else limits
+    definitions = {}
+    for name, trajectory in trajectories.items():
+        entry = definition(trajectory)
+        spline = planning.PiecewisePolynomial(entry["breakpoints_s"], entry["coefficients"])
+        definitions[name] = {**entry, "limit_ratios": limit_ratios(spline, robot, limits)}
     document = {
         "schema": _SCHEMA,
         "units": {"time": "s", "position": "rad", "coefficients": "rad/s^k of (t - t_i)^k"},
         "robot": robot.name,
         "joint_names": [f"joint_{j + 1}" for j in range(robot.n_joints)],
+        "limits": {
+            "position_rad": limits.position.tolist(),
+            **{
+                f"{kind}_rad_s{k}": getattr(limits, kind).tolist()
+                for k, kind in ((1, "velocity"), (2, "acceleration"), (3, "jerk"))
+            },
+            "torque_Nm": None if limits.torque is None else limits.torque.tolist(),
+        },
         "trajectories": {
-            name: {**definition(trajectory), **extra.get(name, {})}
-            for name, trajectory in trajectories.items()
+            name: {**definitions[name], **extra.get(name, {})} for name in trajectories
         },
     }
     written = [out / DEFINITIONS_FILE]

@@ -3,7 +3,7 @@
 Run::
 
     python -m studies.export results/pareto/pick_and_place --format ros2 --period 0.002
-        [--trajectory knee] [--out DIR]
+        [--trajectory knee] [--out DIR] [--include-infeasible]
 
 Reads the study folder's ``trajectories.json`` (the exact spline of every trajectory:
 breakpoints and piece coefficients, see :mod:`studies._trajectories`), rebuilds each
@@ -19,11 +19,27 @@ equal it to round-off. Writes, per trajectory, to ``DIR`` (default ``<study>/exp
   ``qddd{j}_rad_s3``;
 * ``parquet``: one ``trajectories.parquet`` with the same columns and a ``trajectory``
   column.
+
+Limits: a trajectory whose recorded ``limit_ratios`` (see :mod:`studies._trajectories`)
+exceed its limits (e.g. the classical cubic baseline of a Pareto study) is not written:
+left out of an export of the whole study with a note, refused when named with
+``--trajectory``. With ``--include-infeasible`` it is written, its file name says so
+(``baseline_cubic.INFEASIBLE.yaml``, ``trajectories.INFEASIBLE.parquet``) and its first
+line says which limit it exceeds by how much (a ``#`` comment in YAML and CSV; a
+``limit_note`` column in parquet). A trajectory written without ``limit_ratios`` (an
+older study) is treated the same way, marked ``UNCHECKED``.
+
+Every name that becomes a file name follows the rule of task names, the number of
+samples is bounded (:data:`studies._common.MAX_SAMPLES`, checked before allocating),
+and a sample that is not finite (coefficients that overflow) is refused: each is a
+one-line error, exit status 2.
 """
 
 from __future__ import annotations
 
+import json
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -31,22 +47,41 @@ import pandas as pd
 
 from studies._cli import make_parser, output_dir, positive_float
 from studies._common import sample_times, write_atomic, write_long_parquet
-from studies._trajectories import load_definitions
+from studies._trajectories import FEASIBLE_RATIO, check_trajectory_name, load_definitions
 
-__all__ = ["FORMATS", "joint_trajectory_yaml", "main", "sample_frame"]
+__all__ = ["FORMATS", "Export", "export", "joint_trajectory_yaml", "main", "sample_frame"]
 
 FORMATS = ("ros2", "csv", "parquet")
 _QUANTITIES = (("q", "rad"), ("qd", "rad_s"), ("qdd", "rad_s2"), ("qddd", "rad_s3"))
 
 
-def sample_frame(trajectory, period_s: float) -> pd.DataFrame:
-    """Samples ``t_s``, ``q{j}_rad``, ``qd{j}_rad_s``, ``qdd{j}_rad_s2``, ``qddd{j}_rad_s3``."""
+def _samples(trajectory, period_s: float, derivatives: int, name: str = "") -> tuple:
+    """Sample times and the first ``derivatives`` derivatives, all finite, else ValueError."""
     t = sample_times(trajectory.duration, period_s)
+    values = []
+    for k in range(derivatives):
+        v = trajectory.evaluate(t, k)
+        if not np.all(np.isfinite(v)):
+            i, j = np.argwhere(~np.isfinite(v))[0]
+            raise ValueError(
+                f"trajectory {name!r}: derivative {k} of joint {j + 1} is {v[i, j]} at "
+                f"t = {t[i]:.6g} s (coefficients too large for floats): nothing written"
+            )
+        values.append(v)
+    return t, values
+
+
+def sample_frame(trajectory, period_s: float, name: str = "") -> pd.DataFrame:
+    """Samples ``t_s``, ``q{j}_rad``, ``qd{j}_rad_s``, ``qdd{j}_rad_s2``, ``qddd{j}_rad_s3``.
+
+    Raises ValueError (naming ``name``) for a sample that is not finite or a grid larger
+    than :data:`studies._common.MAX_SAMPLES`.
+    """
+    t, values = _samples(trajectory, period_s, len(_QUANTITIES), name)
     columns = {"t_s": t}
-    for k, (name, unit) in enumerate(_QUANTITIES):
-        values = trajectory.evaluate(t, k)
-        for j in range(values.shape[1]):
-            columns[f"{name}{j + 1}_{unit}"] = values[:, j]
+    for (quantity, unit), v in zip(_QUANTITIES, values, strict=True):
+        for j in range(v.shape[1]):
+            columns[f"{quantity}{j + 1}_{unit}"] = v[:, j]
     return pd.DataFrame(columns)
 
 
@@ -55,64 +90,146 @@ def _flow(values: np.ndarray) -> np.ndarray:
     return np.array(["[" + ", ".join(map(repr, row)) + "]" for row in values.tolist()])
 
 
-def joint_trajectory_yaml(trajectory, joint_names: list[str], period_s: float) -> str:
+def joint_trajectory_yaml(
+    trajectory, joint_names: list[str], period_s: float, name: str = "", note: str = ""
+) -> str:
     """A ROS 2 ``trajectory_msgs/msg/JointTrajectory`` as YAML text.
 
     ``time_from_start`` is the sample time rounded to the nanosecond, split into
     ``sec`` (int) and ``nanosec`` (int in [0, 10⁹)); positions, velocities and
     accelerations are the spline's values at the sample time, written with Python's
-    shortest round-trip float repr, so they read back bit for bit.
+    shortest round-trip float repr, so they read back bit for bit. Joint names are
+    double-quoted with JSON escapes (valid YAML for any string, quotes included);
+    ``note``, if given, is the first line as a ``#`` comment.
     """
-    t = sample_times(trajectory.duration, period_s)
-    q, qd, qdd = (_flow(trajectory.evaluate(t, k)) for k in range(3))
+    if len(joint_names) != trajectory.dof:
+        raise ValueError(f"trajectory {name!r} has {trajectory.dof} joints but "
+                         f"{len(joint_names)} joint names were given")  # fmt: skip
+    t, values = _samples(trajectory, period_s, 3, name)
+    q, qd, qdd = (_flow(v) for v in values)
     sec, nanosec = np.divmod(np.rint(t * 1e9).astype(np.int64), 1_000_000_000)
     points = [
         f"- positions: {a}\n  velocities: {b}\n  accelerations: {c}\n  effort: []\n"
         f"  time_from_start:\n    sec: {s}\n    nanosec: {n}\n"
         for a, b, c, s, n in zip(q, qd, qdd, sec.tolist(), nanosec.tolist(), strict=True)
     ]
-    names = ", ".join(f"'{name}'" for name in joint_names)
+    names = ", ".join(json.dumps(joint) for joint in joint_names)
     header = (
-        "header:\n  stamp:\n    sec: 0\n    nanosec: 0\n  frame_id: ''\n"
+        (f"# {note}\n" if note else "")
+        + "header:\n  stamp:\n    sec: 0\n    nanosec: 0\n  frame_id: ''\n"
         f"joint_names: [{names}]\npoints:\n"
     )
     return header + "".join(points)
 
 
-def export(folder: Path, fmt: str, period_s: float, names=None, out: Path | None = None):
-    """Export the trajectories of a study folder; returns the files written."""
+@dataclass(frozen=True)
+class Export:
+    """What :func:`export` did.
+
+    Attributes
+    ----------
+    written : list of Path
+        The files written.
+    skipped : dict of str → str
+        Trajectories left out (outside their limits, or not checked), with the reason.
+    """
+
+    written: list[Path]
+    skipped: dict[str, str]
+
+
+def _limit_note(ratios) -> str:
+    """``""`` within the limits, else which limit is exceeded by how much (one line)."""
+    if ratios is None:
+        return ("UNCHECKED: no limit_ratios recorded for this trajectory (an older study): "
+                "its limits were not checked")  # fmt: skip
+    worst = max(ratios, key=lambda kind: float(np.max(ratios[kind])))
+    peak = float(np.max(ratios[worst]))
+    if peak <= FEASIBLE_RATIO:
+        return ""
+    joint = int(np.argmax(ratios[worst])) + 1
+    others = [k for k in ratios if k != worst and float(np.max(ratios[k])) > FEASIBLE_RATIO]
+    also = f"; also exceeds {', '.join(others)}" if others else ""
+    return (f"INFEASIBLE: exceeds its {worst} limit, peak {peak:.4g}x the limit at joint "
+            f"{joint}{also}")  # fmt: skip
+
+
+def export(
+    folder: Path,
+    fmt: str,
+    period_s: float,
+    names=None,
+    out: Path | None = None,
+    include_infeasible: bool = False,
+) -> Export:
+    """Export the trajectories of a study folder (see the module docstring).
+
+    Raises
+    ------
+    ValueError
+        One line naming the file, key, trajectory or value: a bad ``trajectories.json``
+        (:func:`studies._trajectories.load_definitions`), an unsafe or unknown ``names``
+        entry, a named trajectory outside its limits without ``include_infeasible``,
+        nothing left to write, too many samples, or a sample that is not finite.
+        Nothing is written then.
+    """
+    if fmt not in FORMATS:
+        raise ValueError(f"fmt must be one of {FORMATS}, got {fmt!r}")
+    for name in names or ():
+        check_trajectory_name(name, "--trajectory: ")
     trajectories, meta = load_definitions(folder)
+    notes = {n: _limit_note(r) for n, r in meta["limit_ratios"].items()}
     if names:
         unknown = sorted(set(names) - set(trajectories))
         if unknown:
             raise ValueError(
                 f"no trajectory {unknown[0]!r} in {folder}; it has {', '.join(trajectories)}"
             )
+        refused = [n for n in names if notes[n] and not include_infeasible]
+        if refused:
+            raise ValueError(f"trajectory {refused[0]!r} is not written: {notes[refused[0]]} "
+                             "(--include-infeasible writes it, marked so)")  # fmt: skip
         trajectories = {n: trajectories[n] for n in names}
+    skipped = {}
+    if not include_infeasible:
+        skipped = {n: notes[n] for n in trajectories if notes[n]}
+        trajectories = {n: t for n, t in trajectories.items() if not notes[n]}
+        if not trajectories:
+            raise ValueError(f"{folder}: every trajectory is outside its limits or unchecked "
+                             "(--include-infeasible writes them, marked so)")  # fmt: skip
     out = Path(out) if out is not None else Path(folder) / "export"
-    written = []
+
+    def file_name(name: str, suffix: str) -> str:
+        mark = notes[name].split(":")[0]  # "INFEASIBLE", "UNCHECKED" or ""
+        return f"{name}.{mark}.{suffix}" if mark else f"{name}.{suffix}"
+
+    texts: dict[Path, str] = {}  # everything sampled and checked before anything is written
     if fmt == "ros2":
         for name, trajectory in trajectories.items():
-            path = out / f"{name}.yaml"
-            write_atomic(path, joint_trajectory_yaml(trajectory, meta["joint_names"], period_s))
-            written.append(path)
+            texts[out / file_name(name, "yaml")] = joint_trajectory_yaml(
+                trajectory, meta["joint_names"], period_s, name, notes[name]
+            )
     elif fmt == "csv":
         for name, trajectory in trajectories.items():
-            path = out / f"{name}.csv"
-            frame = sample_frame(trajectory, period_s)
-            write_atomic(path, frame.to_csv(index=False, float_format="%.17g"))
-            written.append(path)
-    elif fmt == "parquet":
-        path = out / "trajectories.parquet"
-        write_long_parquet({n: sample_frame(t, period_s) for n, t in trajectories.items()}, path)
-        written.append(path)
+            csv = sample_frame(trajectory, period_s, name).to_csv(index=False, float_format="%.17g")
+            texts[out / file_name(name, "csv")] = (
+                f"# {notes[name]}\n" if notes[name] else ""
+            ) + csv
     else:
-        raise ValueError(f"fmt must be one of {FORMATS}, got {fmt!r}")
-    return written
+        frames = {n: sample_frame(t, period_s, n) for n, t in trajectories.items()}
+        marked = any(notes[n] for n in frames)
+        if marked:
+            frames = {n: f.assign(limit_note=notes[n]) for n, f in frames.items()}
+        path = out / ("trajectories.INFEASIBLE.parquet" if marked else "trajectories.parquet")
+        write_long_parquet(frames, path)
+        return Export([path], skipped)
+    for path, text in texts.items():
+        write_atomic(path, text)
+    return Export(list(texts), skipped)
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = make_parser("python -m studies.export", __doc__)
+    parser = make_parser("python -m studies.export", __doc__, solves=False)
     parser.add_argument("study", type=Path, help="a study output folder with trajectories.json")
     parser.add_argument("--format", choices=FORMATS, default="ros2", help="what to write")
     parser.add_argument("--period", type=positive_float, default=0.002, help="controller period, s")
@@ -120,16 +237,23 @@ def main(argv: list[str] | None = None) -> int:
         "--trajectory",
         action="append",
         metavar="NAME",
-        help="trajectory to export (repeatable; default: all of the study)",
+        help="trajectory to export (repeatable; default: all of the study within their limits)",
     )
     parser.add_argument("--out", type=output_dir, help="output folder (default: <study>/export)")
+    parser.add_argument(
+        "--include-infeasible",
+        action="store_true",
+        help="also write trajectories outside their limits, marked INFEASIBLE in name and header",
+    )
     args = parser.parse_args(argv)
     try:
-        written = export(args.study, args.format, args.period, args.trajectory, args.out)
-    except ValueError as exc:
-        parser.error(str(exc))
-    folder = written[0].parent if written else args.out
-    print(f"wrote {len(written)} {args.format} file(s) to {folder}", file=sys.stdout)
+        done = export(args.study, args.format, args.period, args.trajectory, args.out,
+                      args.include_infeasible)  # fmt: skip
+    except (ValueError, OSError) as exc:
+        parser.error(" ".join(str(exc).split()))
+    for name, note in done.skipped.items():
+        print(f"not written: {name}: {note} (--include-infeasible writes it)", file=sys.stderr)
+    print(f"wrote {len(done.written)} {args.format} file(s) to {done.written[0].parent}")
     return 0
 
 

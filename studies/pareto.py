@@ -214,7 +214,7 @@ def run_study(
     named.update({f"baseline_{key}": base.trajectory for key, base in bases.items()})
     definitions = {names[i]: _definition_of(problem, solutions[i]) for i in solutions}
     definitions.update({label: definitions[names[i]] for label, i in picks.items()})
-    write_trajectories(out, named, task.robot, trajectory_format, definitions)
+    write_trajectories(out, named, task.robot, trajectory_format, definitions, task.limits)
 
     title = _figure_title(task, problem, front)
     _figures.plot_front(front, picks, bases, title, out / "pareto_front.png",

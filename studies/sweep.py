@@ -28,6 +28,13 @@ command skips every point whose file exists — including failed points, which a
 recorded with their status and message (``--retry-failed`` recomputes those) — and
 the returned table and ``front.csv`` hold exactly the points of the current plan.
 
+Only what is a property of a point is recorded as its failure. A failure of the
+machine or its settings — a bad ``$TIME_ENERGY_COMPILE``/``$TIME_ENERGY_COMPILE_LEVEL``
+(checked before the sweep starts), a C compiler that is missing or fails, an import
+error, memory exhaustion — stops the sweep with :class:`SweepEnvironmentError` and
+saves nothing for the points it hit, so that a rerun once it is fixed computes them
+without ``--retry-failed``.
+
 Chains: each front is solved as the two chains of :func:`optim.pareto.front_chains`
 (from each single-objective optimum toward the middle; the rule depends only on the
 method and the number of points). Each point warm-starts from the primal-dual point
@@ -69,6 +76,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from optim._compiled import CompileError, EnvironmentSettingError, check_environment
 from optim.pareto import (
     epsilon_anchors,
     flag_dominated,
@@ -90,6 +98,7 @@ from studies.tasks import load_task
 
 __all__ = [
     "PointKey",
+    "SweepEnvironmentError",
     "SweepFileWarning",
     "collect",
     "main",
@@ -105,6 +114,20 @@ _STATE = "chain_warm_start"  # the chain's primal-dual point after a point, in i
 
 class SweepFileWarning(UserWarning):
     """A stored point file parses but cannot be used; the point is recomputed."""
+
+
+class SweepEnvironmentError(RuntimeError):
+    """A failure of the machine or its settings, not of a point: nothing saved for it."""
+
+
+# Failures that no point causes (the same on every point of this machine): never saved.
+_NOT_OF_THE_POINT = (EnvironmentSettingError, CompileError, ImportError, MemoryError)
+_ENVIRONMENT = "EnvironmentError"  # the status that marks such a failure on its way back
+
+
+def _status_of(exc: BaseException) -> str:
+    """``"Exception"`` for a failure of the point, :data:`_ENVIRONMENT` for one of the machine."""
+    return _ENVIRONMENT if isinstance(exc, _NOT_OF_THE_POINT) else "Exception"
 
 
 @dataclass(frozen=True)
@@ -180,7 +203,7 @@ def _solve_anchors(spec: str, factory: Callable) -> _Anchors:
         _, problem = _prepared(spec, factory)
         fastest, cheapest = epsilon_anchors(problem)
     except Exception as exc:  # e.g. the problem could not be built
-        return _Anchors(None, None, f"{type(exc).__name__}: {exc}")
+        return _Anchors(None, None, f"{type(exc).__name__}: {exc}", _status_of(exc))
     try:
         references = tuple(float(v) for v in problem.references)
     except Exception:  # failed optima: every weighted point says so itself
@@ -199,7 +222,7 @@ def _run_link(key: PointKey, factory: Callable, anchors: _Anchors, anchor: int, 
             problem, key.method, key.parameter, anchors.solutions, anchor, state
         )
     except Exception as exc:
-        row = _failed_worker_row(key, exc, "Exception")
+        row = _failed_worker_row(key, exc, _status_of(exc))
         row["wall_time_s"] = time.perf_counter() - start
     row["task"] = key.task
     return row, state
@@ -386,6 +409,7 @@ def run_sweep(
     pandas.DataFrame
         All points of the sweep (from their files), see :func:`collect`.
     """
+    check_environment()  # a bad setting is refused before anything is planned or written
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     remove_stale_temp(out)
@@ -544,6 +568,11 @@ def _drive(slots: _Slots, runs: list[_ChainRun], factory, out: Path, bar) -> Non
         return _run_link, (key, factory, item.anchors, item.anchor, item.state)
 
     def finish(chain: _ChainRun, row: dict[str, Any], state) -> None:
+        if row["status"] == _ENVIRONMENT:
+            raise SweepEnvironmentError(
+                f"{row['task']}: {row['message']} (not a property of the point: nothing saved "
+                "for it; fix the environment and rerun the same command)"
+            )
         _save(out, chain.keys[chain.position], {**row, _STATE: state})
         bar.update()
         chain.position += 1
@@ -689,6 +718,8 @@ def main(argv: list[str] | None = None) -> int:
             client=client,
             retry_failed=args.retry_failed,
         )
+    except (SweepEnvironmentError, EnvironmentSettingError, CompileError) as exc:
+        parser.error(" ".join(str(exc).split()))
     except KeyboardInterrupt:
         message = "interrupted: finished points are saved; rerun the same command to resume"
         print(f"\n{message}", file=sys.stderr)

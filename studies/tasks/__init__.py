@@ -53,7 +53,7 @@ import kinematics
 from kinematics.tomlfile import TomlReader, parse_toml
 from planning import MIN_HYBRID_WAYPOINTS
 
-__all__ = ["Task", "TaskFileError", "builtin_tasks", "load_task"]
+__all__ = ["SAFE_NAME_RULE", "Task", "TaskFileError", "builtin_tasks", "is_safe_name", "load_task"]
 
 _ANGLE_UNITS = {"rad": 1.0, "deg": np.pi / 180.0}
 _LENGTH_UNITS = {"m": 1.0, "mm": 1e-3}
@@ -232,6 +232,19 @@ def load_task(name_or_path: str | Path, robot=None) -> Task:
 
 
 _SAFE_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,99}")
+SAFE_NAME_RULE = (
+    "use 1-100 letters, digits, '_', '-' or '.', starting with a letter or digit, without '..'"
+)
+
+
+def is_safe_name(name) -> bool:
+    """Whether ``name`` may become a file or folder name: the rule of task names.
+
+    1-100 characters of ``[A-Za-z0-9_.-]``, starting with a letter or digit, without
+    ``..``: no ``/``, no absolute path, no parent folder, no hidden file, no space.
+    Every name the studies turn into a path (task, trajectory) follows it.
+    """
+    return isinstance(name, str) and _SAFE_NAME.fullmatch(name) is not None and ".." not in name
 
 
 def _task_name(r: TomlReader) -> str:
@@ -241,12 +254,12 @@ def _task_name(r: TomlReader) -> str:
     (``name = "../../x"``) or into hidden folders, so they are refused.
     """
     name = r.get("name", Path(r.source).stem, kind=str)
-    if not _SAFE_NAME.fullmatch(name) or ".." in name:
+    if not is_safe_name(name):
         where = "" if "name" in r.data else " (no 'name' key: taken from the file name)"
         raise r.error(
             "name",
-            f"{name!r}{where} is not a safe task name: use 1-100 letters, digits, '_', '-' "
-            "or '.', starting with a letter or digit, without '..' (it names the output folder)",
+            f"{name!r}{where} is not a safe task name: {SAFE_NAME_RULE} (it names the output "
+            "folder)",
         )
     return name
 
