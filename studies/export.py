@@ -60,7 +60,8 @@ def _samples(trajectory, period_s: float, derivatives: int, name: str = "") -> t
     t = sample_times(trajectory.duration, period_s)
     values = []
     for k in range(derivatives):
-        v = trajectory.evaluate(t, k)
+        with np.errstate(over="ignore", invalid="ignore"):  # refused below, naming the sample
+            v = trajectory.evaluate(t, k)
         if not np.all(np.isfinite(v)):
             i, j = np.argwhere(~np.isfinite(v))[0]
             raise ValueError(
