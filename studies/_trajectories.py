@@ -66,11 +66,13 @@ LIMIT_KINDS = ("position", "velocity", "acceleration", "jerk", "torque")
 def check_trajectory_name(name, where: str = "") -> str:
     """``name`` if it is a safe file name (:func:`studies.tasks.is_safe_name`), else ValueError.
 
-    The message names the value (shortened past 60 characters, with its length).
+    The message names the value (shortened past 120 characters, with its length).
     """
     if is_safe_name(name):
         return name
-    shown = repr(name) if len(repr(name)) <= 62 else f"{repr(name)[:60]}… ({len(name)} characters)"
+    shown = (
+        repr(name) if len(repr(name)) <= 122 else f"{repr(name)[:120]}… ({len(name)} characters)"
+    )
     raise ValueError(
         f"{where}trajectory name {shown} is not safe: {SAFE_NAME_RULE} (it names a file)"
     )

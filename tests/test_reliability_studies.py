@@ -76,13 +76,13 @@ def _rename(doc, old, new):
     doc["trajectories"][new] = doc["trajectories"].pop(old)
 
 
-def _three_dof(doc):
+def _three_dof(doc, root):
     entry = copy.deepcopy(doc["trajectories"]["slow"])
     entry["coefficients"] = [[row[:3] for row in piece] for piece in entry["coefficients"]]
     doc["trajectories"]["three"] = entry
 
 
-def _deep(doc):
+def _deep(doc, root):
     return json.dumps(doc)[:-1] + ', "deep": ' + "[" * 100_000 + "0" + "]" * 100_000 + "}"
 
 
@@ -91,41 +91,52 @@ def _edit(doc, key, value):
 
 
 BAD_DOCUMENTS = {
-    "parent traversal": (lambda d: _rename(d, "slow", "../../evil"), "'../../evil' is not safe"),
-    "absolute name": (lambda d: _rename(d, "slow", "/tmp/h4_evil"), "'/tmp/h4_evil' is not safe"),
-    "sub-folder": (lambda d: _rename(d, "slow", "a/b"), "'a/b' is not safe"),
-    "hidden file": (lambda d: _rename(d, "slow", ".hidden"), "'.hidden' is not safe"),
-    "empty name": (lambda d: _rename(d, "slow", ""), "trajectory name '' is not safe"),
-    "space": (lambda d: _rename(d, "slow", "a b"), "'a b' is not safe"),
-    "300 characters": (lambda d: _rename(d, "slow", "x" * 300), r"\(300 characters\)"),
+    "parent traversal": (
+        lambda d, root: _rename(d, "slow", "../../evil"),
+        "'../../evil' is not safe",
+    ),
+    "absolute name": (lambda d, root: _rename(d, "slow", str(root / "evil")), "/evil' is not safe"),
+    "sub-folder": (lambda d, root: _rename(d, "slow", "a/b"), "'a/b' is not safe"),
+    "hidden file": (lambda d, root: _rename(d, "slow", ".hidden"), "'.hidden' is not safe"),
+    "empty name": (lambda d, root: _rename(d, "slow", ""), "trajectory name '' is not safe"),
+    "space": (lambda d, root: _rename(d, "slow", "a b"), "'a b' is not safe"),
+    "300 characters": (lambda d, root: _rename(d, "slow", "x" * 300), r"\(300 characters\)"),
     "missing trajectories": (
-        lambda d: d.pop("trajectories"),
+        lambda d, root: d.pop("trajectories"),
         "key 'trajectories' must be a non-empty object of name → definition, got missing",
     ),
     "trajectories a list": (
-        lambda d: d.update(trajectories=list(d["trajectories"].values())),
+        lambda d, root: d.update(trajectories=list(d["trajectories"].values())),
         "key 'trajectories' .* got list",
     ),
-    "no trajectories": (lambda d: d.update(trajectories={}), "key 'trajectories' .* got dict"),
-    "missing joint_names": (lambda d: d.pop("joint_names"), "key 'joint_names' .* got None"),
+    "no trajectories": (
+        lambda d, root: d.update(trajectories={}),
+        "key 'trajectories' .* got dict",
+    ),
+    "missing joint_names": (lambda d, root: d.pop("joint_names"), "key 'joint_names' .* got None"),
     "3 joint names": (
-        lambda d: d.update(joint_names=["a", "b", "c"]),
+        lambda d, root: d.update(joint_names=["a", "b", "c"]),
         "trajectory 'slow' has 6 joints but 'joint_names' has 3",
     ),
-    "joint names not strings": (lambda d: d.update(joint_names=list(range(6))), "'joint_names'"),
-    "duplicate joint names": (lambda d: d.update(joint_names=["j"] * 6), "distinct"),
+    "joint names not strings": (
+        lambda d, root: d.update(joint_names=list(range(6))),
+        "'joint_names'",
+    ),
+    "duplicate joint names": (lambda d, root: d.update(joint_names=["j"] * 6), "distinct"),
     "3-dof among 6-dof": (_three_dof, "trajectory 'three' has 3 joints but 'joint_names' has 6"),
-    "entry a list": (lambda d: d["trajectories"].update(slow=[1, 2]), "trajectory 'slow': "),
+    "entry a list": (lambda d, root: d["trajectories"].update(slow=[1, 2]), "trajectory 'slow': "),
     "no coefficients": (
-        lambda d: d["trajectories"]["slow"].pop("coefficients"),
+        lambda d, root: d["trajectories"]["slow"].pop("coefficients"),
         "trajectory 'slow': no key 'coefficients'",
     ),
     "NaN coefficient": (
-        lambda d: d["trajectories"]["slow"]["coefficients"][0][0].__setitem__(0, float("nan")),
+        lambda d, root: d["trajectories"]["slow"]["coefficients"][0][0].__setitem__(
+            0, float("nan")
+        ),
         "trajectory 'slow': breakpoints and coefficients must be finite",
     ),
     "coefficients overflowing": (
-        lambda d: _edit(
+        lambda d, root: _edit(
             d,
             "coefficients",
             (np.array(d["trajectories"]["slow"]["coefficients"]) * 0 + 1e308).tolist(),
@@ -133,15 +144,15 @@ BAD_DOCUMENTS = {
         r"trajectory 'slow': derivative 0 of joint 1 is inf at t = .* \(coefficients too large",
     ),
     "breakpoints [0, 1e8]": (
-        lambda d: d["trajectories"]["slow"].update(
+        lambda d, root: d["trajectories"]["slow"].update(
             breakpoints_s=[0.0, 1e8], coefficients=[[[0.0] * 6] * 4]
         ),
         r"sampling 1e\+08 s every 0.002 s gives 5e\+10 samples, more than the limit of 2,000,000",
     ),
     "deep nesting": (_deep, "JSON nested too deeply"),
-    "not JSON": (lambda d: "{'single': quotes}", "not valid JSON"),
-    "binary": (lambda d: "\x00\x01\x02", "not valid JSON"),
-    "other schema": (lambda d: d.update(schema="other/1"), "key 'schema' must be"),
+    "not JSON": (lambda d, root: "{'single': quotes}", "not valid JSON"),
+    "binary": (lambda d, root: "\x00\x01\x02", "not valid JSON"),
+    "other schema": (lambda d, root: d.update(schema="other/1"), "key 'schema' must be"),
 }
 
 
@@ -149,7 +160,7 @@ BAD_DOCUMENTS = {
 def test_export_refuses_a_bad_trajectories_file(study, tmp_path, capsys, case):
     edit, message = BAD_DOCUMENTS[case]
     document = copy.deepcopy(study[0])
-    edited = edit(document)
+    edited = edit(document, tmp_path)
     folder = _study_folder(tmp_path, edited if isinstance(edited, str) else document)
     before = _files(tmp_path)
     for fmt in ("ros2", "csv", "parquet"):
@@ -157,7 +168,6 @@ def test_export_refuses_a_bad_trajectories_file(study, tmp_path, capsys, case):
         assert len(line) < 600
         assert re.search(message, line), line
     assert _files(tmp_path) == before  # nothing written, inside the folder or out of it
-    assert not Path("/tmp/h4_evil.yaml").exists()
 
 
 BAD_ARGUMENTS = {
@@ -207,7 +217,8 @@ def test_joint_names_with_quotes_read_back_exactly(study, tmp_path, name):
     document = copy.deepcopy(study[0])
     document["joint_names"] = [f"{name}{j}" for j in range(6)]
     folder = _study_folder(tmp_path, document)
-    assert export.main([str(folder), "--trajectory", "slow", "--out", str(tmp_path / "o")]) == 0
+    argv = [str(folder), "--trajectory", "slow", "--period", "0.5", "--out", str(tmp_path / "o")]
+    assert export.main(argv) == 0
     message = yaml.safe_load((tmp_path / "o" / "slow.yaml").read_text(encoding="utf-8"))
     assert message["joint_names"] == document["joint_names"]
 
