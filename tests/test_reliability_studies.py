@@ -152,6 +152,8 @@ BAD_DOCUMENTS = {
     "deep nesting": (_deep, "JSON nested too deeply"),
     "not JSON": (lambda d, root: "{'single': quotes}", "not valid JSON"),
     "binary": (lambda d, root: "\x00\x01\x02", "not valid JSON"),
+    "document a list": (lambda d, root: json.dumps([d]), "key 'schema' must be"),
+    "joint_names a string": (lambda d, root: d.update(joint_names="j1 j2"), "'joint_names'"),
     "other schema": (lambda d, root: d.update(schema="other/1"), "key 'schema' must be"),
 }
 
