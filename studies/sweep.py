@@ -4,7 +4,7 @@ Run::
 
     python -m studies.sweep --tasks studies/tasks/*.toml [--points 21]
         [--method weighted|epsilon|both] [--workers N] [--scheduler tcp://host:port]
-        [--out DIR] [--retry-failed]
+        [--out DIR] [--retry-failed] [--robot ARM]
 
 Storage (one file per point, write-then-rename)
 -----------------------------------------------
@@ -20,13 +20,22 @@ atomically) with the ``dominated``/``on_front`` flags of :func:`optim.pareto.fla
 Resume: a point is identified by (task name, inputs fingerprint, method, parameter).
 The parameter is the weight w (weighted) or the fraction f of the ε range (epsilon:
 T_max = T_min + f (T_Emin − T_min)); the fingerprint hashes the task file, the robot
-file it names and the problem factory (:attr:`studies.tasks.Task.fingerprint`), so
-editing a task or its robot starts a fresh folder instead of reusing stale results.
+model it runs on (as loaded: a URDF's sidecar and ``--robot`` count) and the problem
+factory (:attr:`studies.tasks.Task.fingerprint`), so editing a task or its robot starts
+a fresh folder instead of reusing stale results. With ``--robot ARM`` every task runs
+on that arm and is named ``<task>@<ARM file stem>``.
 The fingerprint also holds the number of points per front and the chain rule
 (below), since a point warm-starts from its chain neighbour. A rerun of the same
 command skips every point whose file exists — including failed points, which are
 recorded with their status and message (``--retry-failed`` recomputes those) — and
 the returned table and ``front.csv`` hold exactly the points of the current plan.
+
+Only what is a property of a point is recorded as its failure. A failure of the
+machine or its settings — a bad ``$TIME_ENERGY_COMPILE``/``$TIME_ENERGY_COMPILE_LEVEL``
+(checked before the sweep starts), a C compiler that is missing or fails, an import
+error, memory exhaustion — stops the sweep with :class:`SweepEnvironmentError` and
+saves nothing for the points it hit, so that a rerun once it is fixed computes them
+without ``--retry-failed``.
 
 Chains: each front is solved as the two chains of :func:`optim.pareto.front_chains`
 (from each single-objective optimum toward the middle; the rule depends only on the
@@ -69,6 +78,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from optim._compiled import CompileError, EnvironmentSettingError, check_environment
 from optim.pareto import (
     epsilon_anchors,
     flag_dominated,
@@ -77,19 +87,23 @@ from optim.pareto import (
     sweep_parameters,
 )
 from studies._cli import (
+    add_robot_option,
     connect_scheduler,
     int_at_least,
+    load_task_or_exit,
     make_parser,
     output_dir,
     positive_float,
     positive_int,
+    run_tag,
     task_spec,
 )
 from studies._common import build_problem, remove_stale_temp, write_atomic, write_frame_atomic
-from studies.tasks import load_task
+from studies.tasks import TaskRef
 
 __all__ = [
     "PointKey",
+    "SweepEnvironmentError",
     "SweepFileWarning",
     "collect",
     "main",
@@ -107,6 +121,20 @@ class SweepFileWarning(UserWarning):
     """A stored point file parses but cannot be used; the point is recomputed."""
 
 
+class SweepEnvironmentError(RuntimeError):
+    """A failure of the machine or its settings, not of a point: nothing saved for it."""
+
+
+# Failures that no point causes (the same on every point of this machine): never saved.
+_NOT_OF_THE_POINT = (EnvironmentSettingError, CompileError, ImportError, MemoryError)
+_ENVIRONMENT = "EnvironmentError"  # the status that marks such a failure on its way back
+
+
+def _status_of(exc: BaseException) -> str:
+    """``"Exception"`` for a failure of the point, :data:`_ENVIRONMENT` for one of the machine."""
+    return _ENVIRONMENT if isinstance(exc, _NOT_OF_THE_POINT) else "Exception"
+
+
 @dataclass(frozen=True)
 class PointKey:
     """Identity of one sweep point: task name + inputs fingerprint + method + parameter."""
@@ -114,8 +142,8 @@ class PointKey:
     task: str
     method: str
     parameter: float
-    spec: str = field(compare=False)  # how to load the task (name or path)
-    fingerprint: str = ""  # task + robot files + factory, see Task.fingerprint
+    spec: TaskRef = field(compare=False)  # how to load the task (name or path, robot)
+    fingerprint: str = ""  # task file + robot model + factory, see Task.fingerprint
 
     @property
     def label(self) -> str:
@@ -129,14 +157,14 @@ def point_path(out: Path, key: PointKey) -> Path:
 
 # --- worker side --------------------------------------------------------------------
 
-_CACHE: dict[tuple[int, str, int], tuple[Any, Any]] = {}
+_CACHE: dict[tuple[int, TaskRef, int], tuple[Any, Any]] = {}
 
 
-def _prepared(spec: str, factory: Callable):
+def _prepared(spec: TaskRef, factory: Callable):
     """(task, problem) cached per worker thread, task and factory."""
     key = (threading.get_ident(), spec, id(factory))
     if key not in _CACHE:
-        task = load_task(spec)
+        task = spec.load()
         _CACHE[key] = (task, factory(task))
     return _CACHE[key]
 
@@ -156,10 +184,10 @@ def _light(solution):
     return replace(solution, trajectory=None) if is_dataclass(solution) else solution
 
 
-_ANCHORS: dict[tuple[int, str, int], _Anchors] = {}
+_ANCHORS: dict[tuple[int, TaskRef, int], _Anchors] = {}
 
 
-def _prepared_only(spec: str, factory: Callable) -> None:
+def _prepared_only(spec: TaskRef, factory: Callable) -> None:
     """Build (and cache) a task's problem in a worker that will soon solve its points.
 
     A failure is not reported here (the result is not read): the anchors' call says it.
@@ -167,7 +195,7 @@ def _prepared_only(spec: str, factory: Callable) -> None:
     _prepared(spec, factory)
 
 
-def _run_anchors(spec: str, factory: Callable) -> _Anchors:
+def _run_anchors(spec: TaskRef, factory: Callable) -> _Anchors:
     """A task's two single-objective optima (in a worker, cached like the problem)."""
     key = (threading.get_ident(), spec, id(factory))
     if key not in _ANCHORS:
@@ -175,12 +203,12 @@ def _run_anchors(spec: str, factory: Callable) -> _Anchors:
     return _ANCHORS[key]
 
 
-def _solve_anchors(spec: str, factory: Callable) -> _Anchors:
+def _solve_anchors(spec: TaskRef, factory: Callable) -> _Anchors:
     try:
         _, problem = _prepared(spec, factory)
         fastest, cheapest = epsilon_anchors(problem)
     except Exception as exc:  # e.g. the problem could not be built
-        return _Anchors(None, None, f"{type(exc).__name__}: {exc}")
+        return _Anchors(None, None, f"{type(exc).__name__}: {exc}", _status_of(exc))
     try:
         references = tuple(float(v) for v in problem.references)
     except Exception:  # failed optima: every weighted point says so itself
@@ -199,7 +227,7 @@ def _run_link(key: PointKey, factory: Callable, anchors: _Anchors, anchor: int, 
             problem, key.method, key.parameter, anchors.solutions, anchor, state
         )
     except Exception as exc:
-        row = _failed_worker_row(key, exc, "Exception")
+        row = _failed_worker_row(key, exc, _status_of(exc))
         row["wall_time_s"] = time.perf_counter() - start
     row["task"] = key.task
     return row, state
@@ -318,31 +346,38 @@ def _stored_row(out: Path, key: PointKey) -> dict[str, Any] | None:
 
 
 def plan_points(
-    specs: Iterable[str], points: int, methods: Iterable[str], factory: Callable = build_problem
+    specs: Iterable[str],
+    points: int,
+    methods: Iterable[str],
+    factory: Callable = build_problem,
+    robot: str | None = None,
 ) -> list[PointKey]:
     """All point keys of a sweep, in a stable order (task, method, sweep order).
 
-    The fingerprint of a task's keys hashes its files, the factory, the chain rule
-    and ``points`` (a point's warm start comes from its chain neighbours).
+    The fingerprint of a task's keys hashes its file, its robot model, the factory,
+    the chain rule and ``points`` (a point's warm start comes from its chain
+    neighbours). With ``robot`` every task runs on that arm and is named
+    ``<task>@<robot file stem>``, as :mod:`studies.pareto` names its folder.
     """
     keys = []
     plan = f"{factory.__module__}.{factory.__qualname__}|{CHAIN_RULE}|{int(points)}".encode()
     seen: dict[str, tuple[str, str]] = {}  # task name -> (fingerprint, spec)
-    for spec in specs:
-        task = load_task(spec)
+    for spec in (TaskRef(str(s), robot) for s in specs):
+        task = spec.load()
+        name = run_tag(task, robot)
         fingerprint = hashlib.sha256(task.fingerprint.encode() + plan).hexdigest()[:12]
-        if task.name in seen:
-            first_fingerprint, first_spec = seen[task.name]
+        if name in seen:
+            first_fingerprint, first_spec = seen[name]
             if first_fingerprint != fingerprint:
                 raise ValueError(
-                    f"two different task files define the task name {task.name!r}: "
+                    f"two different task files define the task name {name!r}: "
                     f"{first_spec!r} and {str(spec)!r}"
                 )
             continue  # the same task given twice (same files): planned, and run, once
-        seen[task.name] = (fingerprint, str(spec))
+        seen[name] = (fingerprint, str(spec))
         for method in methods:
             for parameter in sweep_parameters(method, points):
-                keys.append(PointKey(task.name, method, float(parameter), str(spec), fingerprint))
+                keys.append(PointKey(name, method, float(parameter), spec, fingerprint))
     return keys
 
 
@@ -357,6 +392,7 @@ def run_sweep(
     factory: Callable = build_problem,
     retry_failed: bool = False,
     progress: bool = True,
+    robot: str | None = None,
 ) -> pd.DataFrame:
     """Run (or resume) a sweep; every point is saved as soon as it finishes.
 
@@ -364,6 +400,9 @@ def run_sweep(
     ----------
     specs : iterable of str
         Task names or task-file paths.
+    robot : str, optional
+        Run every task on this arm (built-in name, TOML or URDF path) instead of its own;
+        the tasks are then named ``<task>@<robot file stem>``.
     points : int
         Points per task and method.
     methods : iterable of {"weighted", "epsilon"}
@@ -386,10 +425,11 @@ def run_sweep(
     pandas.DataFrame
         All points of the sweep (from their files), see :func:`collect`.
     """
+    check_environment()  # a bad setting is refused before anything is planned or written
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     remove_stale_temp(out)
-    keys = plan_points(specs, points, tuple(methods), factory)
+    keys = plan_points(specs, points, tuple(methods), factory, robot)
     runs = []
     for chain in _plan_chains(keys, points):
         rows = [_stored_row(out, key) for key in chain.keys]  # warns about every bad file
@@ -452,7 +492,7 @@ class _Slots:
         local = client is None and workers > 1
         self.pools = [ProcessPoolExecutor(max_workers=1) if local else None
                       for _ in range(workers if local else 1)]  # fmt: skip
-        self.built: list[set[str]] = [set() for _ in self.pools]  # task specs per slot
+        self.built: list[set[TaskRef]] = [set() for _ in self.pools]  # task specs per slot
         self.idle = list(range(len(self.pools)))
 
     def submit(self, slot: int, fn, *args) -> Future:
@@ -480,7 +520,7 @@ class _Slots:
                 pool.shutdown(wait=True, cancel_futures=cancel)
 
 
-def _pick(jobs: list, built: set[str], in_flight: set[str]):
+def _pick(jobs: list, built: set[TaskRef], in_flight: set[TaskRef]):
     """The job an idle slot takes (index into ``jobs``), or a spec to build meanwhile.
 
     First the next point of a chain whose problem the slot has built (the chain it
@@ -497,7 +537,7 @@ def _pick(jobs: list, built: set[str], in_flight: set[str]):
         for index, (kind, _, spec) in enumerate(jobs):
             if wanted(kind, spec):
                 return index
-    missing = sorted(in_flight - built)
+    missing = sorted(in_flight - built, key=str)
     return missing[0] if missing else None
 
 
@@ -525,7 +565,7 @@ def _drive(slots: _Slots, runs: list[_ChainRun], factory, out: Path, bar) -> Non
             if choice is None:
                 return
             slots.idle.pop(0)
-            if isinstance(choice, str):  # build ahead: nothing to solve yet
+            if isinstance(choice, TaskRef):  # build ahead: nothing to solve yet
                 kind, item, spec = "build", None, choice
             else:
                 kind, item, spec = jobs.pop(choice)
@@ -544,6 +584,11 @@ def _drive(slots: _Slots, runs: list[_ChainRun], factory, out: Path, bar) -> Non
         return _run_link, (key, factory, item.anchors, item.anchor, item.state)
 
     def finish(chain: _ChainRun, row: dict[str, Any], state) -> None:
+        if row["status"] == _ENVIRONMENT:
+            raise SweepEnvironmentError(
+                f"{row['task']}: {row['message']} (not a property of the point: nothing saved "
+                "for it; fix the environment and rerun the same command)"
+            )
         _save(out, chain.keys[chain.position], {**row, _STATE: state})
         bar.update()
         chain.position += 1
@@ -671,7 +716,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--retry-failed", action="store_true", help="recompute points recorded as failed"
     )
+    add_robot_option(parser)
     args = parser.parse_args(argv)
+    for spec in args.tasks if args.robot is not None else ():
+        load_task_or_exit(parser, spec, args.robot)  # one line now, not a failed sweep
     methods = ("weighted", "epsilon") if args.method == "both" else (args.method,)
     client = None
     if args.scheduler:
@@ -688,7 +736,10 @@ def main(argv: list[str] | None = None) -> int:
             workers=args.workers,
             client=client,
             retry_failed=args.retry_failed,
+            robot=args.robot,
         )
+    except (SweepEnvironmentError, EnvironmentSettingError, CompileError) as exc:
+        parser.error(" ".join(str(exc).split()))
     except KeyboardInterrupt:
         message = "interrupted: finished points are saved; rerun the same command to resume"
         print(f"\n{message}", file=sys.stderr)

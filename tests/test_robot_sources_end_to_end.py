@@ -235,3 +235,18 @@ def test_pareto_cli_on_the_kr16_2_urdf(kr16_task, folder):
     argv += ["--points", "2", "--method", "epsilon", "--out", str(out)]
     assert _run(pareto.main, argv) == 0
     assert "Robot kuka_kr16_2," in (out / "summary.md").read_text(encoding="utf-8")
+
+
+def test_a_sweep_fingerprint_follows_the_urdf_sidecar(task, folder, toml_robot):
+    """A rerun after editing the sidecar must not reuse the old points: the fingerprint
+    hashes the robot as loaded, not only the URDF file."""
+    arm = folder / "fingerprint"
+    arm.mkdir()
+    urdf = toml_robot.to_urdf(arm / "arm.urdf")
+    before = load_task(task, robot=str(urdf)).fingerprint
+    assert load_task(task, robot=str(urdf)).fingerprint == before  # a pure function
+    sidecar = arm / "arm.limits.toml"
+    text = sidecar.read_text(encoding="utf-8")
+    jerk = text.split("jerk = [", 1)[1].split("]", 1)[0]
+    sidecar.write_text(text.replace(jerk, ", ".join(["1.0"] * 6), 1), encoding="utf-8")
+    assert load_task(task, robot=str(urdf)).fingerprint != before

@@ -41,6 +41,7 @@ A task file (see the shipped ``studies/tasks/*.toml``) holds::
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import re
 from dataclasses import dataclass
@@ -53,8 +54,17 @@ import kinematics
 from kinematics.tomlfile import TomlReader, parse_toml
 from optim import TimeEnergyProblem
 from optim.objective import energy_objective
+from planning import MIN_HYBRID_WAYPOINTS
 
-__all__ = ["Task", "TaskFileError", "builtin_tasks", "load_task"]
+__all__ = [
+    "SAFE_NAME_RULE",
+    "Task",
+    "TaskFileError",
+    "TaskRef",
+    "builtin_tasks",
+    "is_safe_name",
+    "load_task",
+]
 
 _ANGLE_UNITS = {"rad": 1.0, "deg": np.pi / 180.0}
 _LENGTH_UNITS = {"m": 1.0, "mm": 1e-3}
@@ -136,19 +146,15 @@ class Task:
 
     @property
     def fingerprint(self) -> str:
-        """Short hash of the task file and the robot file it names.
+        """Short hash of the task file and of the robot model the task runs on.
 
-        Changes whenever either file changes, so stored results can be matched to
-        the exact inputs that produced them (used by :mod:`studies.sweep`).
+        The robot is hashed as loaded (every number of its chain, limits, dynamics and
+        drives), not as a file: a URDF's sidecar, a ``--robot`` override and a model
+        made in code count alike. Changes whenever any input changes, so stored results
+        can be matched to the exact inputs that produced them (:mod:`studies.sweep`).
         """
-        digest = hashlib.sha256()
-        for source in (self.source, self.robot.source):
-            prefix = "<builtin>/"
-            if source.startswith(prefix):  # a model shipped with kinematics
-                text = resources.files("kinematics") / "robots" / source[len(prefix) :]
-                digest.update(text.read_bytes())
-            else:
-                digest.update(Path(source).read_bytes())
+        digest = hashlib.sha256(Path(self.source).read_bytes())
+        _hash_model(digest, self.robot)
         return digest.hexdigest()[:12]
 
     def problem(self, **options):
@@ -188,6 +194,47 @@ def builtin_tasks() -> list[str]:
     return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
 
 
+def _hash_model(digest, value) -> None:
+    """Feed every number and name of a (nested dataclass) model into ``digest``."""
+    if dataclasses.is_dataclass(value):
+        digest.update(type(value).__name__.encode())
+        for f in dataclasses.fields(value):
+            if f.name != "source":  # where it was read from is not part of the model
+                digest.update(f.name.encode())
+                _hash_model(digest, getattr(value, f.name))
+    elif isinstance(value, dict):
+        for key in sorted(value):
+            digest.update(str(key).encode())
+            _hash_model(digest, value[key])
+    elif isinstance(value, (tuple, list)):
+        digest.update(f"[{len(value)}]".encode())
+        for item in value:
+            _hash_model(digest, item)
+    elif isinstance(value, np.ndarray):
+        digest.update(
+            f"{value.dtype}{value.shape}".encode() + np.ascontiguousarray(value).tobytes()
+        )
+    else:
+        digest.update(repr(value).encode())
+
+
+@dataclass(frozen=True)
+class TaskRef:
+    """How to load a task: its name or file, and the arm to run it on (default: its own).
+
+    Picklable and hashable, so sweeps hand it to workers; ``str`` names both.
+    """
+
+    task: str
+    robot: str | None = None
+
+    def __str__(self) -> str:
+        return self.task if self.robot is None else f"{self.task} on {self.robot}"
+
+    def load(self) -> Task:
+        return load_task(self.task, robot=self.robot)
+
+
 def load_task(name_or_path: str | Path, robot=None) -> Task:
     """Load and validate a task.
 
@@ -217,11 +264,31 @@ def load_task(name_or_path: str | Path, robot=None) -> Task:
                 f"no task file {text!r} and no shipped task of that name "
                 f"(shipped: {', '.join(builtin_tasks())})"
             )
-    data = parse_toml(file.read_text(encoding="utf-8"), file, TaskFileError)
+    try:
+        text = file.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:  # a binary file: its name, not only the codec's words
+        byte = exc.object[exc.start]
+        raise TaskFileError(
+            f"{file}: not a text (UTF-8) TOML file: byte {exc.start} is {byte:#04x}"
+        ) from None
+    data = parse_toml(text, file, TaskFileError)
     return _task_from_dict(TomlReader(data, file, TaskFileError), robot)
 
 
 _SAFE_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,99}")
+SAFE_NAME_RULE = (
+    "use 1-100 letters, digits, '_', '-' or '.', starting with a letter or digit, without '..'"
+)
+
+
+def is_safe_name(name) -> bool:
+    """Whether ``name`` may become a file or folder name: the rule of task names.
+
+    1-100 characters of ``[A-Za-z0-9_.-]``, starting with a letter or digit, without
+    ``..``: no ``/``, no absolute path, no parent folder, no hidden file, no space.
+    Every name the studies turn into a path (task, trajectory) follows it.
+    """
+    return isinstance(name, str) and _SAFE_NAME.fullmatch(name) is not None and ".." not in name
 
 
 def _task_name(r: TomlReader) -> str:
@@ -231,12 +298,12 @@ def _task_name(r: TomlReader) -> str:
     (``name = "../../x"``) or into hidden folders, so they are refused.
     """
     name = r.get("name", Path(r.source).stem, kind=str)
-    if not _SAFE_NAME.fullmatch(name) or ".." in name:
+    if not is_safe_name(name):
         where = "" if "name" in r.data else " (no 'name' key: taken from the file name)"
         raise r.error(
             "name",
-            f"{name!r}{where} is not a safe task name: use 1-100 letters, digits, '_', '-' "
-            "or '.', starting with a letter or digit, without '..' (it names the output folder)",
+            f"{name!r}{where} is not a safe task name: {SAFE_NAME_RULE} (it names the output "
+            "folder)",
         )
     return name
 
@@ -262,6 +329,14 @@ def _task_from_dict(r: TomlReader, robot_override=None) -> Task:
     except ValueError as exc:
         where = "robot" if robot_override is None else f"robot (overridden by {robot_override})"
         raise r.error(where, str(exc)) from None
+    if getattr(robot, "dynamics", None) is None:  # every task is optimised: E needs torques
+        reason = getattr(robot, "no_dynamics_reason", "") or "its file has no [dynamics] section"
+        where = "robot" if robot_override is None else f"robot (overridden by {robot_override})"
+        raise r.error(
+            where,
+            f"robot {robot.name!r} ({robot.source}) has no dynamics: {reason}; a task is "
+            "optimised for time and energy, which needs the joint torques",
+        )
     n = robot.n_joints
 
     scale = float(r.get("limit_scale", 1.0, kind=(int, float)))
@@ -302,8 +377,12 @@ def _task_from_dict(r: TomlReader, robot_override=None) -> Task:
     else:
         waypoints = _cartesian_waypoints(r, robot)
         key = "cartesian_waypoints.positions"
-    if waypoints.shape[0] < 2:
-        raise r.error(key, f"needs at least 2 waypoints, got {waypoints.shape[0]}")
+    if waypoints.shape[0] < MIN_HYBRID_WAYPOINTS:  # the optimiser's family needs them all
+        raise r.error(
+            key,
+            f"needs at least {MIN_HYBRID_WAYPOINTS} waypoints (the 5-3-5 spline: quintic, "
+            f"cubic, quintic), got {waypoints.shape[0]}",
+        )
     lower, upper = robot.limits.position[:, 0], robot.limits.position[:, 1]
     outside = np.argwhere((waypoints < lower) | (waypoints > upper))
     if outside.size:
