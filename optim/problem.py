@@ -196,6 +196,9 @@ class TimeEnergyProblem:
         once and cached, :mod:`optim._compiled`; bit-identical to CasADi's virtual
         machine, several times faster; default ``$TIME_ENERGY_COMPILE`` ("0"/"1") if
         set, else whenever a C compiler is found).
+
+    Other Parameters
+    ----------------
     snap_limit_rad_s4 : float or array_like, optional
         Keyword: |q⁗ⱼ| ≤ limit everywhere (rad/s⁴), imposed and verified like the rates.
     torque_limits : bool, optional
