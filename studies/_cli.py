@@ -119,10 +119,14 @@ def load_task_or_exit(parser: argparse.ArgumentParser, spec: str, robot: str | N
     message names the cause.
     """
     try:
-        return load_task(spec, robot=robot)
+        task = load_task(spec, robot=robot)
     except (ValueError, OSError) as exc:
         where = "" if robot is None else f" (on robot {robot!r})"
         parser.error(f"task {spec!r}{where}: " + " ".join(str(exc).split()))
+    if task.written_for:  # the task's limit scale now applies to another arm: say so
+        print(f"note: task {task.name} was written for {task.written_for}; running it on "
+              f"{task.robot.name} with {task.limits_note}")  # fmt: skip
+    return task
 
 
 def run_tag(task, robot: str | None) -> str:

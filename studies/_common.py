@@ -18,6 +18,15 @@ _UMASK = os.umask(0)
 os.umask(_UMASK)
 
 
+def saving_or_cost(percent: float) -> str:
+    """A saving in %, or, when negative, the cost it is: ``"0.90 % more (a cost)"``."""
+    if not np.isfinite(percent):
+        return "n/a"
+    if percent >= 0.0:
+        return f"{percent:.2f} % saved"
+    return f"{-percent:.2f} % more (a cost)"
+
+
 def build_problem(task: Task, **options):
     """The :class:`optim.TimeEnergyProblem` of a task (see :meth:`Task.problem`), its
     solver built too (so that a study's "build" time includes any compiling)."""

@@ -20,6 +20,7 @@ ratio.
 
 from __future__ import annotations
 
+import textwrap
 from pathlib import Path
 
 import matplotlib
@@ -84,67 +85,105 @@ def binding_intervals(t: np.ndarray, ratio: np.ndarray, level: float = BINDING) 
     return np.column_stack([t[starts], t[ends]]) if starts.size else np.empty((0, 2))
 
 
+def _baseline_marker(ax, x, y, marker, name, worst_limit_ratio, ms=10):
+    """A baseline point: filled when within its limits, else hollow grey and labelled.
+
+    A baseline that violates a limit is drawn hollow, grey, and both its legend entry
+    and a note beside the marker say "violates limits ×r", so it never reads as a
+    better trajectory than the (feasible) front it may lie below.
+    """
+    note = violation_note(worst_limit_ratio)
+    if not note:
+        ax.plot(x, y, marker, ms=ms, label=name)
+        return
+    ax.plot(x, y, marker, ms=ms, mfc="none", mec="grey", mew=1.5, color="grey",
+            label=f"{name}: {note} (infeasible)")  # fmt: skip
+    ax.annotate(f"{note}\n(infeasible)", (x, y), xytext=(10, 8), textcoords="offset points",
+                color="dimgrey", fontsize=8, va="bottom")  # fmt: skip
+
+
+def _crowding(times: np.ndarray, span: tuple[float, float]) -> int:
+    """How many of ``times`` lie in the fastest tenth of the front's time span."""
+    low, high = span
+    return int(np.sum(times <= low + 0.1 * (high - low)))
+
+
 def plot_front(front, picks, bases, title: str, path: Path, lower_bound_s=None) -> None:
     """The front (both methods), the knee and the baselines; left full, right zoomed.
 
-    ``lower_bound_s``: the proven lower bound on T (:func:`optim.time_lower_bound`),
-    drawn as a vertical line on the full view when finite.
+    The ε-constraint points are the front drawn as a line; the weighted-sum points are
+    drawn hollow on top, and their legend entry says how many crowd into the fastest
+    tenth of the front (a weighted sum of T and E places its points unevenly on a
+    curved front; the ε caps are evenly spaced in T). ``lower_bound_s``: the proven
+    lower bound on T (:func:`optim.time_lower_bound`), drawn as a vertical line on the
+    full view when finite. The legend sits below the two views, outside the data.
     """
-    fig, axes = plt.subplots(1, 2, figsize=(13, 5.4), constrained_layout=True)
-    markers = {"weighted": "o", "epsilon": "s"}
+    fig, axes = plt.subplots(1, 2, figsize=(13, 6.6), layout="constrained")
     knee = front.loc[picks["knee"]]
     ok_all = front[front["success"].astype(bool)]
+    span = (float(ok_all["total_time_s"].min()), float(ok_all["total_time_s"].max()))
+    style = {"epsilon": dict(fmt="s-", ms=4, lw=1.2, zorder=3),
+             "weighted": dict(fmt="o", ms=7, mfc="none", mew=1.2, zorder=4)}  # fmt: skip
     for a, ax in enumerate(axes):
-        for method, part in front.groupby("method"):
-            ok = part[part["success"].astype(bool)]
+        for method in ("epsilon", "weighted"):
+            part = front[front["method"] == method]
+            ok = part[part["success"].astype(bool)].sort_values("total_time_s")
+            if ok.empty:
+                continue
             on = ok[ok["on_front"].astype(bool)]
             off = ok[~ok["on_front"].astype(bool)]
-            ax.plot(on["total_time_s"], on["energy_N2m2s"] / 1e3, markers[method] + "-",
-                    ms=5, lw=1, label=f"5-3-5 {method} ({len(on)} non-dominated)")  # fmt: skip
+            kw = dict(style[method])
+            fmt = kw.pop("fmt")
+            times = on["total_time_s"].to_numpy()
+            label = {
+                "epsilon": f"5-3-5, ε-constraint: {len(on)} non-dominated points, T caps "
+                "evenly spaced",
+                "weighted": f"5-3-5, weighted sum: {len(on)} non-dominated points, "
+                f"{_crowding(times, span)} of them in the fastest tenth of the front",
+            }[method]
+            ax.plot(times, on["energy_N2m2s"] / 1e3, fmt, label=label if a == 0 else None, **kw)
             if len(off):
-                ax.plot(off["total_time_s"], off["energy_N2m2s"] / 1e3, markers[method],
-                        mfc="none", color="grey", label=f"{method}: dominated")  # fmt: skip
+                ax.plot(off["total_time_s"], off["energy_N2m2s"] / 1e3, "x", color="grey",
+                        label=f"{method}: dominated" if a == 0 else None)  # fmt: skip
         ax.plot(knee["total_time_s"], knee["energy_N2m2s"] / 1e3, "*", ms=16, color="crimson",
-                label="knee", zorder=5)  # fmt: skip
-        for key, marker in (("cubic", "^"), ("stop_and_go", "D")):
-            base = bases[key]
-            x, y = base.total_time_s, base.energy_N2m2s / 1e3
-            note = violation_note(base.worst_limit_ratio)
-            if note:
-                ax.plot(x, y, marker, ms=10, mfc="none", mec="grey", mew=1.5, color="grey",
-                        label=f"{base.name}: {note}")  # fmt: skip
-                ax.annotate(note, (x, y),
-                            xytext=(8, -4), textcoords="offset points", color="grey",
-                            fontsize=8)  # fmt: skip
-            else:
-                ax.plot(x, y, marker, ms=9, label=base.name)
-        if a == 0 and lower_bound_s is not None and np.isfinite(lower_bound_s):
-            ax.axvline(lower_bound_s, color="k", ls=":", lw=1.2,
-                       label=f"proven lower bound on T: {lower_bound_s:.3f} s "
-                       "(v, a, j limits; optim.time_lower_bound)")  # fmt: skip
+                label="knee" if a == 0 else None, zorder=5)  # fmt: skip
         ax.set_xlabel("total time T [s]")
         ax.set_ylabel("energy E = ∫Σ τ² dt [10³ (N·m)²·s]")
         ax.grid(alpha=0.3)
-        if a == 1:  # zoom on the front
+        if a == 1:  # zoom on the front, baselines left out
             T, E = ok_all["total_time_s"], ok_all["energy_N2m2s"] / 1e3
             pad_t, pad_e = 0.08 * max(np.ptp(T), 1e-3), 0.08 * max(np.ptp(E), 1e-3)
             ax.set_xlim(T.min() - pad_t, T.max() + pad_t)
             ax.set_ylim(E.min() - pad_e, E.max() + pad_e)
-            ax.set_title("zoom on the front")
-        else:
-            ax.set_title(title, fontsize=9)
-            ax.legend(fontsize=7)
+            ax.set_title("zoom on the front (baselines: left)", fontsize=9)
+            continue
+        for key, marker in (("cubic", "^"), ("stop_and_go", "D")):
+            base = bases[key]
+            _baseline_marker(ax, base.total_time_s, base.energy_N2m2s / 1e3, marker,
+                             base.name, base.worst_limit_ratio)  # fmt: skip
+        if lower_bound_s is not None and np.isfinite(lower_bound_s):
+            ax.axvline(lower_bound_s, color="k", ls=":", lw=1.2,
+                       label=f"proven lower bound on T: {lower_bound_s:.3f} s "
+                       "(v, a, j limits; optim.time_lower_bound)")  # fmt: skip
+        ax.set_title("front and baselines", fontsize=9)
+    fig.suptitle(title, fontsize=10)
+    fig.legend(loc="outside lower center", ncol=2, fontsize=8)
     fig.savefig(path, dpi=120)
     plt.close(fig)
 
 
-def plot_family_fronts(front, table, title: str, path: Path) -> None:
+def plot_family_fronts(front, table, title: str, path: Path, *, torque_limits: bool,
+                       note: str = "") -> None:  # fmt: skip
     """Energy vs time of every family's front; bound and reference as vertical lines.
 
     ``front`` has a ``family`` column (rows of :func:`optim.pareto.solve_point`);
     ``table`` the ``studies.families`` rows (``kind`` bound / reference / baseline).
+    ``torque_limits``: whether the families' NLPs enforced the torque limits; the
+    reference transcription never does, and then its legend entry says so (it is no
+    upper reference for the torque-limited problem). ``note`` is printed under the axes
+    (e.g. what a feature of a front is).
     """
-    fig, ax = plt.subplots(figsize=(9, 5.4), constrained_layout=True)
+    fig, ax = plt.subplots(figsize=(9, 6.4), layout="constrained")
     for family, part in front.groupby("family", sort=False):
         ok = part[part["success"].astype(bool)].sort_values("total_time_s")
         ax.plot(ok["total_time_s"], ok["energy_N2m2s"] / 1e3, "o-", ms=4, lw=1.2,
@@ -152,28 +191,26 @@ def plot_family_fronts(front, table, title: str, path: Path) -> None:
     styles = {"bound": ("k", "--"), "reference": ("tab:purple", ":")}
     for _, row in table[table["kind"].isin(list(styles))].iterrows():
         color, style = styles[row["kind"]]
-        ax.axvline(row["T_min_s"], color=color, ls=style, lw=1.2,
-                   label=f"{row['trajectory']}: {row['T_min_s']:.3f} s")  # fmt: skip
-    for (_, row), marker in zip(table[table["kind"] == "baseline"].iterrows(), "^D", strict=False):
-        x, y = row["T_min_s"], row["E_at_T_min_N2m2s"] / 1e3
-        if row["worst_limit_ratio"] > _VIOLATION:
-            ax.plot(
-                x,
-                y,
-                marker,
-                ms=9,
-                mfc="none",
-                mec="grey",
-                mew=1.5,
-                label=f"{row['trajectory']}: {violation_note(row['worst_limit_ratio'])}",
+        extra = ""
+        if row["kind"] == "reference":
+            extra = ", kinematic limits only" + (
+                ": IGNORES the torque limits the families respect"
+                if torque_limits
+                else " (as the families here)"
             )
-        else:
-            ax.plot(x, y, marker, ms=9, label=row["trajectory"])
+        elif row["kind"] == "bound":
+            extra = ", v/a/j limits: no trajectory is faster"
+        ax.axvline(row["T_min_s"], color=color, ls=style, lw=1.2,
+                   label=f"{row['trajectory']}: {row['T_min_s']:.3f} s{extra}")  # fmt: skip
+    for (_, row), marker in zip(table[table["kind"] == "baseline"].iterrows(), "^D", strict=False):
+        _baseline_marker(ax, row["T_min_s"], row["E_at_T_min_N2m2s"] / 1e3, marker,
+                         row["trajectory"], row["worst_limit_ratio"], ms=9)  # fmt: skip
     ax.set_xlabel("total time T [s]")
     ax.set_ylabel("energy E = ∫Σ τ² dt [10³ (N·m)²·s]")
-    ax.set_title(title, fontsize=9)
+    wrapped = [textwrap.fill(line, 120) for line in note.splitlines() if line]
+    ax.set_title("\n".join([title, *wrapped]), fontsize=8)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=7)
+    fig.legend(loc="outside lower center", fontsize=7, ncol=1)
     fig.savefig(path, dpi=120)
     plt.close(fig)
 
@@ -218,7 +255,7 @@ def _waypoint_times(row) -> np.ndarray:
 
 def _column_title(label: str, row) -> str:
     return (
-        f"{label.replace('_', '-')}: T = {row['total_time_s']:.3f} s, "
+        f"{label.replace('_', '-')}: T = {row['total_time_s']:.3f} s\n"
         f"E = {row['energy_N2m2s'] / 1e3:.1f}·10³ (N·m)²·s, "
         f"peak τ/τ_max {row['peak_torque_ratio']:.3f}"
     )
@@ -241,34 +278,75 @@ def _profile_panels(task, trajectories, front, picks, axes, rows):
         axes[-1, c].set_xlabel("t [s]")
 
 
-def plot_profiles(task, trajectories, front, picks, title: str, path: Path) -> None:
-    """Position, velocity, acceleration, jerk, torque in their units; limits dashed."""
-    limits = task.limits
-    rows = [
-        ("q [rad]", 0, None),
-        ("q̇ [rad/s]", 1, limits.velocity),
-        ("q̈ [rad/s²]", 2, limits.acceleration),
-        ("q⃛ [rad/s³]", 3, limits.jerk),
-        ("τ [N·m]", "tau", limits.torque),
+PROFILE_QUANTITIES = (
+    ("q [rad]", 0),
+    ("q̇ [rad/s]", 1),
+    ("q̈ [rad/s²]", 2),
+    ("q⃛ [rad/s³]", 3),
+    ("τ [N·m]", "tau"),
+)
+
+
+def _limit_band(limits, derivative, joint: int):
+    """(lower, upper) limit of one joint and quantity, or None when the robot has none."""
+    if derivative == 0:
+        return tuple(limits.position[joint])
+    bound = {1: limits.velocity, 2: limits.acceleration, 3: limits.jerk, "tau": limits.torque}[
+        derivative
     ]
-    fig, axes = plt.subplots(len(rows), 3, figsize=(14, 12), sharex="col", constrained_layout=True)
-    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
-    panels = _profile_panels(task, trajectories, front, picks, axes, rows)
-    for ax, t, values, bound, row, derivative, ylabel in panels:
-        for j in range(values.shape[1]):
-            color = colors[j % len(colors)]
-            ax.plot(t, values[:, j], color=color, lw=1, label=f"J{j + 1}")
-            if bound is not None and np.ptp(values[:, j]) > 0:
-                for sign in (1, -1):
-                    ax.axhline(sign * bound[j], color=color, ls="--", lw=0.7, alpha=0.6)
-        if derivative == 0:
-            ax.plot(_waypoint_times(row), task.waypoints_rad, "k.", ms=3)
-        if ylabel:
-            ax.set_ylabel(ylabel)
-        ax.grid(alpha=0.3)
-    axes[0, 0].legend(fontsize=7, ncol=3)
-    fig.suptitle(f"{title}\njoint profiles, limits dashed (same colour as the joint)", fontsize=10)
-    fig.savefig(path, dpi=100)
+    return None if bound is None else (-float(bound[joint]), float(bound[joint]))
+
+
+def plot_profiles(task, trajectories, front, picks, title: str, path: Path) -> None:
+    """Position, velocity, acceleration, jerk, torque in their units, one panel per joint.
+
+    One row per joint, one column per quantity; the picked trajectories (time-optimal,
+    knee, energy-optimal) overlaid in one colour each. Each panel draws that joint's
+    limits (position range, ±velocity, ±acceleration, ±jerk, ±torque) as black dashed
+    lines, and its vertical axis spans the limits with a 12 % margin, so every limit is
+    visible and the distance of the motion from it reads at a glance.
+    """
+    limits = task.limits
+    dof = task.robot.n_joints
+    fig, axes = plt.subplots(dof, len(PROFILE_QUANTITIES), figsize=(16, 2.0 * dof + 1.6),
+                             sharex=True, squeeze=False, layout="constrained")  # fmt: skip
+    colors = ("tab:blue", "tab:orange", "tab:green", "tab:red")
+    for k, (label, trajectory) in enumerate(trajectories.items()):
+        frame = trajectory_frame(trajectory, task.robot)
+        t = frame["t_s"].to_numpy()
+        row = front.loc[picks[label]]
+        name = _column_title(label, row).replace("\n", ", ")
+        for c, (_, derivative) in enumerate(PROFILE_QUANTITIES):
+            values = _columns(frame, _PREFIX[derivative])
+            for j in range(dof):
+                ax = axes[j, c]
+                ax.plot(t, values[:, j], color=colors[k % len(colors)], lw=1,
+                        label=name if (j, c) == (0, 0) else None)  # fmt: skip
+                if derivative == 0:
+                    ax.plot(_waypoint_times(row), task.waypoints_rad[:, j], ".",
+                            color=colors[k % len(colors)], ms=3)  # fmt: skip
+    for j in range(dof):
+        for c, (ylabel, derivative) in enumerate(PROFILE_QUANTITIES):
+            ax = axes[j, c]
+            band = _limit_band(limits, derivative, j)
+            if band is not None:
+                low, high = band
+                for level in band:
+                    ax.axhline(level, color="k", ls="--", lw=0.9)
+                margin = 0.12 * (high - low)
+                ax.set_ylim(low - margin, high + margin)
+            ax.set_ylabel(f"J{j + 1} {ylabel}", fontsize=8)
+            ax.tick_params(labelsize=7)
+            ax.grid(alpha=0.3)
+    for c in range(len(PROFILE_QUANTITIES)):
+        axes[-1, c].set_xlabel("t [s]")
+    no_torque = "" if limits.torque is not None else " (the robot has no torque limits)"
+    fig.suptitle(
+        f"{title}\njoint profiles; black dashed: the joint's limits{no_torque}; dots: waypoints",
+        fontsize=10,
+    )
+    fig.legend(loc="outside lower center", ncol=len(trajectories), fontsize=8)
+    fig.savefig(path, dpi=90)
     plt.close(fig)
 
 
@@ -279,8 +357,8 @@ def plot_normalised_profiles(task, trajectories, front, picks, title: str, path:
             ("q⃛ / j_max", 3, limits.jerk)]  # fmt: skip
     if limits.torque is not None:
         rows.append(("τ / τ_max", "tau", limits.torque))
-    fig, axes = plt.subplots(len(rows), 3, figsize=(14, 2.6 * len(rows) + 1), sharex="col",
-                             sharey=True, constrained_layout=True)  # fmt: skip
+    fig, axes = plt.subplots(len(rows), 3, figsize=(14, 2.6 * len(rows) + 1.4), sharex="col",
+                             sharey=True, layout="constrained")  # fmt: skip
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     panels = _profile_panels(task, trajectories, front, picks, axes, rows)
     for ax, t, values, bound, row, _, ylabel in panels:
@@ -332,6 +410,29 @@ def _draw_robot(ax, links, axis_segments, tool, alpha: float, axis_length_m: flo
     return artists
 
 
+def _joint_labels(robot, links, tool, axis_length_m: float) -> list[tuple[str, np.ndarray]]:
+    """Names at one pose: "base", the joints (coinciding origins share one label), "tool".
+
+    ``links`` (n+2, 3) are the frame origins and the tool point of one pose (from
+    :func:`_robot_geometry`); joint i+1 sits at origin i. Joints whose origins lie
+    within ``axis_length_m / 2`` of each other (a spherical wrist) get one label
+    ``"J4–J6"``; every label is offset from its point by ``axis_length_m / 2``.
+    """
+    labels, start = [], 0
+    n = robot.n_joints
+    while start < n:
+        stop = start + 1
+        while stop < n and np.linalg.norm(links[stop] - links[start]) < 0.5 * axis_length_m:
+            stop += 1
+        name = f"J{start + 1}" if stop == start + 1 else f"J{start + 1}–J{stop}"
+        labels.append((name, links[start] + [0.5 * axis_length_m, 0.0, 0.5 * axis_length_m]))
+        start = stop
+    base = links[0] - [0.0, 0.0, 1.5 * axis_length_m]
+    labels.append(("base", base))
+    labels.append(("tool", tool[:3, 3] + [0.0, 0.0, -1.2 * axis_length_m]))
+    return labels
+
+
 def plot_robot(
     robot,
     t_s: np.ndarray,
@@ -377,25 +478,35 @@ def plot_robot(
     times = t[index]
     links, segments, tool = _robot_geometry(robot, q[index], axis_length)
 
+    points = np.concatenate([links.reshape(-1, 3), path_xyz, segments.reshape(-1, 3)])
+    low, high = points.min(axis=0), points.max(axis=0)
+    pad = 0.08 * max(float(np.max(high - low)), 1e-3)
+    low, high = low - pad, high + pad
+
     def canvas():
-        fig = plt.figure(figsize=(7.5, 7))
+        fig = plt.figure(figsize=(7.5, 6.5))
         ax = fig.add_subplot(projection="3d")
         ax.plot(*path_xyz.T, color="tab:orange", lw=1.5, label="tool path")
-        ax.set(xlabel="x [m]", ylabel="y [m]", zlabel="z [m]", xlim=(-reach, reach),
-               ylim=(-reach, reach), zlim=(-0.2 * reach, 1.2 * reach))  # fmt: skip
-        ax.set_box_aspect((1, 1, 0.7))
+        ax.set(xlabel="x [m]", ylabel="y [m]", zlabel="z [m]", xlim=(low[0], high[0]),
+               ylim=(low[1], high[1]), zlim=(low[2], high[2]))  # fmt: skip
+        ax.set_box_aspect(tuple(high - low))
         return fig, ax
 
     fig, ax = canvas()
     for k in range(instants):
         alpha = 0.25 + 0.75 * k / max(instants - 1, 1)
         _draw_robot(ax, links[k], segments[k], tool[k], alpha, axis_length)
+    for text, position in _joint_labels(robot, links[-1], tool[-1], axis_length):
+        ax.text(*position, text, fontsize=8, color="black")
     ax.plot(
         [], [], "-o", color="0.25", label=f"links at t = {', '.join(f'{x:.2f}' for x in times)} s"
     )
-    ax.plot([], [], color="tab:purple", label="joint axes")
+    axes_label = f"joint axes (J1…J{robot.n_joints}, named at the last instant)"
+    ax.plot([], [], color="tab:purple", label=axes_label)
+    ax.plot([], [], color="tab:red", label="tool frame x / y / z: red / green / blue")
     ax.legend(fontsize=7, loc="upper left")
     ax.set_title(title, fontsize=9)
+    fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
     if animation_path is None:

@@ -19,9 +19,9 @@ is optimal for model A what it costs under model B. It writes to ``DIR`` (defaul
   under every model B and the loss against B's own minimum (the minimum-energy point of
   B's front), in %;
 * ``stop_and_go.csv``: each model's front against stopping at every waypoint, at each
-  one's own cycle time (knee vs stop-and-go) and at **equal cycle time** (the
-  stop-and-go slowed to the knee's T when the knee is slower, else the front's ε point
-  at the stop-and-go's T);
+  one's own cycle time (knee vs stop-and-go) and **within a common time cap** (the
+  stop-and-go slowed to the knee's T when the knee is slower, else the front's
+  least-energy point with T ≤ the stop-and-go's T, which may finish earlier);
 * ``energy_models.png``: one panel per model, its front, knee, the stop-and-go and
   the ∫Στ²-optimal front evaluated under that model;
 * ``summary.md``: the tables and which proxy the numbers support.
@@ -50,18 +50,32 @@ from studies._cli import (
     run_tag,
     task_spec,
 )
-from studies._common import fronts_with_progress, write_atomic, write_frame_atomic
+from studies._common import (
+    fronts_with_progress,
+    saving_or_cost,
+    write_atomic,
+    write_frame_atomic,
+)
 from studies.tasks import Task
 
 __all__ = ["TimeScaled", "main", "run_study", "supported_models"]
 
 _PICKS = ("knee", "min_energy")
 _STOP_FORMATS = {
-    "model": "", "knee_T_s": ".4f", "knee_energy": ".6g", "stop_and_go_T_s": ".4f",
-    "stop_and_go_energy": ".6g", "saved_own_time_pct": ".2f", "equal_time_T_s": ".4f",
-    "equal_time_optimised_energy": ".6g", "equal_time_stop_and_go_energy": ".6g",
-    "saved_equal_time_pct": ".2f", "equal_time_how": "",
+    "model": "", "unit": "", "knee_T_s": ".4f", "knee_energy": ".1f", "stop_and_go_T_s": ".4f",
+    "stop_and_go_energy": ".1f", "saved_own_time_pct": "saving", "time_cap_s": ".4f",
+    "capped_optimised_T_s": ".4f", "capped_optimised_energy": ".1f",
+    "capped_stop_and_go_T_s": ".4f", "capped_stop_and_go_energy": ".1f",
+    "saved_within_cap_pct": "saving", "within_cap_how": "",
 }  # fmt: skip
+# Readable names of the models, for axis labels and table headers
+MODEL_NAMES = {
+    "torque_squared": "∫Σ τ² dt",
+    "copper_loss": "copper loss ∫Σ R i² dt",
+    "electrical_regen": "electrical energy drawn, with regeneration",
+    "electrical_no_regen": "electrical energy drawn, no regeneration",
+    "mechanical_positive_work": "positive mechanical work ∫Σ max(τ q̇, 0) dt",
+}
 
 
 def supported_models(task: Task) -> tuple[str, ...]:
@@ -90,8 +104,16 @@ class TimeScaled:
         return self._trajectory.evaluate(t, derivative) / self._c**derivative
 
 
+def _unit(model: str) -> str:
+    return "(N·m)²·s" if ENERGY_MODEL_UNITS[model] == "N2m2s" else "J"
+
+
 def _label(model: str) -> str:
-    return f"{model} [{'(N·m)²·s' if ENERGY_MODEL_UNITS[model] == 'N2m2s' else 'J'}]"
+    """``"copper loss ∫Σ R i² dt [J]"``: the model in words, with its unit."""
+    return f"{MODEL_NAMES.get(model, model)} [{_unit(model)}]"
+
+
+_saving = saving_or_cost
 
 
 def _front_of(problem, model: str, points: int, method: str, progress: bool) -> pd.DataFrame:
@@ -148,7 +170,7 @@ def _stop_and_go_rows(task, problems, picks, models) -> tuple[pd.DataFrame, dict
                "stop_T_s": t_stop, "stop": values[f"{m}_{ENERGY_MODEL_UNITS[m]}"]}  # fmt: skip
         if t_knee >= t_stop:  # slow the stop-and-go down to the knee's cycle time
             slowed = TimeScaled(stop, t_knee / t_stop)
-            equal_t = t_knee
+            cap, t_opt, t_base = t_knee, t_knee, t_knee
             e_opt = float(knee[key])
             e_stop = energy_values(slowed, task.robot, m).value(m)
             how = "stop-and-go slowed to the knee's T"
@@ -156,24 +178,28 @@ def _stop_and_go_rows(task, problems, picks, models) -> tuple[pd.DataFrame, dict
                 metrics = energy_metrics(slowed, task.robot, torque_limits_Nm=task.limits.torque)
                 ratio = float(np.max(metrics.peak_torque_ratio))
                 how += f" (peak τ/τ_max {ratio:.3f}{', VIOLATES' if ratio > 1 + 1e-6 else ''})"
-        else:  # the front's point (ε: min E under T ≤ T_stop) at the stop-and-go's T
+        else:  # the front's point (ε: min E under T ≤ T_stop) within the stop-and-go's T
             point = problems[m].solve_min_energy(t_stop)
-            equal_t = float(point.total_time_s)
+            cap, t_base = t_stop, t_stop
+            t_opt = float(point.total_time_s) if point.success else np.nan
             e_opt = float(point.energy_values[key]) if point.success else np.nan
             e_stop = own["stop"]
-            how = "front point at the stop-and-go's T (ε-constraint)"
+            how = "least-energy front point with T ≤ the stop-and-go's T (ε-constraint)"
         rows.append({
             "model": m,
+            "unit": _unit(m),
             "knee_T_s": t_knee,
             "knee_energy": own["knee"],
             "stop_and_go_T_s": t_stop,
             "stop_and_go_energy": own["stop"],
             "saved_own_time_pct": 100.0 * (1.0 - own["knee"] / own["stop"]),
-            "equal_time_T_s": equal_t,
-            "equal_time_optimised_energy": e_opt,
-            "equal_time_stop_and_go_energy": e_stop,
-            "saved_equal_time_pct": 100.0 * (1.0 - e_opt / e_stop),
-            "equal_time_how": how,
+            "time_cap_s": cap,
+            "capped_optimised_T_s": t_opt,
+            "capped_optimised_energy": e_opt,
+            "capped_stop_and_go_T_s": t_base,
+            "capped_stop_and_go_energy": e_stop,
+            "saved_within_cap_pct": 100.0 * (1.0 - e_opt / e_stop),
+            "within_cap_how": how,
         })  # fmt: skip
     return pd.DataFrame(rows), {"trajectory": stop, "values": values}
 
@@ -187,7 +213,8 @@ def _plot(fronts, picks, stop, models, title: str, path: Path) -> None:
     n = len(models)
     cols = min(n, 3)
     rows = int(np.ceil(n / cols))
-    fig, axes = plt.subplots(rows, cols, figsize=(5.0 * cols, 4.0 * rows), squeeze=False)
+    fig, axes = plt.subplots(rows, cols, figsize=(5.6 * cols, 4.4 * rows + 0.6), squeeze=False,
+                             layout="constrained")  # fmt: skip
     proxy = fronts["torque_squared"]
     proxy = proxy[proxy["success"].astype(bool)].sort_values("total_time_s")
     for ax, m in zip(axes.ravel(), models, strict=False):
@@ -204,13 +231,12 @@ def _plot(fronts, picks, stop, models, title: str, path: Path) -> None:
                 color="grey", label="stop at every waypoint")  # fmt: skip
         ax.set_xlabel("cycle time T [s]")
         ax.set_ylabel(_label(m))
-        ax.set_title(m, fontsize=10)
+        ax.set_title(f"energy model: {m}", fontsize=9)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)
     for ax in axes.ravel()[n:]:
         ax.axis("off")
     fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
@@ -219,7 +245,11 @@ def _markdown_table(frame: pd.DataFrame, formats: dict[str, str]) -> list[str]:
     cols = list(formats)
     lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
     for _, row in frame.iterrows():
-        cells = [format(row[c], formats[c]) if formats[c] else str(row[c]) for c in cols]
+        cells = [
+            _saving(row[c]) if formats[c] == "saving"
+            else format(row[c], formats[c]) if formats[c] else str(row[c])
+            for c in cols
+        ]  # fmt: skip
         lines.append("| " + " | ".join(cells) + " |")
     return lines
 
@@ -227,18 +257,19 @@ def _markdown_table(frame: pd.DataFrame, formats: dict[str, str]) -> list[str]:
 def _summary(task, cross, stop_rows, models, timings) -> str:
     short = {m: m.replace("electrical_", "el_").replace("mechanical_positive_work", "mech_pos")
              for m in models}  # fmt: skip
-    table = cross.rename(columns={energy_key(b): short[b] for b in models})
+    header = {b: f"{short[b]} [{_unit(b)}]" for b in models}
+    table = cross.rename(columns={energy_key(b): header[b] for b in models})
     table = table.rename(columns={f"loss_vs_{b}_optimum_pct": f"{short[b]} loss %" for b in models})
     fmt = {"optimised_model": "", "point": "", "total_time_s": ".4f"}
     for b in models:
-        fmt[short[b]] = ".6g"
+        fmt[header[b]] = ".1f"
     for b in models:
         fmt[f"{short[b]} loss %"] = "+.3f"
     proxy_rows = cross[cross["optimised_model"] == "torque_squared"].set_index("point")
     left = {b: float(proxy_rows.loc["min_energy", f"loss_vs_{b}_optimum_pct"]) for b in models}
     worst = max((b for b in models if b != "torque_squared"), key=lambda b: left[b], default=None)
     lines = [
-        f"# Energy models on {task.name} ({task.robot.name})",
+        f"# Energy models on {task.name} ({task.robot.name}, {task.limits_note})",
         "",
         task.description,
         "",
@@ -265,6 +296,12 @@ def _summary(task, cross, stop_rows, models, timings) -> str:
         ]
     lines += [
         "## Against stopping at every waypoint",
+        "",
+        "Energies in each row's unit. At its own time: the knee against the stop-and-go. "
+        "Within a time cap: both trajectories finish within `time_cap_s` (the later of the "
+        "two cycle times); the optimised one may finish earlier when that is cheaper "
+        "(`capped_optimised_T_s`), so this is not an equal-time comparison in general. "
+        "A negative saving is printed as the cost it is.",
         "",
         *_markdown_table(stop_rows, _STOP_FORMATS),
         "",
@@ -306,7 +343,8 @@ def run_study(
     write_frame_atomic(all_fronts, out / "fronts.csv")
     write_frame_atomic(cross, out / "cross_table.csv")
     write_frame_atomic(stop_rows, out / "stop_and_go.csv")
-    title = f"{task.name} ({task.robot.name}): fronts under each energy model"
+    title = (f"{task.name} ({task.robot.name}, {task.limits_note}): time–energy fronts under "
+             "each energy model; values exact (kinematics.energy_values)")  # fmt: skip
     _plot(fronts, picks, stop, models, title, out / "energy_models.png")
     knees = {  # each model's knee, rebuilt from its durations (the rows keep no spline)
         f"{m}_knee": problems[m].trajectory(_durations(picks[m]["knee"], task.n_segments))

@@ -78,6 +78,7 @@ class FamilyResult:
     front: pd.DataFrame
     build_time_s: float
     wall_time_s: float
+    restart_note: str = ""  # what re-solving the front's non-convex points found
 
 
 def random_task(seed: int, robot: str = "rb08a3") -> Task:
@@ -156,9 +157,61 @@ def solve_family(task, family, via, points, torque_limits, seed, tick=lambda: No
         tick()
     front = flag_dominated(pd.DataFrame(rows))
     label = family if via == 0 else f"{family} k={via}"
+    note = ""
+    if fastest.success and cheapest.success:
+        note = _restart_nonconvex(problem, front, (fastest, cheapest), label, tick)
     front.insert(0, "family", label)
     return FamilyResult(label, family, via, fastest, cheapest, front, problem.build_time_s,
-                        time.perf_counter() - start)  # fmt: skip
+                        time.perf_counter() - start, note)  # fmt: skip
+
+
+def nonconvex_points(times_s, energies) -> np.ndarray:
+    """Indices of the interior points of a front (sorted by time) above their neighbours'
+    chord: where E(T) bends the wrong way for a convex front.
+
+    .. math:: E_i > E_{i-1} + (E_{i+1} - E_{i-1}) (T_i - T_{i-1}) / (T_{i+1} - T_{i-1})
+
+    with a relative margin of 1e-6.
+    """
+    t, e = np.asarray(times_s, float), np.asarray(energies, float)
+    if t.size < 3:
+        return np.empty(0, dtype=int)
+    chord = e[:-2] + (e[2:] - e[:-2]) * (t[1:-1] - t[:-2]) / (t[2:] - t[:-2])
+    return 1 + np.flatnonzero(e[1:-1] > chord * (1.0 + 1e-6))
+
+
+def _restart_nonconvex(problem, front: pd.DataFrame, anchors, label: str, tick) -> str:
+    """Re-solve every non-convex ε point of ``front`` from a cold start; say what it found.
+
+    A non-convex bend may be a feature of the family's front or a chained warm start
+    stuck in a local minimum. Adds ``cold_restart_energy_N2m2s`` (NaN where not re-solved)
+    and returns a sentence for the figure and the summary.
+    """
+    front["cold_restart_energy_N2m2s"] = np.nan
+    ok = front[front["success"].astype(bool)].sort_values("total_time_s")
+    bends = ok.index[nonconvex_points(ok["total_time_s"], ok["energy_N2m2s"])]
+    if not len(bends):
+        return ""
+    better = []
+    for i in bends:
+        row = solve_point(problem, "epsilon", float(front.loc[i, "parameter"]),
+                          warm_start=False, anchors=anchors)  # fmt: skip
+        tick()
+        if row["success"]:
+            front.loc[i, "cold_restart_energy_N2m2s"] = row["energy_N2m2s"]
+            gain = 1.0 - row["energy_N2m2s"] / front.loc[i, "energy_N2m2s"]
+            if gain > 1e-6:
+                better.append((front.loc[i, "total_time_s"], gain))
+    where = ", ".join(f"{t:.3f}" for t in front.loc[bends, "total_time_s"])
+    if better:
+        found = "; ".join(f"T = {t:.3f} s: {100 * g:.3f} % less" for t, g in better)
+        return (
+            f"{label}: front not convex at T = {where} s; a cold re-solve found lower "
+            f"energy ({found}): a local minimum of the chained solve, not a feature"
+        )
+    return (f"{label}: front not convex at T = {where} s; re-solved there from a cold start: "
+            "the same energy to 1e-6, so the bend is a feature of this family's front, "
+            "not a solver artefact")  # fmt: skip
 
 
 def run_study(
@@ -208,8 +261,10 @@ def run_study(
     table = _table(task, results, bases, bound, reference)
     write_frame_atomic(table, out / "families.csv")
 
-    title = f"{task.name} ({task.robot.name}): {_limits_note(torque)}"
-    _figures.plot_family_fronts(front, table, title, out / "fronts.png")
+    title = f"{task.name} ({task.robot.name}, {task.limits_note}): {_limits_note(torque)}"
+    notes = "\n".join(r.restart_note for r in results.values() if r.restart_note)
+    _figures.plot_family_fronts(front, table, title, out / "fronts.png", torque_limits=torque,
+                                note=notes)  # fmt: skip
     fastest = {label: r.fastest.trajectory for label, r in results.items()
                if r.fastest.success and r.via_points_per_segment == 0}  # fmt: skip
     jumps = {label: jerk_jump_ratio(t, task.limits.jerk) for label, t in fastest.items()}
@@ -279,8 +334,8 @@ def _summary(task, torque, table, results, reference, wall, points) -> str:
         "",
         " ".join(task.description.split()),
         "",
-        f"Robot {task.robot.name}, {task.n_segments + 1} waypoints, limits × "
-        f"{task.limit_scale:g}. **{_limits_note(torque)}** in every family's NLP and "
+        f"Robot {task.robot.name}, {task.n_segments + 1} waypoints, {task.limits_note}. "
+        f"**{_limits_note(torque)}** in every family's NLP and "
         "verification (exact extrema; torque at its refined maxima). The lower bound uses "
         "the velocity, acceleration and jerk limits only (it bounds every trajectory "
         "within them, torque-limited or not); the reference transcription enforces the "
@@ -317,6 +372,13 @@ def _summary(task, torque, table, results, reference, wall, points) -> str:
         "time-optimal trajectory over the jerk limit (exact, from the piece coefficients).",
         "",
     ]
+    notes = [r.restart_note for r in results.values() if r.restart_note]
+    lines += (
+        ["Non-convex bends of the fronts, re-solved from a cold start:", ""]
+        + [f"- {n}" for n in notes]
+        if notes
+        else ["Every front is convex (no bend to re-check).", ""]
+    )
     return "\n".join(lines)
 
 

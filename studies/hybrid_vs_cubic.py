@@ -19,6 +19,14 @@ Waypoints (deg; our choice -- the paper prints none), read from the task file
 Durations (s): 1.0, 0.8, 0.8, 0.8, 0.8, 1.0 (T = 5.2 s), chosen so the hybrid stays within
 the RB08A3 velocity/acceleration limits (ratios are printed).
 
+**The comparison is at equal time**: every trajectory has the same waypoints and the same
+segment durations, hence the same T, under the same (nominal) limits. It is not a
+comparison of two feasible trajectories: the classical cubic starts and stops with a step
+in acceleration (from 0 at rest), an unbounded jerk, so it violates every jerk limit
+(``feasible`` False, ``end_acceleration_step`` > 0), whatever its durations. The table's
+``energy_vs_cubic_pct`` is each trajectory's ∫Στ² against the cubic's at that same T
+(positive: it costs more).
+
 Run: ``python -m studies.hybrid_vs_cubic [--out DIR]`` (default ``results/hybrid_vs_cubic``).
 Writes ``joint1.png`` … ``joint3.png`` (angle, velocity, acceleration, jerk) and
 ``table.csv``; prints the table.
@@ -84,8 +92,16 @@ def table(trajectories, robot) -> pd.DataFrame:
         row["max_acc_ratio"] = float(np.max(ext.acceleration_rad_s2[:3] / lim.acceleration[:3]))
         row["max_jerk_ratio"] = float(np.max(ext.jerk_rad_s3[:3] / lim.jerk[:3]))
         row["torque_squared_N2m2s"] = kinematics.energy_metrics(traj, robot).torque_squared_N2m2s
+        step = bool(np.any(np.abs(ends) > 1e-9))  # an acceleration step at a rest end
+        row["end_acceleration_step"] = step
+        row["feasible"] = (not step) and max(
+            row["max_vel_ratio"], row["max_acc_ratio"], row["max_jerk_ratio"]
+        ) <= 1.0 + 1e-9
         rows.append(row)
-    return pd.DataFrame(rows).set_index("trajectory")
+    df = pd.DataFrame(rows).set_index("trajectory")
+    cubic = df.loc["cubic B-spline", "torque_squared_N2m2s"]
+    df["energy_vs_cubic_pct"] = 100.0 * (df["torque_squared_N2m2s"] / cubic - 1.0)
+    return df
 
 
 def plot(trajectories, out: Path) -> list[Path]:
@@ -109,7 +125,9 @@ def plot(trajectories, out: Path) -> list[Path]:
             ax.set_ylabel(labels[r])
             ax.grid(alpha=0.3)
         axes[0].plot(first.breakpoints, np.degrees(waypoints_rad()[:, j]), "ko", ms=4)
-        axes[0].set_title(f"RB08A3 joint {j + 1}: 5-3-5 hybrid vs classical cubic B-spline")
+        axes[0].set_title(f"RB08A3 joint {j + 1}: 5-3-5 hybrid vs classical cubic B-spline\n"
+                          f"equal time T = {first.duration:.2f} s; the cubic is infeasible "
+                          "(acceleration step at both rest ends)", fontsize=9)  # fmt: skip
         axes[0].legend(fontsize=8)
         axes[-1].set_xlabel("time [s]")
         fig.tight_layout()
@@ -140,10 +158,14 @@ def main(argv: list[str] | None = None) -> pd.DataFrame:
     )
     with pd.option_context("display.width", 200, "display.max_columns", 40):
         print(df.round(3).T.to_string())
+    e = df["energy_vs_cubic_pct"]["hybrid 5-3-5 (C3 joins)"]
     print(
-        "note: the cubic B-spline's acceleration steps from 0 (rest) to acc_start at t = 0 and"
-        " from acc_stop to 0 at T (an unbounded jerk impulse, not in peak_jerk); the hybrid"
-        " starts and stops with zero acceleration."
+        f"comparison at equal time (T = {hybrid.duration:.3f} s for all, same waypoints and "
+        "durations, nominal RB08A3 limits): the hybrid 5-3-5 "
+        + (f"costs {e:.2f} % more" if e > 0 else f"saves {-e:.2f} %")
+        + " ∫Στ² than the cubic B-spline, which is infeasible: its acceleration steps from 0"
+        " (rest) to acc_start at t = 0 and from acc_stop to 0 at T (an unbounded jerk"
+        " impulse, not in peak_jerk); the hybrid starts and stops with zero acceleration."
     )
     print("wrote", ", ".join(str(p) for p in [*paths, args.out / "table.csv"]))
     return df

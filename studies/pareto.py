@@ -58,6 +58,7 @@ from studies._common import (
     build_problem,
     fronts_with_progress,
     sample_times,
+    saving_or_cost,
     write_atomic,
     write_frame_atomic,
 )
@@ -155,7 +156,7 @@ def _figure_title(task: Task, problem, front: pd.DataFrame) -> str:
     ok = front[front["success"].astype(bool)]
     peak = float(ok["peak_torque_ratio"].max()) if len(ok) else float("nan")
     return (
-        f"{task.name} ({task.robot.name}, limits ×{task.limit_scale:g})\n"
+        f"{task.name} ({task.robot.name}, {task.limits_note})\n"
         f"{_torque_note(problem)}; peak τ/τ_max over the front {peak:.3f}"
     )
 
@@ -280,8 +281,8 @@ def _summary(task, problem, front, picks, bases, timings, points, methods) -> di
         "",
         task.description,
         "",
-        f"Robot {task.robot.name}, {task.n_segments + 1} waypoints, limits × "
-        f"{task.limit_scale:g}, {_torque_note(problem)}; "
+        f"Robot {task.robot.name}, {task.n_segments + 1} waypoints, {task.limits_note}, "
+        f"{_torque_note(problem)}; "
         f"{points} points per method ({', '.join(methods)}); energy model minimised: "
         f"{problem.energy_model} (front, knee and E below are ∫Στ²; front.csv has every "
         "model's exact value per point).",
@@ -342,14 +343,14 @@ def _summary(task, problem, front, picks, bases, timings, points, methods) -> di
         "",
         "| headline | value |",
         "|---|---:|",
-        f"| time saved by the time-optimal 5-3-5 vs stop-and-go | "
-        f"{numbers['time_saved_vs_stop_and_go_pct']:.1f} % |",
-        f"| energy saved by the knee vs stop-and-go | "
-        f"{numbers['energy_saved_knee_vs_stop_and_go_pct']:.1f} % |",
-        f"| energy saved by the time-optimal 5-3-5 vs the cubic B-spline ({same_durations}) | "
-        f"{numbers['energy_saved_time_optimal_vs_cubic_pct']:.1f} % |",
-        f"| energy saved by the min-energy 5-3-5 vs the cubic B-spline{cubic_note} | "
-        f"{numbers['energy_saved_min_energy_vs_cubic_pct']:.1f} % |",
+        f"| time of the time-optimal 5-3-5 vs stop-and-go | "
+        f"{saving_or_cost(numbers['time_saved_vs_stop_and_go_pct'])} |",
+        f"| energy of the knee vs stop-and-go | "
+        f"{saving_or_cost(numbers['energy_saved_knee_vs_stop_and_go_pct'])} |",
+        f"| energy of the time-optimal 5-3-5 vs the cubic B-spline ({same_durations}) | "
+        f"{saving_or_cost(numbers['energy_saved_time_optimal_vs_cubic_pct'])} |",
+        f"| energy of the min-energy 5-3-5 vs the cubic B-spline{cubic_note} | "
+        f"{saving_or_cost(numbers['energy_saved_min_energy_vs_cubic_pct'])} |",
         f"| front span: energy / time | {numbers['front_energy_range_pct']:.1f} % / "
         f"{numbers['front_time_range_pct']:.1f} % |",
         f"| front size (non-dominated/points) | {sizes} |",

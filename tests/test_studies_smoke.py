@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib.util
+import re
 import runpy
 from pathlib import Path
 
@@ -43,7 +44,10 @@ def test_pareto_study_writes_table_figures_summary(pareto_out):
     summary = (pareto_out / "summary.md").read_text()
     assert "torque limits NOT enforced" in summary or "torque limits enforced" in summary
     assert "peak τ/τ_max" in summary
-    assert "time saved by the time-optimal 5-3-5 vs stop-and-go" in summary
+    assert "time of the time-optimal 5-3-5 vs stop-and-go" in summary
+    # a negative saving is printed as the cost it is
+    assert not re.search(r"\| -\d+(\.\d+)? % saved", summary)
+    assert "% saved |" in summary or "(a cost) |" in summary
     assert "stop at every waypoint" in summary and "cubic B-spline" in summary
     # a baseline above its limits says so where it is named, not only in the note below
     names = ("| classical cubic B-spline", "| stop at every waypoint")

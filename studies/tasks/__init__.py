@@ -114,6 +114,10 @@ class Task:
         The energy model the optimiser minimises (default ``"torque_squared"``).
     source : str
         The file the task was read from.
+    written_for : str
+        The robot the task file names, when the task runs on another arm
+        (``load_task(..., robot=...)``), else ``""``; :attr:`limits_note` then says that
+        the task's limit scale was applied to this other arm's limits.
     """
 
     name: str
@@ -129,6 +133,17 @@ class Task:
     torque_limits: bool = True
     source: str = "<memory>"
     energy: str = "torque_squared"
+    written_for: str = ""
+
+    @property
+    def limits_note(self) -> str:
+        """What the limits are, for every title and summary: ``"limits ×2"``, or on
+        another arm ``"irb2400's limits ×2 (the limit_scale of a task written for rb08a3)"``.
+        """
+        if not self.written_for:
+            return f"limits ×{self.limit_scale:g}"
+        return (f"{self.robot.name}'s limits ×{self.limit_scale:g} (the limit_scale of a task "
+                f"written for {self.written_for})")  # fmt: skip
 
     @property
     def n_segments(self) -> int:
@@ -198,7 +213,10 @@ def load_task(name_or_path: str | Path, robot=None) -> Task:
     robot : str, Path or robot model, optional
         Run the task on this arm instead of the file's ``robot`` (a built-in name, a
         TOML or URDF path, or a loaded model): its joint waypoints as they are, its
-        Cartesian poses through this arm's IK, its limit scale on this arm's limits.
+        Cartesian poses through this arm's IK, its limit scale on this arm's limits
+        (``Task.written_for`` then names the file's robot and ``Task.limits_note``, which
+        every study prints in its titles and summaries, says that the scale was applied
+        to another arm).
 
     Raises
     ------
@@ -333,6 +351,7 @@ def _task_from_dict(r: TomlReader, robot_override=None) -> Task:
         torque_limits=torque_limits,
         source=str(r.source),
         energy=energy,
+        written_for="" if robot_override is None else robot_spec,
     )
 
 
