@@ -36,11 +36,12 @@ import os
 import shutil
 import subprocess
 import tempfile
+import time
 from pathlib import Path
 
 import casadi as ca
 
-__all__ = ["cache_dir", "compiled", "use_compiled"]
+__all__ = ["cache_dir", "compiled", "compiled_all", "use_compiled"]
 
 CACHE_ENV = "TIME_ENERGY_CACHE_DIR"
 SWITCH_ENV = "TIME_ENERGY_COMPILE"  # "0" / "1": the default of compiled=None
@@ -51,6 +52,9 @@ _LEVELS = ("-O0", "-O1", "-O2")
 _FLAGS = ("-ffp-contract=off", "-fPIC", "-shared")
 
 _LOADED: dict[Path, ca.Function] = {}
+# How much longer a level compiles than -O1 (-O0: 3x faster; -O2: 3x longer), for the
+# announced estimate only
+_LEVEL_COST = {"-O0": 1.0 / 3.0, "-O1": 1.0, "-O2": 3.0}
 _log = logging.getLogger(__name__)
 
 
@@ -100,33 +104,75 @@ def _compiler() -> str:
     return cc
 
 
-def compiled(function: ca.Function) -> ca.Function:
-    """``function`` as a compiled external of the same name and signature.
+def _library(function: ca.Function) -> tuple[Path, str, tuple[str, ...]]:
+    """The cached library of ``function`` (existing or not), the compiler and its flags.
 
-    The first call for a given function compiles it (seconds) into :func:`cache_dir`;
-    later calls, in this or any process, load the library. The key is the function's
-    serialisation (its whole expression graph, 3× cheaper to make than its C source,
-    which is generated only to compile), the compiler, its flags and CasADi's version.
+    The key is the function's serialisation (its whole expression graph, 3× cheaper to
+    make than its C source, which is generated only to compile), the compiler, its flags
+    and CasADi's version.
     """
-    name = function.name()
     cc, flags = _compiler(), compiler_flags()
     text = "\0".join([function.serialize(), cc, *flags, ca.__version__])
     key = hashlib.sha256(text.encode()).hexdigest()
-    folder = cache_dir()
-    library = folder / f"{name}_{key[:20]}.so"
+    return cache_dir() / f"{function.name()}_{key[:20]}.so", cc, flags
+
+
+def compiled(function: ca.Function, _where=None) -> ca.Function:
+    """``function`` as a compiled external of the same name and signature.
+
+    The first call for a given function compiles it (seconds) into :func:`cache_dir`;
+    later calls, in this or any process, load the library.
+    """
+    name = function.name()
+    library, cc, flags = _where or _library(function)
+    folder = library.parent
     if library in _LOADED:
         return _LOADED[library]
     if not library.exists():
         folder.mkdir(parents=True, exist_ok=True)
-        with _locked(folder / f"{name}_{key[:20]}.lock"):
+        with _locked(folder / f"{library.stem}.lock"):
             if not library.exists():  # another process may have built it meanwhile
-                _log.info("compiling %s into %s (once per robot or kind of piece)", name, folder)
+                _log.debug("compiling %s into %s", name, folder)
                 generator = ca.CodeGenerator(f"{name}.c", {"with_header": False})
                 generator.add(function)
                 _build(generator.dump(), name, cc, flags, folder, library)
     external = ca.external(name, str(library))
     _LOADED[library] = external
     return external
+
+
+def _load_factor() -> float:
+    """How much slower than idle a compile runs now: load average per core, at least 1."""
+    try:
+        return max(1.0, os.getloadavg()[0] / (os.cpu_count() or 1))
+    except OSError:  # pragma: no cover - no load average on this platform
+        return 1.0
+
+
+def compiled_all(functions, what: str, seconds_each_O1: float) -> list[ca.Function]:
+    """:func:`compiled` of every function, announcing a compile before it starts.
+
+    When any library is missing from the cache, logs (logger ``optim._compiled``, level
+    INFO; the studies print it) one line first, ``"compiling derivatives for <what>
+    once, about N s; cached in <dir>"``, with N estimated from ``seconds_each_O1`` (a
+    function's measured compile time at -O1) and the level, and one line with the wall
+    time when done. Nothing is logged when every library is cached.
+    """
+    functions = list(functions)
+    where = [_library(fn) for fn in functions]
+    missing = sum(not library.exists() for library, _, _ in where)
+    if missing:
+        estimate = missing * seconds_each_O1 * _LEVEL_COST.get(compiler_flags()[0], 1.0)
+        estimate *= _load_factor()
+        _log.info("compiling derivatives for %s once, about %.0f s; cached in %s",
+                  what, max(estimate, 1.0), cache_dir())  # fmt: skip
+        start = time.perf_counter()
+    out = [compiled(fn, w) for fn, w in zip(functions, where, strict=True)]
+    if missing:
+        _log.info("compiled %d %s in %.1f s (%s)", missing,
+                  "library" if missing == 1 else "libraries", time.perf_counter() - start,
+                  what)  # fmt: skip
+    return out
 
 
 @contextlib.contextmanager

@@ -63,6 +63,13 @@ def joint_space_functions(rne, integrand, dof: int) -> list:
     ]  # fmt: skip
 
 
+# Measured compile time of one function at -O1 on the 2-core machine, idle (the robot's
+# joint-space derivatives: about 4 s for three; a kind of piece's chain rule: about 1 s
+# for four), for the message announcing a first compile
+_NODE_COMPILE_S = 1.4
+_CHAIN_COMPILE_S = 0.3
+
+
 class _NodeDynamics:
     r"""The dynamics of one kind of piece at its nodes, and their derivatives in x.
 
@@ -117,7 +124,7 @@ class _NodeDynamics:
             ca.Function(f"{name}_hess_x", [*base, mu, g, de, H_s], [ca.densify(hess)]),
         ]
         if compile:  # the chain: per kind of piece (node_*: compiled by the builder)
-            chain = [_compiled.compiled(fn) for fn in chain]
+            chain = _compiled.compiled_all(chain, f"the {name} pieces", _CHAIN_COMPILE_S)
         functions = node + chain
         (self._first, self._vjp, self._second,
          self._state, self._jac, self._grad, self._hess) = functions  # fmt: skip
@@ -334,7 +341,8 @@ class _PieceBuilder:
         if compile not in self._node_functions:
             node = joint_space_functions(self.rne, self.p.energy_objective.integrand, self.p.dof)
             if compile:
-                node = [_compiled.compiled(fn) for fn in node]
+                what = f"{self.p.robot.name} ({self.p.energy_model} energy)"
+                node = _compiled.compiled_all(node, what, _NODE_COMPILE_S)
             self._node_functions[compile] = node
         return self._node_functions[compile]
 

@@ -12,6 +12,8 @@ Every ``python -m studies.<name>`` builds its parser with :func:`make_parser`, s
 from __future__ import annotations
 
 import argparse
+import logging
+import sys
 from pathlib import Path
 
 from studies.tasks import load_task
@@ -26,6 +28,7 @@ __all__ = [
     "output_dir",
     "positive_float",
     "positive_int",
+    "print_optimiser_messages",
     "run_tag",
     "task_spec",
 ]
@@ -44,6 +47,26 @@ class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescript
         return super()._get_help_string(action)
 
 
+_MESSAGES = "optim"  # the optimiser's INFO messages: a first compile and its wall time
+
+
+def print_optimiser_messages() -> None:
+    """Print the optimiser's INFO log lines (``optim.*``: "compiling derivatives for …
+    once, about N s; cached in …") to stdout, once per process; every study's
+    :func:`make_parser` calls it, so a first compile is never silent."""
+    logger = logging.getLogger(_MESSAGES)
+    if not any(isinstance(h, _Stdout) for h in logger.handlers):
+        logger.addHandler(_Stdout())
+    logger.setLevel(logging.INFO)
+
+
+class _Stdout(logging.Handler):
+    """Prints a record's message to the current ``sys.stdout`` (flushed at once)."""
+
+    def emit(self, record: logging.LogRecord) -> None:
+        print(record.getMessage(), file=sys.stdout, flush=True)
+
+
 def make_parser(prog: str, doc: str | None) -> argparse.ArgumentParser:
     """An :class:`argparse.ArgumentParser` with ``prog`` and the module docstring.
 
@@ -55,6 +78,7 @@ def make_parser(prog: str, doc: str | None) -> argparse.ArgumentParser:
         The module docstring; its first paragraph becomes the description.
     """
     description = (doc or "").strip().split("\n\n")[0]
+    print_optimiser_messages()
     return argparse.ArgumentParser(
         prog=prog, description=description, formatter_class=HelpFormatter
     )

@@ -29,11 +29,20 @@ writes to ``DIR`` (default ``results/pareto/<task>/``):
 * ``summary.md``: the headline numbers.
 """
 
+# The first message is printed before the slow imports, hence imports below code:
+# ruff: noqa: E402
 from __future__ import annotations
+
+import sys
+import time
+
+_STARTED = time.perf_counter()
+if __name__ == "__main__" and not {"-h", "--help"} & set(sys.argv[1:]):
+    # the first line within a second: the imports below take 2-8 s on a loaded machine
+    print("studies.pareto: loading numpy, pandas, CasADi and matplotlib …", flush=True)
 
 import dataclasses
 import importlib.util
-import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -184,6 +193,12 @@ def run_study(
     """
     timings = {}
     start = time.perf_counter()
+
+    def step(message: str) -> None:  # progress for every step that can take over a second
+        if progress:
+            print(f"[{time.perf_counter() - start:5.1f} s] {message}", flush=True)
+
+    step(f"building the problem ({task.n_segments} segments, {task.robot.name})")
     problem = build_problem(task)
     timings["build_s"] = time.perf_counter() - start
 
@@ -205,6 +220,7 @@ def run_study(
     files = [f"trajectories/{n}.csv" for n in names] if trajectory_format == "csv" else None
     front.insert(1, "trajectory_file", np.where(ok, files or SAMPLES_FILE, ""))
 
+    step("writing front.csv")
     _write_front(front, out)  # first: a failed sweep is data too
     if not ok.any():
         statuses = ", ".join(f"{k}: {v}" for k, v in front["status"].value_counts().items())
@@ -223,17 +239,22 @@ def run_study(
     named.update({f"baseline_{key}": base.trajectory for key, base in bases.items()})
     definitions = {names[i]: _definition_of(problem, solutions[i]) for i in solutions}
     definitions.update({label: definitions[names[i]] for label, i in picks.items()})
+    step(f"writing trajectories.json and the 2 ms samples ({len(named)} trajectories)")
     write_trajectories(out, named, task.robot, trajectory_format, definitions)
 
     title = _figure_title(task, problem, front)
+    step("drawing pareto_front.png")
     _figures.plot_front(front, picks, bases, title, out / "pareto_front.png",
                         lower_bound_s=problem.lower_bound_s)  # fmt: skip
     picked = {label: solutions[i] for label, i in picks.items()}
+    step("drawing profiles.png")
     _figures.plot_profiles(task, picked, front, picks, title, out / "profiles.png")
+    step("drawing profiles_normalised.png")
     _figures.plot_normalised_profiles(
         task, picked, front, picks, title, out / "profiles_normalised.png"
     )
     t_knee = sample_times(picked["knee"].duration)
+    step("drawing robot.png" + (" and robot.gif" if animate else ""))
     _figures.plot_robot(
         task.robot,
         t_knee,
@@ -243,6 +264,7 @@ def run_study(
         animation_path=out / "robot.gif" if animate else None,
     )
     timings["total_s"] = time.perf_counter() - start
+    step(f"done: wall time {timings['total_s']:.1f} s (build {timings['build_s']:.1f} s)")
     headline = _summary(task, problem, front, picks, bases, timings, points, methods)
     write_atomic(out / "summary.md", headline["markdown"])
     return headline
@@ -405,7 +427,8 @@ def main(argv: list[str] | None = None) -> int:
             parser.error(" ".join(str(exc).split()))
     out = args.out or Path("results/pareto") / run_tag(task, args.robot)
     methods = ("weighted", "epsilon") if args.method == "both" else (args.method,)
-    print(f"{task.name}: {args.points} points × {len(methods)} method(s), writing to {out}/")
+    print(f"{task.name}: {args.points} points × {len(methods)} method(s), writing to {out}/ "
+          f"(loaded in {time.perf_counter() - _STARTED:.1f} s)", flush=True)  # fmt: skip
     numbers = run_study(
         task,
         args.points,
@@ -424,6 +447,7 @@ def main(argv: list[str] | None = None) -> int:
         f"profiles.png, profiles_normalised.png, robot.png{', robot.gif' if args.animate else ''}, "
         "summary.md"
     )
+    print(f"wall time {time.perf_counter() - _STARTED:.1f} s, from start to the last file")
     return 0
 
 
