@@ -117,14 +117,17 @@ def _library(function: ca.Function) -> tuple[Path, str, tuple[str, ...]]:
     return cache_dir() / f"{function.name()}_{key[:20]}.so", cc, flags
 
 
-def compiled(function: ca.Function, _where=None) -> ca.Function:
+_KNOWN: dict[int, tuple[Path, str, tuple[str, ...]]] = {}  # id(function) → _library(function)
+
+
+def compiled(function: ca.Function) -> ca.Function:
     """``function`` as a compiled external of the same name and signature.
 
     The first call for a given function compiles it (seconds) into :func:`cache_dir`;
     later calls, in this or any process, load the library.
     """
     name = function.name()
-    library, cc, flags = _where or _library(function)
+    library, cc, flags = _KNOWN.pop(id(function), None) or _library(function)
     folder = library.parent
     if library in _LOADED:
         return _LOADED[library]
@@ -161,13 +164,18 @@ def compiled_all(functions, what: str, seconds_each_O1: float) -> list[ca.Functi
     functions = list(functions)
     where = [_library(fn) for fn in functions]
     missing = sum(not library.exists() for library, _, _ in where)
+    _KNOWN.update({id(fn): w for fn, w in zip(functions, where, strict=True)})
     if missing:
         estimate = missing * seconds_each_O1 * _LEVEL_COST.get(compiler_flags()[0], 1.0)
         estimate *= _load_factor()
         _log.info("compiling derivatives for %s once, about %.0f s; cached in %s",
                   what, max(estimate, 1.0), cache_dir())  # fmt: skip
         start = time.perf_counter()
-    out = [compiled(fn, w) for fn, w in zip(functions, where, strict=True)]
+    try:
+        out = [compiled(fn) for fn in functions]  # by name: tests may replace it
+    finally:
+        for fn in functions:
+            _KNOWN.pop(id(fn), None)
     if missing:
         _log.info("compiled %d %s in %.1f s (%s)", missing,
                   "library" if missing == 1 else "libraries", time.perf_counter() - start,

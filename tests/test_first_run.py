@@ -41,8 +41,8 @@ def instant_compile(monkeypatch, tmp_path):
     monkeypatch.setenv("TIME_ENERGY_COMPILE", "1")
     monkeypatch.setattr(_compiled, "_compiler", lambda: "cc")
 
-    def compiled(function, where=None):
-        library = (where or _compiled._library(function))[0]
+    def compiled(function):
+        library = _compiled._library(function)[0]
         library.parent.mkdir(parents=True, exist_ok=True)
         library.touch()
         return function
