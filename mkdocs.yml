@@ -9,8 +9,21 @@ theme:
     - navigation.sections
     - content.code.copy
 nav:
-  - Overview, tour, guarantees, benchmarks: index.md
-  - Architecture: architecture.md
+  - Home: index.md
+  - Getting started: getting-started.md
+  - How-to guides:
+      - Your own waypoints: how-to/waypoints.md
+      - Your own arm from a URDF: how-to/urdf.md
+      - A Cartesian path: how-to/cartesian.md
+      - Sending a trajectory to a robot: how-to/export.md
+      - A study at scale: how-to/scale.md
+  - Explanation:
+      - The formulation: explanation/formulation.md
+      - The guarantees: explanation/guarantees.md
+      - Robot models and planning: explanation/models.md
+      - Architecture: architecture.md
+  - Benchmarks: benchmarks.md
+  - The tour (notebook): tour.ipynb
   - API reference:
       - kinematics: api/kinematics.md
       - planning: api/planning.md
@@ -27,6 +40,10 @@ markdown_extensions:
       check_paths: true
 plugins:
   - search
+  # the notebook examples/tour.ipynb (docs/tour.ipynb links to it), shown as saved
+  - mkdocs-jupyter:
+      execute: false
+      include_source: true
   - mkdocstrings:
       default_handler: python
       handlers:
@@ -34,6 +51,9 @@ plugins:
           paths: ["."]
           options:
             docstring_style: numpy
+            # keyword shortcuts passed on through **options are documented by name
+            docstring_options:
+              warn_unknown_params: false
             show_source: false
             show_root_heading: true
             members_order: source
