@@ -164,9 +164,11 @@ def _figure_title(task: Task, problem, front: pd.DataFrame) -> str:
     """Task, robot, limits, torque enforcement and the front's peak torque ratio."""
     ok = front[front["success"].astype(bool)]
     peak = float(ok["peak_torque_ratio"].max()) if len(ok) else float("nan")
+    model = problem.energy_model
+    minimised = "" if model == "torque_squared" else f"; minimised {model}, E drawn is ∫Στ²"
     return (
         f"{task.name} ({task.robot.name}, {task.limits_note})\n"
-        f"{_torque_note(problem)}; peak τ/τ_max over the front {peak:.3f}"
+        f"{_torque_note(problem)}; peak τ/τ_max over the front {peak:.3f}{minimised}"
     )
 
 

@@ -331,3 +331,29 @@ def test_families_figure_says_the_reference_ignores_torque_and_explains_a_bend(t
         line for line in fig.axes[0].get_lines() if line.get_label().startswith("classical")
     ]
     assert cubic.get_markerfacecolor() == "none" and "violates limits ×1.30" in cubic.get_label()
+
+
+def test_energy_models_figure_names_each_model_with_its_unit(tmp_path, figures):
+    from types import SimpleNamespace
+
+    from kinematics.energy_models import ENERGY_MODEL_UNITS
+    from optim.objective import energy_key
+    from studies import energy_models
+
+    models = ("torque_squared", "copper_loss", "electrical_regen")
+    t = np.linspace(3.0, 4.0, 5)
+    fronts, picks = {}, {}
+    for k, m in enumerate(models):
+        frame = pd.DataFrame({"total_time_s": t, "success": True, "on_front": True})
+        for b in models:
+            frame[energy_key(b)] = (1.0 + 0.1 * k) * 1e3 / (t - 2.0)
+        fronts[m], picks[m] = frame, {"knee": frame.iloc[2]}
+    stop = {"trajectory": SimpleNamespace(duration=4.6),
+            "values": {f"{m}_{ENERGY_MODEL_UNITS[m]}": 2e3 for m in models}}  # fmt: skip
+    energy_models._plot(fronts, picks, stop, models, "task (robot, limits ×1): fronts",
+                        tmp_path / "e.png")  # fmt: skip
+    (fig,) = figures
+    assert_readable(fig)
+    shown = [ax for ax in fig.axes if ax.get_visible() and ax.axison]
+    assert [ax.get_ylabel() for ax in shown] == [energy_models._label(m) for m in models]
+    assert [ax.get_title() for ax in shown] == [f"energy model: {m}" for m in models]
