@@ -25,7 +25,8 @@ optimum (the quintic contains it, so it cannot end slower); a via-point problem 
 from its own family's optimum without via points, its via knots placed on that
 trajectory at equal time fractions of each segment (a feasible start). Via points are
 experimental (off by default; solved without IPOPT's gradient scaling, which lets
-``pick_and_place`` k=1 converge but not ``pick_and_place_fast``: README, "Via points").
+``pick_and_place`` k=1 converge but not ``pick_and_place_fast``: docs/benchmarks.md,
+"Via points").
 
 Writes to ``DIR`` (default ``results/families/<task>/``): ``front.csv`` (every front
 point, a ``family`` column), ``families.csv`` (one row per family and reference),
@@ -136,7 +137,7 @@ def jerk_jump_ratio(trajectory, jerk_limit) -> float:
 
 
 def _via_options(via: int) -> dict:
-    """IPOPT options of a via-point problem: no gradient scaling (README, "Via points")."""
+    """IPOPT options of a via-point problem: no gradient scaling (docs/benchmarks.md, "Via points")."""
     return {"ipopt_options": {"nlp_scaling_method": "none"}} if via else {}
 
 
