@@ -137,7 +137,8 @@ def jerk_jump_ratio(trajectory, jerk_limit) -> float:
 
 
 def _via_options(via: int) -> dict:
-    """IPOPT options of a via-point problem: no gradient scaling (docs/benchmarks.md, "Via points")."""
+    """IPOPT options of a via-point problem: no gradient scaling (docs/benchmarks.md,
+    "Via points")."""
     return {"ipopt_options": {"nlp_scaling_method": "none"}} if via else {}
 
 
