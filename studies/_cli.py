@@ -15,6 +15,8 @@ Every ``python -m studies.<name>`` builds its parser with :func:`make_parser`, s
 from __future__ import annotations
 
 import argparse
+import logging
+import sys
 from pathlib import Path
 
 from optim._compiled import CompileError, EnvironmentSettingError, check_environment
@@ -30,6 +32,7 @@ __all__ = [
     "output_dir",
     "positive_float",
     "positive_int",
+    "print_optimiser_messages",
     "run_tag",
     "task_spec",
 ]
@@ -46,6 +49,26 @@ class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescript
         if action.required or action.default is None:
             return action.help or ""
         return super()._get_help_string(action)
+
+
+_MESSAGES = "optim"  # the optimiser's INFO messages: a first compile and its wall time
+
+
+def print_optimiser_messages() -> None:
+    """Print the optimiser's INFO log lines (``optim.*``: "compiling derivatives for …
+    once, about N s; cached in …") to stdout, once per process; every study's
+    :func:`make_parser` calls it, so a first compile is never silent."""
+    logger = logging.getLogger(_MESSAGES)
+    if not any(isinstance(h, _Stdout) for h in logger.handlers):
+        logger.addHandler(_Stdout())
+    logger.setLevel(logging.INFO)
+
+
+class _Stdout(logging.Handler):
+    """Prints a record's message to the current ``sys.stdout`` (flushed at once)."""
+
+    def emit(self, record: logging.LogRecord) -> None:
+        print(record.getMessage(), file=sys.stdout, flush=True)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -74,6 +97,7 @@ def make_parser(prog: str, doc: str | None, solves: bool = True) -> argparse.Arg
         variables (``optim._compiled.check_environment``), exit 2 naming the variable.
     """
     description = (doc or "").strip().split("\n\n")[0]
+    print_optimiser_messages()
     kind = _Parser if solves else argparse.ArgumentParser
     return kind(prog=prog, description=description, formatter_class=HelpFormatter)
 
@@ -137,10 +161,14 @@ def load_task_or_exit(parser: argparse.ArgumentParser, spec: str, robot: str | N
     message names the cause.
     """
     try:
-        return load_task(spec, robot=robot)
+        task = load_task(spec, robot=robot)
     except (ValueError, OSError) as exc:
         where = "" if robot is None else f" (on robot {robot!r})"
         parser.error(f"task {spec!r}{where}: " + " ".join(str(exc).split()))
+    if task.written_for:  # the task's limit scale now applies to another arm: say so
+        print(f"note: task {task.name} was written for {task.written_for}; running it on "
+              f"{task.robot.name} with {task.limits_note}")  # fmt: skip
+    return task
 
 
 def run_tag(task, robot: str | None) -> str:

@@ -29,11 +29,20 @@ writes to ``DIR`` (default ``results/pareto/<task>/``):
 * ``summary.md``: the headline numbers.
 """
 
+# The first message is printed before the slow imports, hence imports below code:
+# ruff: noqa: E402
 from __future__ import annotations
+
+import sys
+import time
+
+_STARTED = time.perf_counter()
+if __name__ == "__main__" and not {"-h", "--help"} & set(sys.argv[1:]):
+    # the first line within a second: the imports below take 2-8 s on a loaded machine
+    print("studies.pareto: loading numpy, pandas, CasADi and matplotlib …", flush=True)
 
 import dataclasses
 import importlib.util
-import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -58,6 +67,7 @@ from studies._common import (
     build_problem,
     fronts_with_progress,
     sample_times,
+    saving_or_cost,
     write_atomic,
     write_frame_atomic,
 )
@@ -154,9 +164,11 @@ def _figure_title(task: Task, problem, front: pd.DataFrame) -> str:
     """Task, robot, limits, torque enforcement and the front's peak torque ratio."""
     ok = front[front["success"].astype(bool)]
     peak = float(ok["peak_torque_ratio"].max()) if len(ok) else float("nan")
+    model = problem.energy_model
+    minimised = "" if model == "torque_squared" else f"; minimised {model}, E drawn is ∫Στ²"
     return (
-        f"{task.name} ({task.robot.name}, limits ×{task.limit_scale:g})\n"
-        f"{_torque_note(problem)}; peak τ/τ_max over the front {peak:.3f}"
+        f"{task.name} ({task.robot.name}, {task.limits_note})\n"
+        f"{_torque_note(problem)}; peak τ/τ_max over the front {peak:.3f}{minimised}"
     )
 
 
@@ -183,6 +195,12 @@ def run_study(
     """
     timings = {}
     start = time.perf_counter()
+
+    def step(message: str) -> None:  # progress for every step that can take over a second
+        if progress:
+            print(f"[{time.perf_counter() - start:5.1f} s] {message}", flush=True)
+
+    step(f"building the problem ({task.n_segments} segments, {task.robot.name})")
     problem = build_problem(task)
     timings["build_s"] = time.perf_counter() - start
 
@@ -204,6 +222,7 @@ def run_study(
     files = [f"trajectories/{n}.csv" for n in names] if trajectory_format == "csv" else None
     front.insert(1, "trajectory_file", np.where(ok, files or SAMPLES_FILE, ""))
 
+    step("writing front.csv")
     _write_front(front, out)  # first: a failed sweep is data too
     if not ok.any():
         statuses = ", ".join(f"{k}: {v}" for k, v in front["status"].value_counts().items())
@@ -222,17 +241,22 @@ def run_study(
     named.update({f"baseline_{key}": base.trajectory for key, base in bases.items()})
     definitions = {names[i]: _definition_of(problem, solutions[i]) for i in solutions}
     definitions.update({label: definitions[names[i]] for label, i in picks.items()})
+    step(f"writing trajectories.json and the 2 ms samples ({len(named)} trajectories)")
     write_trajectories(out, named, task.robot, trajectory_format, definitions, task.limits)
 
     title = _figure_title(task, problem, front)
+    step("drawing pareto_front.png")
     _figures.plot_front(front, picks, bases, title, out / "pareto_front.png",
                         lower_bound_s=problem.lower_bound_s)  # fmt: skip
     picked = {label: solutions[i] for label, i in picks.items()}
+    step("drawing profiles.png")
     _figures.plot_profiles(task, picked, front, picks, title, out / "profiles.png")
+    step("drawing profiles_normalised.png")
     _figures.plot_normalised_profiles(
         task, picked, front, picks, title, out / "profiles_normalised.png"
     )
     t_knee = sample_times(picked["knee"].duration)
+    step("drawing robot.png" + (" and robot.gif" if animate else ""))
     _figures.plot_robot(
         task.robot,
         t_knee,
@@ -242,6 +266,7 @@ def run_study(
         animation_path=out / "robot.gif" if animate else None,
     )
     timings["total_s"] = time.perf_counter() - start
+    step(f"done: wall time {timings['total_s']:.1f} s (build {timings['build_s']:.1f} s)")
     headline = _summary(task, problem, front, picks, bases, timings, points, methods)
     write_atomic(out / "summary.md", headline["markdown"])
     return headline
@@ -280,8 +305,8 @@ def _summary(task, problem, front, picks, bases, timings, points, methods) -> di
         "",
         task.description,
         "",
-        f"Robot {task.robot.name}, {task.n_segments + 1} waypoints, limits × "
-        f"{task.limit_scale:g}, {_torque_note(problem)}; "
+        f"Robot {task.robot.name}, {task.n_segments + 1} waypoints, {task.limits_note}, "
+        f"{_torque_note(problem)}; "
         f"{points} points per method ({', '.join(methods)}); energy model minimised: "
         f"{problem.energy_model} (front, knee and E below are ∫Στ²; front.csv has every "
         "model's exact value per point).",
@@ -342,14 +367,14 @@ def _summary(task, problem, front, picks, bases, timings, points, methods) -> di
         "",
         "| headline | value |",
         "|---|---:|",
-        f"| time saved by the time-optimal 5-3-5 vs stop-and-go | "
-        f"{numbers['time_saved_vs_stop_and_go_pct']:.1f} % |",
-        f"| energy saved by the knee vs stop-and-go | "
-        f"{numbers['energy_saved_knee_vs_stop_and_go_pct']:.1f} % |",
-        f"| energy saved by the time-optimal 5-3-5 vs the cubic B-spline ({same_durations}) | "
-        f"{numbers['energy_saved_time_optimal_vs_cubic_pct']:.1f} % |",
-        f"| energy saved by the min-energy 5-3-5 vs the cubic B-spline{cubic_note} | "
-        f"{numbers['energy_saved_min_energy_vs_cubic_pct']:.1f} % |",
+        f"| time of the time-optimal 5-3-5 vs stop-and-go | "
+        f"{saving_or_cost(numbers['time_saved_vs_stop_and_go_pct'])} |",
+        f"| energy of the knee vs stop-and-go | "
+        f"{saving_or_cost(numbers['energy_saved_knee_vs_stop_and_go_pct'])} |",
+        f"| energy of the time-optimal 5-3-5 vs the cubic B-spline ({same_durations}) | "
+        f"{saving_or_cost(numbers['energy_saved_time_optimal_vs_cubic_pct'])} |",
+        f"| energy of the min-energy 5-3-5 vs the cubic B-spline{cubic_note} | "
+        f"{saving_or_cost(numbers['energy_saved_min_energy_vs_cubic_pct'])} |",
         f"| front span: energy / time | {numbers['front_energy_range_pct']:.1f} % / "
         f"{numbers['front_time_range_pct']:.1f} % |",
         f"| front size (non-dominated/points) | {sizes} |",
@@ -404,7 +429,8 @@ def main(argv: list[str] | None = None) -> int:
             parser.error(" ".join(str(exc).split()))
     out = args.out or Path("results/pareto") / run_tag(task, args.robot)
     methods = ("weighted", "epsilon") if args.method == "both" else (args.method,)
-    print(f"{task.name}: {args.points} points × {len(methods)} method(s), writing to {out}/")
+    print(f"{task.name}: {args.points} points × {len(methods)} method(s), writing to {out}/ "
+          f"(loaded in {time.perf_counter() - _STARTED:.1f} s)", flush=True)  # fmt: skip
     numbers = run_study(
         task,
         args.points,
@@ -423,6 +449,7 @@ def main(argv: list[str] | None = None) -> int:
         f"profiles.png, profiles_normalised.png, robot.png{', robot.gif' if args.animate else ''}, "
         "summary.md"
     )
+    print(f"wall time {time.perf_counter() - _STARTED:.1f} s, from start to the last file")
     return 0
 
 
