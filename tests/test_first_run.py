@@ -34,7 +34,7 @@ def test_the_main_job_says_something_within_a_second(tmp_path):
 
 @pytest.fixture
 def instant_compile(monkeypatch, tmp_path):
-    """``compiled`` made instant: it marks the library as cached and returns the VM
+    """``compiled`` made instant: it marks the library as built and returns the VM
     function (same bits), so the announcement logic runs without a C compiler's time;
     the figures (tests/test_figures.py) are skipped."""
     monkeypatch.setenv("TIME_ENERGY_CACHE_DIR", str(tmp_path / "cache"))
@@ -44,7 +44,8 @@ def instant_compile(monkeypatch, tmp_path):
     def compiled(function):
         library = _compiled._library(function)[0]
         library.parent.mkdir(parents=True, exist_ok=True)
-        library.touch()
+        library.touch()  # cached as a real build records it: its size and SHA-256
+        _compiled._sidecar(library).write_text(_compiled._fingerprint(library))
         return function
 
     monkeypatch.setattr(_compiled, "compiled", compiled)
