@@ -39,6 +39,7 @@ from .joint_path import JointPathError as JointPathError
 from .joint_path import JointPathSample as JointPathSample
 from .joint_path import PathUnreachableError as PathUnreachableError
 from .joint_path import SingularPathError as SingularPathError
+from .joint_path import chain_rule as chain_rule
 from .joint_path import dense_joint_check as dense_joint_check
 from .joint_path import joint_motion as joint_motion
 from .joint_path import joint_path as joint_path
@@ -52,3 +53,5 @@ from .scurve import SCurve as SCurve
 from .scurve import TrapezoidalProfile as TrapezoidalProfile
 from .scurve import max_reachable_speed as max_reachable_speed
 from .scurve import scurve_durations as scurve_durations
+from .timed_path import TimedJointPath as TimedJointPath
+from .timed_path import TimeLaw as TimeLaw

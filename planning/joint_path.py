@@ -59,6 +59,7 @@ __all__ = [
     "JointPathSample",
     "PathUnreachableError",
     "SingularPathError",
+    "chain_rule",
     "dense_joint_check",
     "joint_motion",
     "joint_path",
@@ -622,11 +623,17 @@ def joint_motion(joints: JointPath, time_s, s, s_dot, s_ddot, s_dddot, side="rig
         if x.shape != arrays[1].shape or x.ndim != 1 or not np.all(np.isfinite(x)):
             raise ValueError(f"{name} must be a finite 1-D array shaped like s {arrays[1].shape}")
     t, s, v, a, j = arrays
-    g = joints.evaluate(s, side)
-    v_, a_, j_ = v[:, None], a[:, None], j[:, None]
+    return chain_rule(joints.evaluate(s, side), t, v, a, j)
+
+
+def chain_rule(sample: JointPathSample, time_s, s_dot, s_ddot, s_dddot) -> JointMotion:
+    """:func:`joint_motion` from q and its s-derivatives already evaluated (``sample``)
+    and ṡ, s̈, s⃛ (M,) at the same samples (no IK solve)."""
+    v_, a_, j_ = (np.asarray(x, dtype=float)[:, None] for x in (s_dot, s_ddot, s_dddot))
+    g = sample
     return JointMotion(
-        time_s=t,
-        s_m=s,
+        time_s=np.asarray(time_s, dtype=float),
+        s_m=g.s_m,
         q_rad=g.q_rad,
         qd_rad_s=g.dq_rad_m * v_,
         qdd_rad_s2=g.d2q_rad_m2 * v_**2 + g.dq_rad_m * a_,

@@ -1,0 +1,146 @@
+"""A joint path timed by a constant-jerk time law s(t): a joint trajectory of time.
+
+The time law is piecewise cubic in t (Constantinescu & Croft 2000: the path
+acceleration is continuous, the path jerk piecewise constant): on piece k,
+:math:`t \\in [t_k, t_{k+1}]`, :math:`\\tau = t - t_k`,
+
+.. math::
+
+    s(t) = s_k + v_k \\tau + a_k \\tau^2/2 + j_k \\tau^3/6,
+
+so :math:`\\dot s` and :math:`\\ddot s` are continuous and :math:`\\dddot s` jumps at the
+knots. The joint motion follows by the chain rule (:func:`planning.joint_motion`):
+:math:`\\dot q = q'\\dot s`, :math:`\\ddot q = q''\\dot s^2 + q'\\ddot s`,
+:math:`\\dddot q = q'''\\dot s^3 + 3q''\\dot s\\ddot s + q'\\dddot s`, with q and its
+s-derivatives exact on the IK branch of the :class:`planning.JointPath`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .joint_path import JointMotion, JointPath, joint_motion
+
+__all__ = ["TimeLaw", "TimedJointPath"]
+
+
+@dataclass(frozen=True, eq=False)
+class TimeLaw:
+    """s(t) with constant jerk per piece (module docstring); SI units (m, s).
+
+    Attributes
+    ----------
+    breakpoints : ndarray (N + 1,)
+        Knot times t_k, s, from 0, strictly increasing.
+    s_m, v_m_s, a_m_s2 : ndarray (N + 1,)
+        s, ṡ, s̈ at the knots (the start values of each piece).
+    jerk_m_s3 : ndarray (N,)
+        s⃛ on each piece.
+    length_m : float
+        s is clipped to [0, length_m] (the law reaches it to the solver's tolerance).
+    """
+
+    breakpoints: np.ndarray
+    s_m: np.ndarray
+    v_m_s: np.ndarray
+    a_m_s2: np.ndarray
+    jerk_m_s3: np.ndarray
+    length_m: float
+
+    def __post_init__(self) -> None:
+        b = np.asarray(self.breakpoints, float)
+        n = b.size - 1
+        arrays = (self.s_m, self.v_m_s, self.a_m_s2)
+        if (
+            n < 1
+            or any(np.shape(x) != (n + 1,) for x in arrays)
+            or np.shape(self.jerk_m_s3) != (n,)
+        ):
+            raise ValueError("TimeLaw needs N + 1 knot times, s, ṡ, s̈ and N jerks")
+        if not all(np.all(np.isfinite(x)) for x in (b, *arrays, self.jerk_m_s3)):
+            raise ValueError("TimeLaw values must be finite")
+        if b[0] != 0.0 or np.any(np.diff(b) <= 0):
+            raise ValueError("TimeLaw breakpoints must start at 0 and increase strictly")
+
+    @property
+    def duration(self) -> float:
+        return float(self.breakpoints[-1])
+
+    @property
+    def durations(self) -> np.ndarray:
+        return np.diff(self.breakpoints)
+
+    def time_at(self, s) -> np.ndarray:
+        """t(s): the time at which the law reaches path parameters ``s`` (M,), by bisection
+        on the cubic of the piece that contains them (60 halvings: to round-off)."""
+        s = np.atleast_1d(np.asarray(s, float))
+        k = np.clip(np.searchsorted(self.s_m, s, side="right") - 1, 0, self.s_m.size - 2)
+        lo, hi = np.zeros(s.size), self.durations[k]
+        v, a, j, s0 = self.v_m_s[k], self.a_m_s2[k], self.jerk_m_s3[k], self.s_m[k]
+        for _ in range(60):
+            mid = 0.5 * (lo + hi)
+            below = s0 + mid * (v + mid * (a / 2 + mid * j / 6)) < s
+            lo, hi = np.where(below, mid, lo), np.where(below, hi, mid)
+        return self.breakpoints[k] + 0.5 * (lo + hi)
+
+    def derivative(self, t, order: int = 0, side: str = "right") -> np.ndarray:
+        """d^order s / dt^order at times ``t`` (M,), order 0…3; ``side`` at a knot."""
+        t = np.clip(np.atleast_1d(np.asarray(t, float)), 0.0, self.duration)
+        b = self.breakpoints
+        k = np.clip(np.searchsorted(b, t, side=side) - 1, 0, b.size - 2)
+        tau = t - b[k]
+        s, v, a, j = self.s_m[k], self.v_m_s[k], self.a_m_s2[k], self.jerk_m_s3[k]
+        if order == 0:
+            return np.clip(s + tau * (v + tau * (a / 2 + tau * j / 6)), 0.0, self.length_m)
+        if order == 1:
+            return v + tau * (a + tau * j / 2)
+        if order == 2:
+            return a + tau * j
+        if order == 3:
+            return j.copy()
+        raise ValueError(f"order must be 0, 1, 2 or 3, got {order!r}")
+
+
+@dataclass(frozen=True, eq=False)
+class TimedJointPath:
+    """q(t) = q(s(t)): a joint trajectory with ``evaluate(t, derivative)``, ``breakpoints``
+    and ``duration`` like :class:`planning.PiecewisePolynomial` (derivatives 0…3)."""
+
+    joints: JointPath
+    law: TimeLaw
+
+    @property
+    def breakpoints(self) -> np.ndarray:
+        return self.law.breakpoints
+
+    @property
+    def duration(self) -> float:
+        return self.law.duration
+
+    @property
+    def durations(self) -> np.ndarray:
+        return self.law.durations
+
+    @property
+    def dof(self) -> int:
+        return int(self.joints.grid.q_rad.shape[1])
+
+    def motion(self, t, side: str = "right") -> JointMotion:
+        """q, q̇, q̈, q⃛ at times ``t`` (M,) by the chain rule; ``side`` at a knot."""
+        t = np.clip(np.atleast_1d(np.asarray(t, float)), 0.0, self.duration)
+        law = [self.law.derivative(t, k, side) for k in range(4)]
+        return joint_motion(self.joints, t, *law, side=side)
+
+    def evaluate_many(self, t, derivatives=(0, 1, 2)) -> tuple[np.ndarray, ...]:
+        """The joint derivatives ``derivatives`` (each 0…3) at ``t``, (M, n) each."""
+        m = self.motion(t)
+        table = (m.q_rad, m.qd_rad_s, m.qdd_rad_s2, m.qddd_rad_s3)
+        return tuple(table[d] for d in derivatives)
+
+    def evaluate(self, t, derivative: int = 0) -> np.ndarray:
+        """d^derivative q / dt^derivative at ``t`` (M,), (M, n), rad/s^k (0…3)."""
+        if derivative not in (0, 1, 2, 3):
+            raise ValueError(f"derivative must be 0, 1, 2 or 3, got {derivative!r}")
+        return self.evaluate_many(t, (derivative,))[0]
