@@ -79,7 +79,14 @@ LEXICOGRAPHIC_SLACK = 1e-9
 #: times the path jerk the joint jerk limits allow at rest at its knots (min_j J_j/|q'_j|):
 #: without a bound IPOPT found the cubic's equations infeasible (the seam, 78 pieces).
 JERK_OFF_FACTOR = 30.0
-_T_CAP_NONE = 1e6  # s: no time cap
+_T_CAP_NONE = 1e6
+_STRUCTURAL = (
+    "eq_s",
+    "eq_v",
+    "eq_a",
+    "monotone",
+    "total_time",
+)  # rows that are no limit  # s: no time cap
 _MAX_PIECE_S = 100.0
 # IPOPT on the s-grid: the monotone barrier from a small μ took 31 iterations, 1.4 s
 # (adaptive: 64, 4.2 s) for the 5-corner seam's cold minimum time (78 pieces, jerk on)
@@ -217,6 +224,10 @@ class PathProblem:
         self.options = ProblemOptions() if options is None else options
         self.energy_objective = objective_part(robot, energy)
         self.energy_model = self.energy_objective.model
+        #: the models whose exact values a Solution reports (``Solution.energy_values``):
+        #: torque squared and the one minimised (every supported model costs ~10x more
+        #: trajectory samples, the electrical ones' power roots: 150 000 on the seam)
+        self.energy_models = tuple(dict.fromkeys(("torque_squared", self.energy_model)))
         self.solver_name = solver
         self.refinement_rounds = int(refinement_rounds)
         self.dof = robot.n_joints
@@ -228,6 +239,9 @@ class PathProblem:
         self._left = joints.evaluate(self.knots_m, "left")
         self._check_static()
         self._fine = self._fine_samples()
+        # the same joint path, its Taylor start points the fine samples: IK at any s
+        # converges in one or two Newton steps (the values are those of joint_path)
+        self._dense_joints = replace(joints, grid=self._fine)
         self._optima = None
         self._solver = None
         self._references = None
@@ -410,15 +424,16 @@ class PathProblem:
     def solve_min_time(self, *, warm_start=None) -> Solution:
         """The least-energy motion among the fastest: min T, then min E with
         T ≤ T_min (1 + :data:`LEXICOGRAPHIC_SLACK`) from the first stage's optimum."""
-        fastest = self._solve(1.0, 1.0, 1.0, _T_CAP_NONE, warm_start, weight=1.0)
+        fastest = self._solve(1.0, 1.0, 1.0, _T_CAP_NONE, warm_start, weight=1.0, exact=False)
         if not fastest.success:
             return fastest
         cap = fastest.total_time_s * (1.0 + LEXICOGRAPHIC_SLACK)
         second = self._solve(0.0, 1.0, self._energy_scale, cap, fastest, weight=1.0, max_time_s=None,
                              t_cap_label=cap)  # fmt: skip
-        if second.success and second.objective_energy <= fastest.objective_energy:
+        if second.success and second.nlp_objective_energy <= fastest.nlp_objective_energy:
             return second
-        return fastest
+        # the first stage's optimum, now with its exact energies
+        return self._solve(1.0, 1.0, 1.0, _T_CAP_NONE, fastest, weight=1.0)
 
     def solve_min_energy(self, max_time_s: float | None = None, *, warm_start=None) -> Solution:
         """Minimise E subject to T ≤ ``max_time_s`` (None: no cap)."""
@@ -450,24 +465,27 @@ class PathProblem:
             self._optima = (fastest, cheapest)
         return self._optima
 
-    def _start_point(self, warm_start) -> dict:
+    def _start_point(self, warm_start) -> tuple[dict, dict]:
+        """(IPOPT start, row tightening factors) of a warm start: a Solution of this
+        problem or its ``warm_start`` dict (the primal-dual point and the factors it was
+        solved with, ``tighten_<limit>``), else the initial guess and no tightening."""
+        tighten = {k: np.ones(2 * (self._n - 1) if k == "jerk" else self._n)
+                   for k, _ in self._kinds if k not in _STRUCTURAL}  # fmt: skip
         if isinstance(warm_start, Solution):
             warm_start = warm_start.warm_start
-        if isinstance(warm_start, dict):
-            return dict(warm_start)
-        return {"x0": self._x_init}
+        if not isinstance(warm_start, dict):
+            return {"x0": self._x_init}, tighten
+        point = {k: v for k, v in warm_start.items() if not k.startswith("tighten_")}
+        for k in tighten:
+            tighten[k] = np.asarray(warm_start.get(f"tighten_{k}", tighten[k]), float)
+        return point, tighten
 
     def _solve(self, w, t_ref, e_ref, cap, warm_start, *, weight=None, max_time_s=None,
-               t_cap_label=None) -> Solution:  # fmt: skip
+               t_cap_label=None, exact=True) -> Solution:  # fmt: skip
         if self._solver is None:
             self._build()
         start = time.perf_counter()
-        limit_kinds = [
-            k for k, _ in self._kinds if k not in ("eq_s", "eq_v", "eq_a", "monotone", "total_time")
-        ]
-        sizes = {"jerk": 2 * (self._n - 1)}
-        tighten = {k: np.ones(sizes.get(k, self._n)) for k in limit_kinds}
-        point = self._start_point(warm_start)
+        point, tighten = self._start_point(warm_start)
         iterations = 0
         for _ in range(self.refinement_rounds + 1):
             lbg, ubg = self._bounds(cap, tighten)
@@ -492,9 +510,10 @@ class PathProblem:
                 break
             for kind, factor in worst.items():  # tighten the rows of the violating pieces
                 tighten[kind] = tighten[kind] * factor
+        point.update({f"tighten_{k}": f for k, f in tighten.items()})
         cap_label = cap if t_cap_label is None else t_cap_label
         return self._verified(x, converged, status, iterations, weight, max_time_s, cap_label,
-                              start, point)  # fmt: skip
+                              start, point, exact)  # fmt: skip
 
     # --- the independent check ------------------------------------------------------
 
@@ -504,7 +523,7 @@ class PathProblem:
                        a.copy(), j.copy(), self.joints.length_m)  # fmt: skip
 
     def trajectory(self, x) -> TimedJointPath:
-        return TimedJointPath(self.joints, self.law(x))
+        return TimedJointPath(self._dense_joints, self.law(x))
 
     def _fine_samples(self):
         """q and its s-derivatives (exact) at the knots and at fine path parameters spaced so
@@ -581,26 +600,25 @@ class PathProblem:
             names.append("tool_speed")
         return names
 
-    def _verified(self, x, converged, status, iterations, weight, max_time_s, cap, start, warm):
+    def _verified(self, x, converged, status, iterations, weight, max_time_s, cap, start, warm,
+                  exact=True):  # fmt: skip
         """The Solution of one NLP result, checked densely (:meth:`check`) and with the
-        exact energies (:func:`kinematics.energy_metrics_and_values`)."""
+        exact energies (:func:`kinematics.energy_metrics_and_values`; NaN unless ``exact``:
+        the first stage of :meth:`solve_min_time` compares NLP energies only)."""
         nan = np.full(self.dof, np.nan)
         if not np.all(np.isfinite(x)) or np.any(self._split(x)[2] <= 0):
             return self._failed(status, "the solver returned no usable time law", weight, max_time_s,
                                 start, iterations)  # fmt: skip
         trajectory = self.trajectory(x)
         dense = self.check(trajectory)
-        metrics, exact = energy_metrics_and_values(
-            trajectory, self.robot, friction=self.options.friction,
-            torque_limits_Nm=self.limits.torque,
-        )  # fmt: skip
+        metrics, values = None, None
+        if exact:
+            metrics, values = energy_metrics_and_values(
+                trajectory, self.robot, models=self.energy_models, friction=self.options.friction,
+                torque_limits_Nm=None,  # the dense check holds the torque samples (rne, 0.5 ms)
+            )  # fmt: skip
         peaks = {k: np.max(r, axis=0) for k, (_, r) in dense.items()}
-        if "torque" in peaks:
-            peaks["torque"] = np.maximum(
-                peaks["torque"], np.asarray(metrics.peak_torque_ratio, float)
-            )
-        else:
-            peaks["torque"] = nan
+        peaks.setdefault("torque", nan)
         total = float(trajectory.duration)
         cap_ratio = total / cap if cap < _T_CAP_NONE else float("nan")
         enforced = self._enforced()
@@ -629,8 +647,8 @@ class PathProblem:
         solution = Solution(
             success=success, status=status, message=message, weight=weight, max_time_s=max_time_s,
             durations_s=trajectory.durations.copy(), total_time_s=total,
-            energy_N2m2s=float(metrics.torque_squared_N2m2s),
-            mechanical_work_J=float(metrics.mechanical_work_J),
+            energy_N2m2s=float(metrics.torque_squared_N2m2s) if exact else np.nan,
+            mechanical_work_J=float(metrics.mechanical_work_J) if exact else np.nan,
             peak_velocity_ratio=peaks["velocity"], peak_acceleration_ratio=peaks["acceleration"],
             peak_jerk_ratio=peaks["jerk"], peak_torque_ratio=peaks["torque"],
             peak_position_ratio=peaks["position"], iterations=iterations,
@@ -638,7 +656,7 @@ class PathProblem:
             warm_start=warm if converged else None, torque_limits_enforced=self.torque_limits,
             nlp_energy_N2m2s=E_nlp if self.energy_model == "torque_squared" else np.nan,
             family=self.family_name, lower_bound_s=np.nan, energy_model=self.energy_model,
-            energy_values=_energy_value_dict(exact), nlp_objective_energy=E_nlp,
+            energy_values=_energy_value_dict(values) if exact else None, nlp_objective_energy=E_nlp,
             limit_ratios=ratios, time_cap_ratio=cap_ratio,
         )  # fmt: skip
         return solution

@@ -111,6 +111,16 @@ class TimedJointPath:
     joints: JointPath
     law: TimeLaw
 
+    #: |q'_j| (rad/m) at most this on the whole grid: joint j does not move along the path
+    HELD_RAD_M = 1e-12
+
+    def __post_init__(self) -> None:
+        # a joint that does not move (e.g. the wrist roll of a tool held pointing down)
+        # has q' of round-off size, ±1e-17: its rates are set to exactly 0, else every
+        # sample is a velocity reversal to the energy quadrature (800 000 samples, not 15 000)
+        held = np.max(np.abs(self.joints.grid.dq_rad_m), axis=0) <= self.HELD_RAD_M
+        object.__setattr__(self, "_held", held)
+
     @property
     def breakpoints(self) -> np.ndarray:
         return self.law.breakpoints
@@ -131,7 +141,11 @@ class TimedJointPath:
         """q, q̇, q̈, q⃛ at times ``t`` (M,) by the chain rule; ``side`` at a knot."""
         t = np.clip(np.atleast_1d(np.asarray(t, float)), 0.0, self.duration)
         law = [self.law.derivative(t, k, side) for k in range(4)]
-        return joint_motion(self.joints, t, *law, side=side)
+        m = joint_motion(self.joints, t, *law, side=side)
+        if np.any(self._held):
+            for rates in (m.qd_rad_s, m.qdd_rad_s2, m.qddd_rad_s3):
+                rates[:, self._held] = 0.0
+        return m
 
     def evaluate_many(self, t, derivatives=(0, 1, 2)) -> tuple[np.ndarray, ...]:
         """The joint derivatives ``derivatives`` (each 0…3) at ``t``, (M, n) each."""

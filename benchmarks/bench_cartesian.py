@@ -1,0 +1,236 @@
+"""Time-optimal motion along Cartesian paths: PathProblem against its baselines, one run.
+
+Run: ``python benchmarks/bench_cartesian.py [--grid N] [--front POINTS] [--cases seam,contour12]``.
+
+Per case (the RB08A3; a seam with five corners, and the paper's 12-point contour of
+:mod:`studies.cartesian_blend`, each G2-smoothed by :func:`planning.smooth_corners`
+within a 5 mm tolerance, tool pointing down or tilting along the seam):
+
+* ``PathProblem`` minimum time with jerk limits (v, a, j, τ) and without (v, a, τ),
+  its solve time and worst dense limit ratio (0.5 ms, every enforced limit);
+* TOPP-RA 0.6 (``toppra``, a benchmark dependency only) with v, a, τ on the *same*
+  joint path (``--toppra-grid`` grid points, torque without friction: TOPP-RA's torque
+  model is τ = a(s)s̈ + b(s)ṡ² + c(s)), timed densely by the chain rule every 0.5 ms:
+  its worst acceleration ratio between grid points, and its path acceleration jumps
+  (infinite jerk: s̈ is constant per interval) and the acceleration it ends with;
+* the quintic Hermite blend per corner using the full tolerance
+  (``smooth_corners(..., shape="quintic")``), re-timed by PathProblem with the same
+  limits on a finer grid (``--reference-grid``): the time a better corner must beat;
+* contour only: the paper's blended S-curve (``planning.blended_path``, its own tool
+  speeds) with its joint-limit ratios by finite differences at the 2 ms controller
+  period (the jerk violation at the G1 line/arc joins is shown, not hidden);
+* seam only: a ``--front``-point ε front of the jerk-limited problem (wall time).
+
+Progress goes to stderr, the markdown table and ``uptime`` to stdout.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import kinematics  # noqa: E402
+import planning  # noqa: E402
+from benchmarks._common import uptime  # noqa: E402
+from optim import PathProblem, pareto_front  # noqa: E402
+from studies.cartesian_blend import POINTS_MM, RADIUS, V_MAX  # noqa: E402
+from studies.cartesian_line import A_MAX, J_MAX, PERIOD_S, joint_samples  # noqa: E402
+
+MM = 1e-3
+TOLERANCE_M = 5 * MM
+READY = np.radians([0.0, -90.0, 0.0, 0.0, -90.0, 0.0])
+SEAM_M = np.array(
+    [[0.80, -0.25, 1.00], [1.00, -0.25, 1.00], [1.00, -0.05, 1.05], [0.85, 0.05, 1.00],
+     [0.95, 0.25, 0.95], [0.80, 0.30, 1.00], [0.85, 0.10, 1.05]]
+)  # fmt: skip
+DOWN = np.diag([-1.0, 1.0, -1.0])
+
+
+def _log(message: str) -> None:
+    print(message, file=sys.stderr, flush=True)
+
+
+def case_paths(name: str, shape: str = "clothoid"):
+    """(pose path, rotation for joint_path or None) of a case."""
+    if name == "seam":
+        return planning.smooth_corners(SEAM_M, TOLERANCE_M, shape=shape), DOWN
+    return planning.smooth_corners(POINTS_MM * MM, TOLERANCE_M, shape=shape), DOWN
+
+
+def joints_of(robot, path, rotation):
+    T0 = np.eye(4)
+    T0[:3, :3], T0[:3, 3] = rotation, path.derivative(0.0, 0)[0]
+    return planning.joint_path(robot, path, robot.ik_nearest(T0, READY), rotation=rotation)
+
+
+class _ToppraPath:
+    """A :class:`planning.JointPath` as a TOPP-RA geometric path (exact q, q', q'')."""
+
+    def __init__(self, joints):
+        import toppra
+
+        class Path(toppra.interpolator.AbstractGeometricPath):
+            def __call__(self, s, order=0):
+                scalar = np.isscalar(s)
+                sample = joints.evaluate(np.clip(np.atleast_1d(s), 0.0, joints.length_m))
+                value = sample.derivative(order)
+                return value[0] if scalar else value
+
+            @property
+            def dof(self):
+                return joints.grid.q_rad.shape[1]
+
+            @property
+            def path_interval(self):
+                return np.array([0.0, joints.length_m])
+
+            @property
+            def waypoints(self):
+                return None
+
+        self.path = Path()
+
+
+def toppra_baseline(robot, joints, gridpoints: int) -> dict:
+    """TOPP-RA v, a, τ on ``joints``; its time and dense (0.5 ms) ratios by the chain rule."""
+    import toppra
+    import toppra.algorithm as algo
+    import toppra.constraint as constraint
+
+    toppra.setup_logging("WARNING")
+    lim = robot.limits
+    path = _ToppraPath(joints).path
+    constraints = [
+        constraint.JointVelocityConstraint(np.column_stack([-lim.velocity, lim.velocity])),
+        constraint.JointAccelerationConstraint(np.column_stack([-lim.acceleration, lim.acceleration])),
+        constraint.JointTorqueConstraint(
+            lambda q, qd, qdd: robot.rne(q, qd, qdd, friction=False), np.column_stack([-lim.torque, lim.torque]),
+            np.zeros(robot.n_joints)),
+    ]  # fmt: skip
+    grid = np.linspace(0.0, joints.length_m, gridpoints)
+    start = time.perf_counter()
+    instance = algo.TOPPRA(constraints, path, gridpoints=grid, parametrizer="ParametrizeConstAccel")
+    instance.compute_parameterization(0.0, 0.0)
+    sd = np.asarray(instance.problem_data.sd_vec, float)
+    elapsed = time.perf_counter() - start
+    s = instance.problem_data.gridpoints
+    ds = np.diff(s)
+    a = (sd[1:] ** 2 - sd[:-1] ** 2) / (2 * ds)  # constant per interval (b linear in s)
+    h = 2 * ds / (sd[1:] + sd[:-1])
+    law = planning.TimeLaw(np.concatenate([[0.0], np.cumsum(h)]), s, sd, np.append(a, a[-1]),
+                           np.zeros(h.size), joints.length_m)  # fmt: skip
+    motion = planning.dense_joint_check(joints, law.derivative, law.duration, 5e-4)
+    ratios = motion.limit_ratios(lim)
+    tau = robot.rne(motion.q_rad, motion.qd_rad_s, motion.qdd_rad_s2)
+    jump = np.max(np.abs(np.diff(a))) if a.size > 1 else 0.0
+    return {
+        "T": law.duration,
+        "solve_s": elapsed,
+        "velocity": float(np.max(ratios["velocity"])),
+        "acceleration": float(np.max(ratios["acceleration"])),
+        "torque": float(np.max(np.abs(tau) / lim.torque)),
+        "sdd_jump": float(jump),
+        "end_acceleration": float(abs(a[-1])),
+    }
+
+
+def path_problem(robot, joints, grid: int, jerk: bool):
+    start = time.perf_counter()
+    problem = PathProblem(robot, joints, jerk_limits=jerk, grid_points=grid)
+    built = time.perf_counter() - start
+    start = time.perf_counter()
+    solution = problem.solve_min_time()
+    return problem, solution, built, time.perf_counter() - start
+
+
+def blended_baseline(robot) -> dict:
+    """The paper's blended S-curve on the 12-point contour: time and joint-limit ratios
+    by central finite differences of q at the 2 ms controller period."""
+    blended = planning.blended_path(POINTS_MM * MM, RADIUS, V_MAX, A_MAX, J_MAX)
+    jt = joint_samples(blended, robot, DOWN)
+    q, dt = jt.q_rad, PERIOD_S
+    qd = np.gradient(q, dt, axis=0)
+    qdd = np.gradient(qd, dt, axis=0)
+    qddd = np.gradient(qdd, dt, axis=0)
+    lim = robot.limits
+    return {
+        "T": blended.duration,
+        "velocity": float(np.max(np.abs(qd) / lim.velocity)),
+        "acceleration": float(np.max(np.abs(qdd) / lim.acceleration)),
+        "jerk": float(np.max(np.abs(qddd) / lim.jerk)),
+    }
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--grid", type=int, default=120)
+    parser.add_argument("--reference-grid", type=int, default=200)
+    parser.add_argument("--toppra-grid", type=int, default=1000)
+    parser.add_argument("--front", type=int, default=21)
+    parser.add_argument("--cases", default="seam,contour12")
+    args = parser.parse_args(argv)
+    print(f"load before: {uptime()}")
+    robot = kinematics.load_robot("rb08a3")
+    rows = []
+    wall = time.perf_counter()
+    for case in args.cases.split(","):
+        path, R = case_paths(case)
+        joints = joints_of(robot, path, R)
+        _log(f"{case}: length {path.length_m:.3f} m, {len(path.boundaries_m) - 1} pieces")
+        problem, jerk_on, built, t_on = path_problem(robot, joints, args.grid, True)
+        _log(f"  jerk on: {jerk_on.message} T = {jerk_on.total_time_s:.4f} s in {t_on:.1f} s")
+        rows.append((case, "PathProblem v,a,j,τ (clothoid G2)", jerk_on.total_time_s, t_on,
+                     jerk_on.worst_limit_ratio, f"{problem.n_segments} pieces, built {built:.1f} s; "
+                     f"success={jerk_on.success}"))  # fmt: skip
+        _, jerk_off, _, t_off = path_problem(robot, joints, args.grid, False)
+        _log(f"  jerk off: {jerk_off.message} T = {jerk_off.total_time_s:.4f} s in {t_off:.1f} s")
+        off_ratio = max(float(np.max(jerk_off.peak_velocity_ratio)),
+                        float(np.max(jerk_off.peak_acceleration_ratio)),
+                        float(np.max(jerk_off.peak_torque_ratio)))  # fmt: skip
+        rows.append((case, "PathProblem v,a,τ (jerk off)", jerk_off.total_time_s, t_off, off_ratio,
+                     f"v/a/τ ratio; jerk {np.max(jerk_off.peak_jerk_ratio):.1f}× (not enforced); "
+                     f"success={jerk_off.success}"))  # fmt: skip
+        tp = toppra_baseline(robot, joints, args.toppra_grid)
+        _log(f"  TOPP-RA: T = {tp['T']:.4f} s")
+        rows.append((case, "TOPP-RA 0.6 v,a,τ (same joint path)", tp["T"], tp["solve_s"],
+                     max(tp["velocity"], tp["acceleration"], tp["torque"]),
+                     f"acc {tp['acceleration']:.4f}× between grid points, jerk ∞ (s̈ jumps ≤ "
+                     f"{tp['sdd_jump']:.3g} m/s²), ends at s̈ = {tp['end_acceleration']:.3g} m/s²"))  # fmt: skip
+        quintic, Rq = case_paths(case, "quintic")
+        ref_joints = joints_of(robot, quintic, Rq)
+        _, ref, _, t_ref = path_problem(robot, ref_joints, args.reference_grid, True)
+        _log(f"  quintic reference: T = {ref.total_time_s:.4f} s")
+        rows.append((case, "quintic Hermite blend, re-timed v,a,j,τ", ref.total_time_s, t_ref,
+                     ref.worst_limit_ratio, f"grid {args.reference_grid}; success={ref.success}"))  # fmt: skip
+        rows.append((case, "jerk on / TOPP-RA; jerk off / TOPP-RA; jerk on / quintic",
+                     np.nan, np.nan, np.nan,
+                     f"{jerk_on.total_time_s / tp['T']:.4f}; {jerk_off.total_time_s / tp['T']:.4f}; "
+                     f"{jerk_on.total_time_s / ref.total_time_s:.4f}"))  # fmt: skip
+        if case == "contour12":
+            bl = blended_baseline(robot)
+            rows.append((case, "paper's blended S-curve (tool limits)", bl["T"], np.nan,
+                         max(bl["velocity"], bl["acceleration"], bl["jerk"]),
+                         f"v {bl['velocity']:.3f}, a {bl['acceleration']:.3f}, jerk "
+                         f"{bl['jerk']:.2f}× (2 ms finite differences)"))  # fmt: skip
+        if case == "seam" and args.front > 0:
+            start = time.perf_counter()
+            front = pareto_front(problem, args.front, "epsilon")
+            elapsed = time.perf_counter() - start
+            rows.append((case, f"{args.front}-point ε front (jerk on)", np.nan, elapsed, np.nan,
+                         f"{int(front['success'].sum())} succeeded, {int(front['on_front'].sum())} on "
+                         f"the front; E {front['energy_N2m2s'].min():.4g}–{front['energy_N2m2s'].max():.4g}"))  # fmt: skip
+    print("| case | method | T s | solve s | worst ratio | note |")
+    print("|---|---|---|---|---|---|")
+    for case, method, T, solve, worst, note in rows:
+        print(f"| {case} | {method} | {T:.4f} | {solve:.2f} | {worst:.6f} | {note} |")
+    print(f"wall time {time.perf_counter() - wall:.0f} s; load after: {uptime()}")
+
+
+if __name__ == "__main__":
+    main()
