@@ -121,9 +121,11 @@ def _grid(joints: JointPath, limits, points: int) -> np.ndarray:
     step = length / points
     ends = step * np.geomspace(0.02, 0.5, 5)
     boundaries = np.asarray(getattr(joints.path, "boundaries_m", [0.0, length]), float)
-    knots = np.unique(np.concatenate([base, ends, length - ends, boundaries, [0.0, length]]))
-    keep = np.concatenate([[True], np.diff(knots) > 1e-6 * step])
-    return knots[keep]
+    fixed = np.unique(np.concatenate([ends, length - ends, boundaries, [0.0, length]]))
+    # a base knot next to a fixed one would make a sliver piece (its row (Δs − …)/Δs is
+    # then scaled by 1/Δs: IPOPT declared the seam infeasible with a 1e-8 m piece)
+    near = np.min(np.abs(base[:, None] - fixed[None, :]), axis=1) < 0.3 * np.min(np.diff(base))
+    return np.union1d(fixed, base[~near])
 
 
 class PathProblem:
@@ -421,9 +423,13 @@ class PathProblem:
 
     # --- solves --------------------------------------------------------------------
 
-    def solve_min_time(self, *, warm_start=None) -> Solution:
+    def solve_min_time(self, *, warm_start=None, lexicographic: bool = True) -> Solution:
         """The least-energy motion among the fastest: min T, then min E with
-        T ≤ T_min (1 + :data:`LEXICOGRAPHIC_SLACK`) from the first stage's optimum."""
+        T ≤ T_min (1 + :data:`LEXICOGRAPHIC_SLACK`) from the first stage's optimum
+        (``lexicographic=False``: the first stage alone, whichever fastest motion IPOPT
+        ends at)."""
+        if not lexicographic:
+            return self._solve(1.0, 1.0, 1.0, _T_CAP_NONE, warm_start, weight=1.0)
         fastest = self._solve(1.0, 1.0, 1.0, _T_CAP_NONE, warm_start, weight=1.0, exact=False)
         if not fastest.success:
             return fastest

@@ -1,0 +1,188 @@
+"""optim.PathProblem: time-optimal motion along a fixed Cartesian path.
+
+References independent of the NLP: the joint path's own q', q'', q''' at the sampled s
+and the returned time law's ṡ, s̈, s⃛, combined by the chain rule written here; central
+finite differences of the returned trajectory (its derivatives are what they claim);
+the robot's FK against the polyline (the corner tolerance); kinematics' rne for torque.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from robot_variants import rb08a3_urdf
+
+import kinematics
+from optim import PathProblem
+from planning import JointPathError, joint_path, smooth_corners
+
+MM = 1e-3
+TOL = 5 * MM
+DOWN = np.diag([-1.0, 1.0, -1.0])
+POINTS = np.array([[0.80, -0.25, 1.00], [0.95, -0.25, 1.00], [0.95, -0.12, 1.02]])
+READY = np.radians([0.0, -90.0, 0.0, 0.0, -90.0, 0.0])
+GRID = 16
+PERIOD = 5e-4
+SLACK = 1 + 1e-6
+
+
+@pytest.fixture(scope="module")
+def rb():
+    return kinematics.load_robot("rb08a3")
+
+
+@pytest.fixture(scope="module")
+def path():
+    return smooth_corners(POINTS, TOL, [DOWN] * len(POINTS))
+
+
+@pytest.fixture(scope="module")
+def q_start(rb, path):
+    return rb.ik_nearest(path.pose(0.0)[0], READY)
+
+
+@pytest.fixture(scope="module")
+def problem(rb, path, q_start):
+    return PathProblem(rb, path, q_start=q_start, grid_points=GRID)
+
+
+@pytest.fixture(scope="module")
+def fastest(problem):
+    solution = problem.solve_min_time()
+    assert solution.success, solution.message
+    return solution
+
+
+def _dense(problem, solution):
+    """q̇, q̈, q⃛ and τ every 0.5 ms, from the joint path and the time law directly."""
+    law = solution.trajectory.law
+    t = np.append(np.arange(0.0, law.duration, PERIOD), law.duration)
+    s = law.derivative(t, 0)
+    v, a, j = (law.derivative(t, k)[:, None] for k in (1, 2, 3))
+    g = problem.joints.evaluate(s)
+    qd = g.dq_rad_m * v
+    qdd = g.d2q_rad_m2 * v**2 + g.dq_rad_m * a
+    qddd = g.d3q_rad_m3 * v**3 + 3 * g.d2q_rad_m2 * v * a + g.dq_rad_m * j
+    tau = problem.robot.rne(g.q_rad, qd, qdd)
+    return t, g.q_rad, qd, qdd, qddd, tau
+
+
+def test_limits_hold_every_half_millisecond(problem, fastest, rb):
+    _, _, qd, qdd, qddd, tau = _dense(problem, fastest)
+    lim = rb.limits
+    for name, x, limit in (("velocity", qd, lim.velocity), ("acceleration", qdd, lim.acceleration),
+                           ("jerk", qddd, lim.jerk), ("torque", tau, lim.torque)):  # fmt: skip
+        ratio = np.max(np.abs(x) / limit)
+        assert ratio <= SLACK, f"{name}: {ratio}"
+    # something binds: the motion is really limited by them (not a slow feasible one)
+    assert max(np.max(fastest.peak_jerk_ratio), np.max(fastest.peak_acceleration_ratio)) > 0.999
+
+
+def test_trajectory_derivatives_match_finite_differences(fastest):
+    traj = fastest.trajectory
+    t = np.linspace(0.05, traj.duration - 0.05, 40)
+    t = t[np.min(np.abs(t[:, None] - traj.breakpoints[None]), axis=1) > 1e-4]
+    h = 1e-5
+    for k in (1, 2, 3):
+        fd = (traj.evaluate(t + h, k - 1) - traj.evaluate(t - h, k - 1)) / (2 * h)
+        exact = traj.evaluate(t, k)
+        scale = np.max(np.abs(exact)) + 1e-9
+        assert np.max(np.abs(fd - exact)) <= 1e-4 * scale, k
+
+
+def test_rest_with_zero_acceleration_at_both_ends(fastest, problem):
+    traj = fastest.trajectory
+    for t in (0.0, traj.duration):
+        for k in (1, 2):
+            assert np.max(np.abs(traj.evaluate([t], k))) <= 1e-9, (t, k)
+    law = traj.law
+    assert law.derivative([traj.duration], 0)[0] == pytest.approx(problem.joints.length_m, abs=1e-9)
+
+
+def _distance_to_polyline(p, points):
+    best = np.full(len(p), np.inf)
+    for a, b in zip(points[:-1], points[1:], strict=True):
+        d = b - a
+        u = np.clip((p - a) @ d / (d @ d), 0.0, 1.0)
+        best = np.minimum(best, np.linalg.norm(p - (a + u[:, None] * d), axis=1))
+    return best
+
+
+def test_tolerance_held_by_fk_of_the_joint_trajectory(fastest, rb):
+    traj = fastest.trajectory
+    t = np.linspace(0.0, traj.duration, 2001)
+    tool = rb.fk(traj.evaluate(t, 0))[:, :3, 3]
+    assert np.max(_distance_to_polyline(tool, POINTS)) <= TOL * SLACK
+    assert np.linalg.norm(tool[0] - POINTS[0]) < 1e-9
+    assert np.linalg.norm(tool[-1] - POINTS[-1]) < 1e-9
+
+
+def test_urdf_robot_gives_the_same_minimum_time(tmp_path, path, q_start, fastest):
+    urdf = rb08a3_urdf(tmp_path)
+    other = PathProblem(urdf, path, q_start=q_start, grid_points=GRID).solve_min_time()
+    assert other.success, other.message
+    assert other.total_time_s == pytest.approx(fastest.total_time_s, rel=1e-6)
+
+
+def test_jerk_limits_cost_time(rb, problem, fastest):
+    free = PathProblem(rb, problem.joints, jerk_limits=False, grid_points=GRID).solve_min_time()
+    assert free.success, free.message
+    assert free.total_time_s < fastest.total_time_s
+    assert np.max(free.peak_acceleration_ratio) <= SLACK
+
+
+def test_min_energy_at_a_looser_cap_uses_no_more_energy(problem, fastest):
+    # the looser cap's feasible set holds the fastest motion, so the NLP's energy cannot
+    # be larger; the exact energy agrees to the NLP's trapezoidal rule (gravity makes
+    # E = ∫ Σ τ² dt grow with T on this short path: the minimum stays near T_min)
+    cap = 1.5 * fastest.total_time_s
+    slow = problem.solve_min_energy(cap, warm_start=fastest)
+    assert slow.success, slow.message
+    assert slow.total_time_s <= cap * SLACK
+    assert slow.nlp_objective_energy <= fastest.nlp_objective_energy * (1 + 1e-8)
+    assert slow.energy_N2m2s <= fastest.energy_N2m2s * (1 + 1e-3)
+
+
+def test_min_energy_of_a_friction_dominated_model_slows_down(rb, problem, fastest):
+    # copper loss ∝ τ²: at a cap of 1.5 T_min the electrical energy of the slow motion is
+    # compared with the fastest one under the same model (both exact)
+    other = PathProblem(rb, problem.joints, grid_points=GRID, energy="mechanical_positive_work")
+    quick = other.solve_min_time()
+    slow = other.solve_min_energy(1.5 * quick.total_time_s, warm_start=quick)
+    assert quick.success and slow.success, (quick.message, slow.message)
+    assert slow.objective_energy < quick.objective_energy
+
+
+def test_min_time_is_lexicographic(problem, fastest):
+    plain = problem.solve_min_time(lexicographic=False)
+    assert plain.success, plain.message
+    assert fastest.total_time_s <= plain.total_time_s * (1 + 1e-8)
+    assert fastest.energy_N2m2s <= plain.energy_N2m2s * (1 + 1e-9)
+
+
+def test_bad_inputs_raise_clear_errors(rb, path, q_start, problem):
+    with pytest.raises(ValueError, match="q_start"):
+        PathProblem(rb, path, q_start=[np.nan] * 6)
+    with pytest.raises(ValueError, match="q_start is required"):
+        PathProblem(rb, path)
+    with pytest.raises(ValueError, match="grid_points"):
+        PathProblem(rb, problem.joints, grid_points=3)
+    with pytest.raises(ValueError, match="tool_speed_m_s"):
+        PathProblem(rb, problem.joints, tool_speed_m_s=-1.0)
+    with pytest.raises(ValueError, match="tool_speed_m_s"):
+        PathProblem(rb, problem.joints, tool_speed_m_s=float("inf"))
+    # another IK branch of the same start pose (elbow flipped): not this joint path's start
+    others = [q for q in rb.ik(path.pose(0.0)[0]) if np.linalg.norm(q - q_start) > 0.1]
+    with pytest.raises(ValueError, match="another IK branch"):
+        PathProblem(rb, problem.joints, q_start=others[0])
+    with pytest.raises(JointPathError, match="q_start is not on an IK branch"):
+        PathProblem(rb, path, q_start=q_start + 0.05)
+
+
+def test_impossible_torque_limits_raise(rb, problem):
+    import dataclasses
+
+    limits = dataclasses.replace(rb.limits, torque=rb.limits.torque * 1e-3)
+    weak = dataclasses.replace(rb, limits=limits)
+    with pytest.raises(ValueError, match="gravity torque of joint"):
+        PathProblem(weak, joint_path(weak, problem.joints.path, problem.joints.grid.q_rad[0]))
