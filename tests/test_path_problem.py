@@ -143,9 +143,9 @@ def test_min_energy_at_a_looser_cap_uses_no_more_energy(problem, fastest):
     assert slow.energy_N2m2s <= fastest.energy_N2m2s * (1 + 1e-3)
 
 
-def test_min_energy_of_a_friction_dominated_model_slows_down(rb, problem, fastest):
-    # copper loss ∝ τ²: at a cap of 1.5 T_min the electrical energy of the slow motion is
-    # compared with the fastest one under the same model (both exact)
+def test_min_energy_of_positive_work_is_lower_at_a_looser_cap(rb, problem):
+    # positive mechanical work ∫ Σ max(τ q̇, 0) dt: friction work and the work of
+    # accelerating fall as the motion slows (both values exact, the same model)
     other = PathProblem(rb, problem.joints, grid_points=GRID, energy="mechanical_positive_work")
     quick = other.solve_min_time()
     slow = other.solve_min_energy(1.5 * quick.total_time_s, warm_start=quick)

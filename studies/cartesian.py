@@ -1,0 +1,250 @@
+"""Time–energy optimal motion along a Cartesian path with corner smoothing (one task file).
+
+A task (TOML, ``[cartesian]``) holds the Cartesian points (``points_mm``, base frame),
+the tool orientation (``orientation = "down"``, or ``tool_euler_deg``: one xyz Euler
+triple per point, SLERPed along the path), the corner tolerance (``tolerance_mm``), an
+optional tool speed limit (``tool_speed_mm_s``), and optionally ``robot`` (default
+``"rb08a3"``), ``grid_points`` and ``front_points``. The path is
+:func:`planning.smooth_corners` (G2 clothoid pairs), followed on the IK branch nearest
+the robot's ``ready`` configuration, and timed by :class:`optim.PathProblem` with the
+robot's velocity, acceleration, jerk and torque limits.
+
+Written to ``--out`` (default ``results/cartesian/<task name>``): ``front.parquet``
+and ``front.csv`` (an ε front), ``knee.csv``, ``baselines.csv`` (the same path with
+jerk limits off; the quintic Hermite blend per corner re-timed with the same limits:
+time and worst limit ratio each), and the figures ``path3d.png`` (tool path, polyline
+and the tolerance tube at every corner), ``speed.png`` (ṡ along s against the speed
+the velocity limits and the tool speed allow there) and ``joints.png`` (|q̇|, |q̈|,
+|q⃛|, |τ| over their limits along the minimum-time motion).
+
+Run: ``python -m studies.cartesian --task studies/tasks/cartesian/weld_seam.toml``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from scipy.spatial.transform import Rotation
+
+import kinematics
+import planning
+from kinematics.tomlfile import parse_toml
+from optim import PathProblem, knee_point, pareto_front
+from studies._cli import make_parser, output_dir
+
+MM = 1e-3
+TASKS = Path(__file__).resolve().parent / "tasks" / "cartesian"
+DOWN = np.diag([-1.0, 1.0, -1.0])
+
+
+class CartesianTaskError(ValueError):
+    """A Cartesian task file is malformed; the message names the file and key."""
+
+
+@dataclass(frozen=True)
+class CartesianTask:
+    """A Cartesian task (SI units)."""
+
+    name: str
+    robot: str
+    points_m: np.ndarray
+    rotations: np.ndarray  # (N, 3, 3)
+    tolerance_m: float
+    tool_speed_m_s: float | None
+    grid_points: int
+    front_points: int
+
+
+def load_cartesian_task(path) -> CartesianTask:
+    """Read and check a task file (module docstring); errors name the file and key."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise CartesianTaskError(f"{path}: cannot read the task file ({exc})") from exc
+    table = parse_toml(text, path, CartesianTaskError).get("cartesian")
+    if not isinstance(table, dict):
+        raise CartesianTaskError(f"{path}: no [cartesian] table")
+
+    def bad(key, why):
+        return CartesianTaskError(f"{path}: [cartesian] {key} {why}, got {table.get(key)!r}")
+
+    try:
+        points = np.asarray(table["points_mm"], dtype=float) * MM
+    except (KeyError, ValueError, TypeError) as exc:
+        raise bad("points_mm", "must be a list of [x, y, z] in mm") from exc
+    if (
+        points.ndim != 2
+        or points.shape[1] != 3
+        or len(points) < 2
+        or not np.all(np.isfinite(points))
+    ):
+        raise bad("points_mm", "must be >= 2 finite [x, y, z] points in mm")
+    if "tool_euler_deg" in table:
+        euler = np.asarray(table["tool_euler_deg"], dtype=float)
+        if euler.shape != points.shape or not np.all(np.isfinite(euler)):
+            raise bad("tool_euler_deg", f"must be one finite xyz triple per point ({len(points)})")
+        rotations = Rotation.from_euler("xyz", euler, degrees=True).as_matrix()
+    elif table.get("orientation", "down") == "down":
+        rotations = np.repeat(DOWN[None], len(points), axis=0)
+    else:
+        raise bad("orientation", 'must be "down" (or give tool_euler_deg)')
+    tolerance = table.get("tolerance_mm")
+    if (
+        isinstance(tolerance, bool)
+        or not isinstance(tolerance, (int, float))
+        or not (0 < tolerance < np.inf)
+    ):
+        raise bad("tolerance_mm", "must be a finite number > 0")
+    speed = table.get("tool_speed_mm_s")
+    if speed is not None and (isinstance(speed, bool) or not isinstance(speed, (int, float))
+                              or not 0 < speed < np.inf):  # fmt: skip
+        raise bad("tool_speed_mm_s", "must be a finite number > 0")
+    counts = {}
+    for key, default, low in (("grid_points", 100, 8), ("front_points", 11, 1)):
+        value = table.get(key, default)
+        if isinstance(value, bool) or not isinstance(value, int) or value < low:
+            raise bad(key, f"must be an integer >= {low}")
+        counts[key] = value
+    return CartesianTask(
+        name=str(table.get("name", path.stem)),
+        robot=str(table.get("robot", "rb08a3")),
+        points_m=points,
+        rotations=rotations,
+        tolerance_m=float(tolerance) * MM,
+        tool_speed_m_s=None if speed is None else float(speed) * MM,
+        **counts,
+    )
+
+
+def _joint_path(robot, task: CartesianTask, shape: str):
+    path = planning.smooth_corners(task.points_m, task.tolerance_m, task.rotations, shape=shape)
+    q0 = robot.ik_nearest(path.pose(0.0)[0], robot.configurations["ready"])
+    return path, planning.joint_path(robot, path, q0)
+
+
+def _problem(robot, joints, task, **kwargs) -> PathProblem:
+    return PathProblem(robot, joints, tool_speed_m_s=task.tool_speed_m_s,
+                       grid_points=task.grid_points, **kwargs)  # fmt: skip
+
+
+def _figures(task, path, problem, solution, out: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    s = np.linspace(0.0, path.length_m, 1500)
+    p = path.position(s)
+    fig = plt.figure(figsize=(7, 6))
+    ax = fig.add_subplot(projection="3d")
+    ax.plot(*(task.points_m.T / MM), "k--", lw=0.8, label="polyline")
+    ax.plot(*(p.T / MM), "C0", lw=1.5, label="smoothed path (G2)")
+    u = np.linspace(0, 2 * np.pi, 40)
+    for corner in task.points_m[1:-1]:  # the tolerance tube around each corner point
+        for axis in range(3):
+            ring = np.zeros((u.size, 3))
+            a, b = [k for k in range(3) if k != axis]
+            ring[:, a], ring[:, b] = np.cos(u), np.sin(u)
+            ax.plot(*((corner + task.tolerance_m * ring).T / MM), "C3", lw=0.4)
+    ax.set_xlabel("x mm"), ax.set_ylabel("y mm"), ax.set_zlabel("z mm")
+    ax.set_title(f"{task.name}: tolerance {task.tolerance_m / MM:g} mm (red rings)")
+    ax.legend()
+    fig.savefig(out / "path3d.png", dpi=120)
+    plt.close(fig)
+
+    law = solution.trajectory.law
+    t = np.linspace(0.0, law.duration, 3000)
+    g = problem.joints.grid
+    cap = np.min(problem.limits.velocity / np.maximum(np.abs(g.dq_rad_m), 1e-12), axis=1)
+    fig, ax = plt.subplots(figsize=(8, 4))
+    ax.plot(law.derivative(t, 0), law.derivative(t, 1), label="ṡ (minimum time)")
+    ax.plot(g.s_m, cap, "k:", label="joint velocity limits allow")
+    if task.tool_speed_m_s is not None:
+        ax.axhline(task.tool_speed_m_s, color="C3", ls="--", label="tool speed limit")
+    ax.set_ylim(0, 1.2 * max(np.max(law.v_m_s), 1e-9))
+    ax.set_xlabel("s (m)"), ax.set_ylabel("ṡ (m/s)")
+    ax.set_title(f"{task.name}: T_min = {solution.total_time_s:.3f} s")
+    ax.legend()
+    fig.savefig(out / "speed.png", dpi=120)
+    plt.close(fig)
+
+    m = solution.trajectory.motion(t)
+    lim = problem.limits
+    tau = problem.robot.rne(m.q_rad, m.qd_rad_s, m.qdd_rad_s2)
+    rows = [("|q̇|/limit", m.qd_rad_s, lim.velocity), ("|q̈|/limit", m.qdd_rad_s2, lim.acceleration),
+            ("|q⃛|/limit", m.qddd_rad_s3, lim.jerk), ("|τ|/limit", tau, lim.torque)]  # fmt: skip
+    fig, axes = plt.subplots(len(rows), 1, figsize=(8, 9), sharex=True)
+    for ax, (label, x, limit) in zip(axes, rows, strict=True):
+        ax.plot(t, np.abs(x) / limit, lw=0.8)
+        ax.axhline(1.0, color="k", lw=0.8)
+        ax.set_ylabel(label)
+    axes[-1].set_xlabel("t (s)")
+    axes[0].set_title(f"{task.name}: joint profiles against their limits (1 = limit)")
+    fig.savefig(out / "joints.png", dpi=120)
+    plt.close(fig)
+
+
+def run(task: CartesianTask, out: Path) -> dict:
+    """Solve, write the files of the module docstring; returns a summary dict."""
+    out.mkdir(parents=True, exist_ok=True)
+    robot = kinematics.load_robot(task.robot)
+    path, joints = _joint_path(robot, task, "clothoid")
+    problem = _problem(robot, joints, task)
+    fastest = problem.solve_min_time()
+    front = pareto_front(problem, task.front_points, "epsilon")
+    front.to_parquet(out / "front.parquet")
+    front.to_csv(out / "front.csv", index=False)
+    knee = knee_point(front) if front["on_front"].any() else None
+    if knee is not None:
+        knee.to_frame().T.to_csv(out / "knee.csv", index=False)
+    free = _problem(robot, joints, task, jerk_limits=False).solve_min_time()
+    _, quintic_joints = _joint_path(robot, task, "quintic")
+    quintic = _problem(robot, quintic_joints, task).solve_min_time()
+    baselines = pd.DataFrame(
+        [
+            {"plan": name, "success": sol.success, "total_time_s": sol.total_time_s,
+             "worst_limit_ratio": sol.worst_limit_ratio,
+             "peak_jerk_ratio": float(np.max(sol.peak_jerk_ratio)), "message": sol.message}
+            for name, sol in (("clothoid G2, v/a/j/τ (PathProblem)", fastest),
+                              ("clothoid G2, jerk limits off", free),
+                              ("quintic Hermite blend, v/a/j/τ", quintic))
+        ]
+    )  # fmt: skip
+    baselines.to_csv(out / "baselines.csv", index=False)
+    if fastest.success:
+        _figures(task, path, problem, fastest, out)
+    return {"task": task.name, "min_time": fastest, "front": front, "knee": knee,
+            "baselines": baselines}  # fmt: skip
+
+
+def main(argv=None) -> None:
+    parser = make_parser("python -m studies.cartesian", __doc__)
+    parser.add_argument("--task", required=True, help="a Cartesian task TOML file")
+    parser.add_argument("--out", type=output_dir, default=None, help="output folder")
+    args = parser.parse_args(argv)
+    try:
+        task = load_cartesian_task(args.task)
+    except CartesianTaskError as exc:
+        parser.exit(2, f"error: {exc}\n")
+    out = args.out or Path("results/cartesian") / task.name
+    result = run(task, out)
+    fastest = result["min_time"]
+    print(f"{task.name}: length {planning.smooth_corners(task.points_m, task.tolerance_m).length_m:.3f} m, "
+          f"tolerance {task.tolerance_m / MM:g} mm")  # fmt: skip
+    print(f"  minimum time {fastest.total_time_s:.4f} s ({fastest.message})")
+    print(result["baselines"][["plan", "success", "total_time_s", "worst_limit_ratio"]]
+          .to_string(index=False))  # fmt: skip
+    front = result["front"]
+    print(f"  front: {int(front['on_front'].sum())}/{len(front)} points on the front")
+    if result["knee"] is not None:
+        knee = result["knee"]
+        print(f"  knee: T = {knee['total_time_s']:.4f} s, E = {knee['energy_N2m2s']:.6g} (N·m)²·s")
+    print(f"  wrote {out}")
+
+
+if __name__ == "__main__":
+    main()
