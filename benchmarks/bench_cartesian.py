@@ -35,12 +35,12 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-import kinematics  # noqa: E402
-import planning  # noqa: E402
-from benchmarks._common import uptime  # noqa: E402
-from optim import PathProblem, pareto_front  # noqa: E402
-from studies.cartesian_blend import POINTS_MM, RADIUS, V_MAX  # noqa: E402
-from studies.cartesian_line import A_MAX, J_MAX, PERIOD_S, joint_samples  # noqa: E402
+import kinematics
+import planning
+from benchmarks._common import uptime
+from optim import PathProblem, pareto_front
+from studies.cartesian_blend import POINTS_MM, RADIUS, V_MAX
+from studies.cartesian_line import A_MAX, J_MAX, PERIOD_S, joint_samples
 
 MM = 1e-3
 TOLERANCE_M = 5 * MM
@@ -108,10 +108,11 @@ def toppra_baseline(robot, joints, gridpoints: int) -> dict:
     path = _ToppraPath(joints).path
     constraints = [
         constraint.JointVelocityConstraint(np.column_stack([-lim.velocity, lim.velocity])),
-        constraint.JointAccelerationConstraint(np.column_stack([-lim.acceleration, lim.acceleration])),
+        constraint.JointAccelerationConstraint(
+            np.column_stack([-lim.acceleration, lim.acceleration])),
         constraint.JointTorqueConstraint(
-            lambda q, qd, qdd: robot.rne(q, qd, qdd, friction=False), np.column_stack([-lim.torque, lim.torque]),
-            np.zeros(robot.n_joints)),
+            lambda q, qd, qdd: robot.rne(q, qd, qdd, friction=False),
+            np.column_stack([-lim.torque, lim.torque]), np.zeros(robot.n_joints)),
     ]  # fmt: skip
     grid = np.linspace(0.0, joints.length_m, gridpoints)
     start = time.perf_counter()
@@ -186,7 +187,8 @@ def main(argv=None) -> None:
         problem, jerk_on, built, t_on = path_problem(robot, joints, args.grid, True)
         _log(f"  jerk on: {jerk_on.message} T = {jerk_on.total_time_s:.4f} s in {t_on:.1f} s")
         rows.append((case, "PathProblem v,a,j,τ (clothoid G2)", jerk_on.total_time_s, t_on,
-                     jerk_on.worst_limit_ratio, f"{problem.n_segments} pieces, built {built:.1f} s; "
+                     jerk_on.worst_limit_ratio,
+                     f"{problem.n_segments} pieces, built {built:.1f} s; "
                      f"success={jerk_on.success}"))  # fmt: skip
         _, jerk_off, _, t_off = path_problem(robot, joints, args.grid, False)
         _log(f"  jerk off: {jerk_off.message} T = {jerk_off.total_time_s:.4f} s in {t_off:.1f} s")
@@ -201,16 +203,19 @@ def main(argv=None) -> None:
         rows.append((case, "TOPP-RA 0.6 v,a,τ (same joint path)", tp["T"], tp["solve_s"],
                      max(tp["velocity"], tp["acceleration"], tp["torque"]),
                      f"acc {tp['acceleration']:.4f}× between grid points, jerk ∞ (s̈ jumps ≤ "
-                     f"{tp['sdd_jump']:.3g} m/s²), ends at s̈ = {tp['end_acceleration']:.3g} m/s²"))  # fmt: skip
+                     f"{tp['sdd_jump']:.3g} m/s²), ends at s̈ = "
+                     f"{tp['end_acceleration']:.3g} m/s²"))  # fmt: skip
         quintic, Rq = case_paths(case, "quintic")
         ref_joints = joints_of(robot, quintic, Rq)
         _, ref, _, t_ref = path_problem(robot, ref_joints, args.reference_grid, True)
         _log(f"  quintic reference: T = {ref.total_time_s:.4f} s")
         rows.append((case, "quintic Hermite blend, re-timed v,a,j,τ", ref.total_time_s, t_ref,
-                     ref.worst_limit_ratio, f"grid {args.reference_grid}; success={ref.success}"))  # fmt: skip
+                     ref.worst_limit_ratio,
+                     f"grid {args.reference_grid}; success={ref.success}"))  # fmt: skip
         rows.append((case, "jerk on / TOPP-RA; jerk off / TOPP-RA; jerk on / quintic",
                      np.nan, np.nan, np.nan,
-                     f"{jerk_on.total_time_s / tp['T']:.4f}; {jerk_off.total_time_s / tp['T']:.4f}; "
+                     f"{jerk_on.total_time_s / tp['T']:.4f}; "
+                     f"{jerk_off.total_time_s / tp['T']:.4f}; "
                      f"{jerk_on.total_time_s / ref.total_time_s:.4f}"))  # fmt: skip
         if case == "contour12":
             bl = blended_baseline(robot)
@@ -223,8 +228,10 @@ def main(argv=None) -> None:
             front = pareto_front(problem, args.front, "epsilon")
             elapsed = time.perf_counter() - start
             rows.append((case, f"{args.front}-point ε front (jerk on)", np.nan, elapsed, np.nan,
-                         f"{int(front['success'].sum())} succeeded, {int(front['on_front'].sum())} on "
-                         f"the front; E {front['energy_N2m2s'].min():.4g}–{front['energy_N2m2s'].max():.4g}"))  # fmt: skip
+                         f"{int(front['success'].sum())} succeeded, "
+                         f"{int(front['on_front'].sum())} on the front; E "
+                         f"{front['energy_N2m2s'].min():.4g}–"
+                         f"{front['energy_N2m2s'].max():.4g}"))  # fmt: skip
     print("| case | method | T s | solve s | worst ratio | note |")
     print("|---|---|---|---|---|---|")
     for case, method, T, solve, worst, note in rows:

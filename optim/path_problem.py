@@ -187,7 +187,8 @@ class PathProblem:
         if isinstance(path, JointPath):
             if start is not None and np.max(np.abs(path.grid.q_rad[0] - start)) > 1e-6:
                 raise ValueError("q_start is not the start of the joint path (another IK branch?): "
-                                 f"{np.round(start, 6)} vs {np.round(path.grid.q_rad[0], 6)} rad")  # fmt: skip
+                                 f"{np.round(start, 6)} vs {np.round(path.grid.q_rad[0], 6)} "
+                                 "rad")  # fmt: skip
             joints = path
         else:
             if start is None:
@@ -261,7 +262,8 @@ class PathProblem:
         if np.max(ratio) >= 1.0:
             k, j = np.unravel_index(np.argmax(ratio), ratio.shape)
             raise ValueError(f"the gravity torque of joint {j + 1} at s = {self.knots_m[k]:.4g} m "
-                             f"is {ratio[k, j]:.3g}× its limit: no motion along the path holds it")  # fmt: skip
+                             f"is {ratio[k, j]:.3g}× its limit: no motion along the path "
+                             "holds it")  # fmt: skip
 
     @property
     def _n(self) -> int:
@@ -392,8 +394,10 @@ class PathProblem:
         lim = self.limits
         ratios = [
             np.max(np.abs(r.dq_rad_m * v1[:, None]) / lim.velocity),
-            np.sqrt(np.max(np.abs(r.d2q_rad_m2 * v1[:, None] ** 2 + r.dq_rad_m * a1[:, None]) / lim.acceleration)),
-            np.cbrt(np.max(np.abs(r.d3q_rad_m3 * v1[:, None] ** 3 + 3 * r.d2q_rad_m2 * (v1 * a1)[:, None]
+            np.sqrt(np.max(np.abs(r.d2q_rad_m2 * v1[:, None] ** 2 + r.dq_rad_m * a1[:, None])
+                           / lim.acceleration)),
+            np.cbrt(np.max(np.abs(r.d3q_rad_m3 * v1[:, None] ** 3
+                                  + 3 * r.d2q_rad_m2 * (v1 * a1)[:, None]
                                   + r.dq_rad_m * j1[:, None]) / lim.jerk)),
         ]  # fmt: skip
         if self.tool_speed_m_s is not None:
@@ -434,7 +438,7 @@ class PathProblem:
         if not fastest.success:
             return fastest
         cap = fastest.total_time_s * (1.0 + LEXICOGRAPHIC_SLACK)
-        second = self._solve(0.0, 1.0, self._energy_scale, cap, fastest, weight=1.0, max_time_s=None,
+        second = self._solve(0.0, 1.0, self._energy_scale, cap, fastest, weight=1.0,
                              t_cap_label=cap)  # fmt: skip
         if second.success and second.nlp_objective_energy <= fastest.nlp_objective_energy:
             return second
@@ -505,7 +509,8 @@ class PathProblem:
             converged = bool(stats.get("success", False)) and np.all(np.isfinite(x))
             point = {"x0": x, "lam_x0": np.asarray(result["lam_x"]).ravel(),
                      "lam_g0": np.asarray(result["lam_g"]).ravel()}  # fmt: skip
-            _log.debug("round: %s, T = %.9g, iterations %d", status, float(np.sum(self._split(x)[2])),
+            _log.debug("round: %s, T = %.9g, iterations %d", status,
+                       float(np.sum(self._split(x)[2])),
                        int(stats.get("iter_count", 0)))  # fmt: skip
             if not converged or np.any(self._split(x)[2] <= 0):
                 break
@@ -560,13 +565,15 @@ class PathProblem:
         t_fine = law.time_at(fine.s_m)
         t_fine[np.searchsorted(fine.s_m, self.knots_m)] = law.breakpoints  # knots exactly
         gaps = np.diff(t_fine)
-        fill = [np.linspace(t_fine[i], t_fine[i + 1], int(np.ceil(gaps[i] / self.check_period_s)) + 1)[1:-1]
+        steps = np.ceil(gaps / self.check_period_s).astype(int) + 1
+        fill = [np.linspace(t_fine[i], t_fine[i + 1], steps[i])[1:-1]
                 for i in np.flatnonzero(gaps > self.check_period_s)]  # fmt: skip
         t_fill = np.concatenate(fill) if fill else np.zeros(0)
         parts = [
             (chain_rule(fine, t_fine, *(law.derivative(t_fine, k) for k in (1, 2, 3))), "right"),
             (chain_rule(_rows(self._left, slice(1, None)), law.breakpoints[1:],
-                        *(law.derivative(law.breakpoints[1:], k, "left") for k in (1, 2, 3))), "left"),
+                        *(law.derivative(law.breakpoints[1:], k, "left") for k in (1, 2, 3))),
+             "left"),
         ]  # fmt: skip
         if t_fill.size:
             parts.append((trajectory.motion(t_fill), "right"))
@@ -613,7 +620,8 @@ class PathProblem:
         the first stage of :meth:`solve_min_time` compares NLP energies only)."""
         nan = np.full(self.dof, np.nan)
         if not np.all(np.isfinite(x)) or np.any(self._split(x)[2] <= 0):
-            return self._failed(status, "the solver returned no usable time law", weight, max_time_s,
+            return self._failed(status, "the solver returned no usable time law", weight,
+                                max_time_s,
                                 start, iterations)  # fmt: skip
         trajectory = self.trajectory(x)
         dense = self.check(trajectory)
@@ -632,7 +640,8 @@ class PathProblem:
         worst = float(np.max(peaks[worst_name]))
         s_dot_min = -float(np.max(dense["s_dot"][1]))
         success = converged
-        message = (f"converged; {'/'.join(enforced)} held at every {self.check_period_s * 1e3:g} ms "
+        message = (f"converged; {'/'.join(enforced)} held at every "
+                   f"{self.check_period_s * 1e3:g} ms "
                    f"sample and both sides of every knot (chain rule, rne)")  # fmt: skip
         if not converged:
             message = f"{self.solver_name} did not converge ({status})"

@@ -233,8 +233,7 @@ def main(argv=None) -> None:
     out = args.out or Path("results/cartesian") / task.name
     result = run(task, out)
     fastest = result["min_time"]
-    print(f"{task.name}: length {planning.smooth_corners(task.points_m, task.tolerance_m).length_m:.3f} m, "
-          f"tolerance {task.tolerance_m / MM:g} mm")  # fmt: skip
+    print(f"{task.name}: tolerance {task.tolerance_m / MM:g} mm, robot {task.robot}")
     print(f"  minimum time {fastest.total_time_s:.4f} s ({fastest.message})")
     print(result["baselines"][["plan", "success", "total_time_s", "worst_limit_ratio"]]
           .to_string(index=False))  # fmt: skip

@@ -8,6 +8,8 @@ the robot's FK against the polyline (the corner tolerance); kinematics' rne for 
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 from robot_variants import rb08a3_urdf
@@ -101,7 +103,7 @@ def test_rest_with_zero_acceleration_at_both_ends(fastest, problem):
 
 def _distance_to_polyline(p, points):
     best = np.full(len(p), np.inf)
-    for a, b in zip(points[:-1], points[1:], strict=True):
+    for a, b in itertools.pairwise(points):
         d = b - a
         u = np.clip((p - a) @ d / (d @ d), 0.0, 1.0)
         best = np.minimum(best, np.linalg.norm(p - (a + u[:, None] * d), axis=1))
