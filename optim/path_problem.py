@@ -158,8 +158,6 @@ class PathProblem:
         Period of the independent dense check, s.
     refinement_rounds : int
         Re-solves with tightened rows at most, per solve.
-    solver : {"ipopt", "fatrop"}
-        The NLP solver (CasADi's IPOPT or Fatrop).
     """
 
     def __init__(
@@ -176,7 +174,6 @@ class PathProblem:
         options: ProblemOptions | None = None,
         check_period_s: float = 5e-4,
         refinement_rounds: int = 8,
-        solver: str = "ipopt",
     ) -> None:
         start = None if q_start is None else np.asarray(q_start, dtype=float)
         if start is not None and (
@@ -220,8 +217,6 @@ class PathProblem:
             None if tool_speed_m_s is None else _finite_positive(tool_speed_m_s, "tool_speed_m_s")
         )
         self.check_period_s = _finite_positive(check_period_s, "check_period_s")
-        if solver not in ("ipopt", "fatrop"):
-            raise ValueError(f"solver must be 'ipopt' or 'fatrop', got {solver!r}")
         self.robot, self.joints, self.limits = robot, joints, limits
         self.jerk_limits, self.torque_limits = bool(jerk_limits), bool(torque_limits)
         self.options = ProblemOptions() if options is None else options
@@ -231,7 +226,6 @@ class PathProblem:
         #: torque squared and the one minimised (every supported model costs ~10x more
         #: trajectory samples, the electrical ones' power roots: 150 000 on the seam)
         self.energy_models = tuple(dict.fromkeys(("torque_squared", self.energy_model)))
-        self.solver_name = solver
         self.refinement_rounds = int(refinement_rounds)
         self.dof = robot.n_joints
         self.knots_m = _grid(joints, limits, int(grid_points))
@@ -333,10 +327,7 @@ class PathProblem:
             **_PATH_IPOPT_OPTIONS,
             **(self.options.ipopt_options or {}),
         }
-        if self.solver_name == "fatrop":
-            opts = {"print_time": False, "fatrop.print_level": 0, "structure_detection": "auto",
-                    "error_on_fail": False, "fatrop.tol": 1e-9}  # fmt: skip
-        self._solver = ca.nlpsol("path", self.solver_name, {"x": x, "f": f, "g": g, "p": p}, opts)
+        self._solver = ca.nlpsol("path", "ipopt", {"x": x, "f": f, "g": g, "p": p}, opts)
         lbx = np.concatenate(
             [np.zeros(n), np.full(n, -np.inf), np.full(n - 1, 1e-7), np.full(n - 1, -np.inf)]
         )
@@ -644,7 +635,7 @@ class PathProblem:
                    f"{self.check_period_s * 1e3:g} ms "
                    f"sample and both sides of every knot (chain rule, rne)")  # fmt: skip
         if not converged:
-            message = f"{self.solver_name} did not converge ({status})"
+            message = f"IPOPT did not converge ({status})"
         elif worst > 1.0 + LIMIT_TOLERANCE:
             success, status = False, "Limit_Violation"
             message = (f"independent dense check: peak/limit ratio {worst:.9f} > 1 ({worst_name}) "
