@@ -80,6 +80,9 @@ LEXICOGRAPHIC_SLACK = 1e-9
 #: without a bound IPOPT found the cubic's equations infeasible (the seam, 78 pieces).
 JERK_OFF_FACTOR = 30.0
 _T_CAP_NONE = 1e6
+# a cold start that IPOPT ends as infeasible is retried from these slower guesses (the
+# 12-point contour, 100 knots, jerk on: infeasible from the first, solved from the second)
+_COLD_SLOWDOWNS = (4.0, 16.0)
 _STRUCTURAL = (
     "eq_s",
     "eq_v",
@@ -371,7 +374,7 @@ class PathProblem:
                 hi.append(f)
         return np.concatenate(lo), np.concatenate(hi)
 
-    def _initial_guess(self) -> np.ndarray:
+    def _initial_guess(self, slowdown: float = 1.0) -> np.ndarray:
         """A slow septic-smoothstep law (zero ṡ, s̈, s⃛ at the ends) scaled within the limits."""
         L, s = self.joints.length_m, self.knots_m
         u = np.linspace(0.0, 1.0, 20001)
@@ -393,7 +396,7 @@ class PathProblem:
         ]  # fmt: skip
         if self.tool_speed_m_s is not None:
             ratios.append(np.max(v1) / self.tool_speed_m_s)
-        T0 = 2.0 * max(ratios)
+        T0 = 2.0 * slowdown * max(ratios)
         t = T0 * uk
         v, a = v1 / T0, a1 / T0**2
         h = np.diff(t)
@@ -487,8 +490,10 @@ class PathProblem:
             self._build()
         start = time.perf_counter()
         point, tighten = self._start_point(warm_start)
+        cold = point.get("x0") is self._x_init
+        retries = [{"x0": self._initial_guess(f)} for f in _COLD_SLOWDOWNS] if cold else []
         iterations = 0
-        for _ in range(self.refinement_rounds + 1):
+        for _ in range(self.refinement_rounds + 1 + len(retries)):
             lbg, ubg = self._bounds(cap, tighten)
             result = self._solver(
                 p=[w, t_ref, e_ref], lbx=self._lbx, ubx=self._ubx, lbg=lbg, ubg=ubg, **point
@@ -503,6 +508,9 @@ class PathProblem:
             _log.debug("round: %s, T = %.9g, iterations %d", status,
                        float(np.sum(self._split(x)[2])),
                        int(stats.get("iter_count", 0)))  # fmt: skip
+            if not converged and retries and not np.any(_tighten_used(tighten)):
+                point = retries.pop(0)  # a cold start failed: from a slower guess
+                continue
             if not converged or np.any(self._split(x)[2] <= 0):
                 break
             dense = self.check(self.trajectory(x))
@@ -706,6 +714,11 @@ class PathProblem:
             torque_limits_enforced=self.torque_limits, family=self.family_name,
             energy_model=self.energy_model,
         )  # fmt: skip
+
+
+def _tighten_used(tighten: dict) -> list[bool]:
+    """Whether any row of each limit has been tightened."""
+    return [bool(np.any(f < 1.0)) for f in tighten.values()]
 
 
 def _rows(sample, rows):
