@@ -169,12 +169,17 @@ def blended_baseline(robot) -> dict:
 
 
 def main(argv=None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--grid", type=int, default=120)
-    parser.add_argument("--reference-grid", type=int, default=200)
-    parser.add_argument("--toppra-grid", type=int, default=1000)
-    parser.add_argument("--front", type=int, default=21)
-    parser.add_argument("--cases", default="seam,contour12")
+    parser = argparse.ArgumentParser(
+        prog="python benchmarks/bench_cartesian.py",
+        description=__doc__.splitlines()[0],
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    parser.add_argument("--grid", type=int, default=120, help="PathProblem grid_points")
+    parser.add_argument("--reference-grid", type=int, default=200,
+                        help="grid_points of the quintic-blend reference")  # fmt: skip
+    parser.add_argument("--toppra-grid", type=int, default=1000, help="TOPP-RA grid points")
+    parser.add_argument("--front", type=int, default=21, help="ε front points (seam; 0: none)")
+    parser.add_argument("--cases", default="seam,contour12", help="comma-separated cases")
     args = parser.parse_args(argv)
     print(f"load before: {uptime()}")
     robot = kinematics.load_robot("rb08a3")

@@ -224,7 +224,12 @@ def run(task: CartesianTask, out: Path) -> dict:
 def main(argv=None) -> None:
     parser = make_parser("python -m studies.cartesian", __doc__)
     parser.add_argument("--task", required=True, help="a Cartesian task TOML file")
-    parser.add_argument("--out", type=output_dir, default=None, help="output folder")
+    parser.add_argument(
+        "--out",
+        type=output_dir,
+        default=None,
+        help="output folder (default: results/cartesian/<task name>)",
+    )
     args = parser.parse_args(argv)
     try:
         task = load_cartesian_task(args.task)

@@ -23,6 +23,7 @@ STUDIES = [
     "cartesian_line",
     "cartesian_arc",
     "cartesian_blend",
+    "cartesian",
     "export",
     "energy_models",
 ]
