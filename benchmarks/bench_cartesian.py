@@ -27,6 +27,7 @@ Progress goes to stderr, the markdown table and ``uptime`` to stdout.
 from __future__ import annotations
 
 import argparse
+import itertools
 import sys
 import time
 from pathlib import Path
@@ -150,6 +151,25 @@ def path_problem(robot, joints, grid: int, jerk: bool):
     return problem, solution, built, time.perf_counter() - start
 
 
+def stop_and_go(robot, points, rotation, grid: int) -> dict:
+    """Rest at every corner: each segment a straight line timed by PathProblem (v, a, j,
+    τ) from rest to rest; the times add up."""
+    total, solve, worst = 0.0, 0.0, 0.0
+    q = READY
+    for a, b in itertools.pairwise(points):
+        line = planning.smooth_corners(np.array([a, b]), TOLERANCE_M)
+        T0 = np.eye(4)
+        T0[:3, :3], T0[:3, 3] = rotation, a
+        joints = planning.joint_path(robot, line, robot.ik_nearest(T0, q), rotation=rotation)
+        q = joints.grid.q_rad[-1]
+        _, sol, _, elapsed = path_problem(robot, joints, grid, True)
+        if not sol.success:
+            return {"T": np.nan, "solve_s": np.nan, "worst": np.nan, "message": sol.message}
+        total, solve = total + sol.total_time_s, solve + elapsed
+        worst = max(worst, sol.worst_limit_ratio)
+    return {"T": total, "solve_s": solve, "worst": worst, "message": f"{len(points) - 1} lines"}
+
+
 def blended_baseline(robot) -> dict:
     """The paper's blended S-curve on the 12-point contour: time and joint-limit ratios
     by central finite differences of q at the 2 ms controller period."""
@@ -222,6 +242,10 @@ def main(argv=None) -> None:
                      f"{jerk_on.total_time_s / tp['T']:.4f}; "
                      f"{jerk_off.total_time_s / tp['T']:.4f}; "
                      f"{jerk_on.total_time_s / ref.total_time_s:.4f}"))  # fmt: skip
+        corners = SEAM_M if case == "seam" else POINTS_MM * MM
+        sg = stop_and_go(robot, corners, R, max(16, args.grid // 4))
+        rows.append((case, "stop-and-go at every corner (lines, v,a,j,τ)", sg["T"], sg["solve_s"],
+                     sg["worst"], sg["message"]))  # fmt: skip
         if case == "contour12":
             bl = blended_baseline(robot)
             rows.append((case, "paper's blended S-curve (tool limits)", bl["T"], np.nan,
