@@ -145,7 +145,10 @@ class PathProblem:
         Start configuration, rad (required with a pose path; checked against a joint
         path's start when given).
     jerk_limits : bool
-        Impose the robot's jerk limits.
+        Impose the robot's jerk limits. Off, the jerk is still reported
+        (``peak_jerk_ratio``, hence ``worst_limit_ratio``) but not enforced nor required
+        for ``success``, as torque with ``torque_limits=False``; the path jerk is then
+        bounded by :data:`JERK_OFF_FACTOR` for the NLP's sake.
     torque_limits : bool, optional
         Impose the torque limits; None: whenever the robot has them.
     tool_speed_m_s : float, optional
