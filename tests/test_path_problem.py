@@ -8,11 +8,10 @@ the robot's FK against the polyline (the corner tolerance); kinematics' rne for 
 
 from __future__ import annotations
 
-import itertools
-
 import numpy as np
 import pytest
 from robot_variants import rb08a3_urdf
+from test_corners import _distance_to_polyline
 
 import kinematics
 from optim import PathProblem
@@ -99,15 +98,6 @@ def test_rest_with_zero_acceleration_at_both_ends(fastest, problem):
             assert np.max(np.abs(traj.evaluate([t], k))) <= 1e-9, (t, k)
     law = traj.law
     assert law.derivative([traj.duration], 0)[0] == pytest.approx(problem.joints.length_m, abs=1e-9)
-
-
-def _distance_to_polyline(p, points):
-    best = np.full(len(p), np.inf)
-    for a, b in itertools.pairwise(points):
-        d = b - a
-        u = np.clip((p - a) @ d / (d @ d), 0.0, 1.0)
-        best = np.minimum(best, np.linalg.norm(p - (a + u[:, None] * d), axis=1))
-    return best
 
 
 def test_tolerance_held_by_fk_of_the_joint_trajectory(fastest, rb):
