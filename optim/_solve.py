@@ -25,13 +25,16 @@ _log = logging.getLogger("optim.problem")
 _MAX_TORQUE_ROUNDS = 12
 
 
-def solve_rounds(problem, w, t_ref, e_ref, t_cap, warm_start, *, weight=None, max_time_s=None):
+def solve_rounds(problem, w, t_ref, e_ref, t_cap, warm_start, *, weight=None, max_time_s=None,
+                 refinement=None):  # fmt: skip
     """IPOPT, then torque refinement rounds; every outcome becomes a Solution.
 
-    Each round solves with the extra torque nodes found so far (none at first),
-    checks the result independently, and, if the only violation is torque between
-    the nodes, adds a node at every violating maximum and re-solves from the
-    round's primal-dual point. Pure: the rounds depend only on the arguments.
+    Each round solves with the extra torque nodes found so far (none at first, or
+    ``refinement``: the (fractions, used, bound) a previous solve of the problem ended
+    with), checks the result independently, and, if the only
+    violation is torque between the nodes, adds a node at every violating maximum and
+    re-solves from the round's primal-dual point. Pure: the rounds depend only on the
+    arguments. The state the rounds end with is kept as ``problem._refinement``.
     """
     try:
         problem.build_solver()  # once; not part of the solve time
@@ -46,6 +49,9 @@ def solve_rounds(problem, w, t_ref, e_ref, t_cap, warm_start, *, weight=None, ma
     n, slots = problem.family.n_pieces, problem._slots
     fractions, used = np.zeros((n, slots)), np.zeros(n, dtype=int)
     bound = np.ones(n)  # |τ/τ_max| ≤ bound at the nodes of each piece
+    if refinement is not None:
+        fractions, used, bound = (np.array(a) for a in refinement)
+    problem._refinement = (fractions, used, bound)  # the arrays change in place
     point = start_point(problem, warm_start)
     iterations = 0
     blocks = problem.blocks

@@ -311,6 +311,15 @@ def solve_point(
     return _solve_row(problem, method, parameter, warm_start, anchors)[0]
 
 
+def _end_of_front(method: str, parameter: float) -> int | None:
+    """Which anchor a sweep point is (0 min time, 1 min energy), or None: w = 1 and ε
+    f = 0 are the (lexicographic) minimum time, w = 0 and f = 1 the minimum energy, so
+    both methods of a front share their ends and no end dominates the other's."""
+    if parameter in (0.0, 1.0):
+        return int(parameter == (0.0 if method == "weighted" else 1.0))
+    return None
+
+
 def _solve_row(problem, method, parameter, warm_start, anchors) -> tuple[dict[str, Any], Any]:
     """(row, Solution or None) of one point; see :func:`solve_point`."""
     start = time.perf_counter()
@@ -323,8 +332,10 @@ def _solve_row(problem, method, parameter, warm_start, anchors) -> tuple[dict[st
         if warm_start is None:
             anchors = anchors or epsilon_anchors(problem)
             warm_start = nearest_anchor(method, parameter, anchors)
+        end = _end_of_front(method, parameter)
         if method == "weighted":
-            solution = problem.solve(parameter, warm_start=warm_start)
+            solution = (problem.solve(parameter, warm_start=warm_start) if end is None
+                        else (anchors or epsilon_anchors(problem))[end])  # fmt: skip
             row = solution.to_dict()
         else:
             fastest, cheapest = anchors or epsilon_anchors(problem)
@@ -332,7 +343,8 @@ def _solve_row(problem, method, parameter, warm_start, anchors) -> tuple[dict[st
                 t_min = fastest.total_time_s
                 t_max = max(cheapest.total_time_s, t_min)
                 cap = t_min + parameter * (t_max - t_min)
-                solution = problem.solve_min_energy(cap, warm_start=warm_start)
+                solution = ((fastest, cheapest)[end] if end is not None
+                            else problem.solve_min_energy(cap, warm_start=warm_start))  # fmt: skip
                 row = solution.to_dict()
             else:  # no ε range: the point fails with the anchor's own status
                 bad = fastest if not fastest.success else cheapest

@@ -129,6 +129,7 @@ from planning import PiecewisePolynomial
 
 from ._compiled import use_compiled
 from ._durations import duration_bounds, initial_durations
+from ._lexicographic import min_time, optima
 from ._solve import decision_vector, make_solver, solve_rounds
 from ._validation import as_real_array, check_limits, check_robot, check_size, check_waypoints
 from ._verify import failed
@@ -394,31 +395,25 @@ class TimeEnergyProblem:
         """(minimum-time, minimum-energy) solutions: the two ends of every front.
 
         Solved once, deterministically, and cached; they also give the default
-        normalisers T_ref and E_ref. The minimum time starts cold. The minimum energy is
-        solved from two starts, the minimum-time optimum and the initial guess, and the
-        lower NLP objective wins (the first on a tie): E is not convex in the durations,
-        and on the Puma 560 cycle the start from the minimum-time optimum ends in a
-        local minimum 0.6 % above the other in the NLP objective (0.2 % in the exact
-        energy; lifted formulation).
+        normalisers T_ref and E_ref. The minimum time is lexicographic and starts cold
+        (:meth:`solve_min_time`). The minimum energy is solved from the minimum-time
+        optimum and from the initial guess, and the least exact energy wins (the first
+        on a tie; :func:`optim._lexicographic.optima`): E is not convex in the durations
+        (on the Puma 560 cycle one start ends 0.2 % above the other); the starts' spread
+        is kept as ``energy_spread``.
         """
         if self._optima is None:
-            fastest = self.solve_min_time(warm_start=False)
-            cheapest = self.solve_min_energy(None, warm_start=fastest)
-            cold = self.solve_min_energy(None, warm_start=False)
-            if cold.success and (
-                not cheapest.success or cold.nlp_objective_energy < cheapest.nlp_objective_energy
-            ):
-                cheapest = cold
-            self._optima = (fastest, cheapest)
+            self._optima = optima(self)
         return self._optima
 
     def solve(self, weight: float, *, warm_start: bool | Solution | None = None) -> Solution:
         """Minimise w·T/T_ref + (1−w)·E/E_ref (w ∈ [0, 1]).
 
         ``warm_start``: None (default) starts from the nearer single-objective optimum
-        (w ≥ 0.5: the minimum-time one), so the result depends on the problem and w
-        only; a :class:`Solution` of this problem starts there; True from the previous
-        converged solve (history-dependent); False from the initial guess.
+        (w ≥ 0.5: the minimum-time one; w = 1 and w = 0 are those optima), so the
+        result depends on the problem and w only; a :class:`Solution` of this problem
+        starts there; True from the previous converged solve (history-dependent); False
+        from the initial guess.
         If the normalisers cannot be computed the result is a failed Solution with
         status ``Reference_Failed``.
         """
@@ -432,16 +427,20 @@ class TimeEnergyProblem:
         except ReferenceSolveError as exc:
             return self._failed("Reference_Failed", str(exc), weight, None, time.perf_counter())
         if warm_start is None:
-            warm_start = nearest_anchor("weighted", weight, self.single_objective_optima())
+            anchors = self.single_objective_optima()
+            if weight in (0.0, 1.0):  # an end of the front: the anchor itself
+                return dataclasses.replace(anchors[0 if weight else 1], weight=weight)
+            warm_start = nearest_anchor("weighted", weight, anchors)
         return self._solve(weight, t_ref, e_ref, _T_CAP_NONE, warm_start, weight=weight)
 
     def solve_min_time(self, *, warm_start: bool | Solution | None = None) -> Solution:
-        """Minimum total time (w = 1), without needing the references.
+        """Least energy among the minimum-time trajectories (w = 1), without the references.
 
-        ``warm_start`` None (default) or False: from the initial guess (deterministic).
+        Two stages (:func:`optim._lexicographic.min_time`): minimise T (T₁), then the
+        energy subject to T ≤ T₁·(1 + 1e-9), warm; the Solution records T₁, stage 1's
+        energy and δ. ``warm_start`` None (default) or False: from the initial guess.
         """
-        start_from = False if warm_start is None else warm_start
-        return self._solve(1.0, 1.0, 1.0, _T_CAP_NONE, start_from, weight=1.0)
+        return min_time(self, False if warm_start is None else warm_start)
 
     def solve_min_energy(
         self, max_time_s: float | None = None, *, warm_start: bool | Solution | None = None

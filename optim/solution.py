@@ -100,12 +100,34 @@ class Solution:
     """T / ``max_time_s`` of an ε-constraint solve (NaN without a cap): ``success``
     requires it ≤ 1 + 1e-6, the tolerance of every limit (IPOPT holds the cap only to
     its own tolerance, about 1e-8 relative)."""
+    first_stage_time_s: float = float("nan")
+    """Lexicographic minimum time (:meth:`optim.TimeEnergyProblem.solve_min_time`): the
+    minimum T of the first stage, s; the solution is the second stage's least energy
+    subject to T ≤ this·(1 + :attr:`time_slack`). NaN for every other solve."""
+    first_stage_energy: float = float("nan")
+    """The exact minimised energy (:attr:`objective_energy`) of the first stage's
+    minimum-time trajectory (NaN but for ``solve_min_time``)."""
+    first_stage_iterations: int = 0
+    """IPOPT iterations of the first stage (:attr:`iterations` counts both; 0 but for
+    ``solve_min_time``)."""
+    time_slack: float = float("nan")
+    """δ of the lexicographic second stage (NaN but for ``solve_min_time``)."""
+    energy_spread: float = float("nan")
+    """Minimum energy only (:meth:`optim.TimeEnergyProblem.single_objective_optima`):
+    (largest − smallest) / smallest exact energy of the successful starts, 0 when they
+    agree; > 1e-6 says the energy optimum may be only local. NaN for other solves."""
 
     @property
     def optimality_gap(self) -> float:
         """T / :attr:`lower_bound_s` − 1: how far, at most, this duration is from the
         fastest possible under these limits (an upper bound on the true gap)."""
         return float(self.total_time_s / self.lower_bound_s - 1.0)
+
+    @property
+    def second_stage_energy_saving(self) -> float:
+        """1 − E / :attr:`first_stage_energy`: what the lexicographic second stage saved
+        over the first stage's minimum-time trajectory (NaN but for ``solve_min_time``)."""
+        return float(1.0 - self.objective_energy / self.first_stage_energy)
 
     @property
     def energy(self) -> float:
@@ -163,6 +185,9 @@ class Solution:
             "solve_time_s": self.solve_time_s,
             "energy_model": self.energy_model,
             "nlp_objective_energy": self.nlp_objective_energy,
+            "first_stage_time_s": self.first_stage_time_s,
+            "second_stage_energy_saving": self.second_stage_energy_saving,
+            "energy_spread": self.energy_spread,
         }
         row.update(self.energy_values or {})
         if self.peak_position_ratio is not None:

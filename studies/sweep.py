@@ -99,7 +99,8 @@ __all__ = [
 ]
 
 DEFAULT_OUT = Path("results/sweep")
-CHAIN_RULE = "two-chains-from-the-anchors-v1"  # part of the fingerprint: see front_chains
+# part of the fingerprint: see front_chains; v2: the ends are the anchors themselves
+CHAIN_RULE = "two-chains-from-the-anchors-v2"
 _STATE = "chain_warm_start"  # the chain's primal-dual point after a point, in its file
 
 
@@ -129,12 +130,20 @@ def point_path(out: Path, key: PointKey) -> Path:
 
 # --- worker side --------------------------------------------------------------------
 
-_CACHE: dict[tuple[int, str, int], tuple[Any, Any]] = {}
+_CACHE: dict[tuple, tuple[Any, Any]] = {}
+
+
+def _cache_key(spec: str, factory: Callable) -> tuple:
+    """Per worker thread, task and factory, and the task file's state: an edited file
+    (another size or modification time) is a new task, its problem and anchors anew."""
+    path = Path(spec)
+    stamp = (path.stat().st_mtime_ns, path.stat().st_size) if path.is_file() else None
+    return (threading.get_ident(), spec, id(factory), stamp)
 
 
 def _prepared(spec: str, factory: Callable):
-    """(task, problem) cached per worker thread, task and factory."""
-    key = (threading.get_ident(), spec, id(factory))
+    """(task, problem) cached per :func:`_cache_key`."""
+    key = _cache_key(spec, factory)
     if key not in _CACHE:
         task = load_task(spec)
         _CACHE[key] = (task, factory(task))
@@ -156,7 +165,7 @@ def _light(solution):
     return replace(solution, trajectory=None) if is_dataclass(solution) else solution
 
 
-_ANCHORS: dict[tuple[int, str, int], _Anchors] = {}
+_ANCHORS: dict[tuple, _Anchors] = {}
 
 
 def _prepared_only(spec: str, factory: Callable) -> None:
@@ -169,7 +178,7 @@ def _prepared_only(spec: str, factory: Callable) -> None:
 
 def _run_anchors(spec: str, factory: Callable) -> _Anchors:
     """A task's two single-objective optima (in a worker, cached like the problem)."""
-    key = (threading.get_ident(), spec, id(factory))
+    key = _cache_key(spec, factory)
     if key not in _ANCHORS:
         _ANCHORS[key] = _solve_anchors(spec, factory)
     return _ANCHORS[key]

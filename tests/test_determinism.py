@@ -76,18 +76,19 @@ def test_sweep_rows_identical_serial_parallel_methods_and_killed(tmp_path):
     resumed = run_sweep([TASK], points=4, out=out, progress=False)
     _same_rows(both, resumed)
     assert {name: files[name].stat().st_mtime_ns for name in heads} == heads
-    # ... which a restart from the nearer anchor would not have given
+    # each chain's first point is its anchor itself (both methods share the ends), so with
+    # 4 points the second point starts from the anchor: the same row as solved alone
     problem = load_task(TASK).problem()
-    chained = both[both["method"] == "epsilon"].set_index("parameter")
-    differs = []
-    for c in front_chains("epsilon", 4):
-        alone = solve_point(problem, "epsilon", c.parameters[1])
-        mine = chained.loc[c.parameters[1]]
-        differs.append(
-            (alone["energy_N2m2s"], alone["iterations"])
-            != (mine["energy_N2m2s"], mine["iterations"])
-        )
-    assert any(differs)
+    anchors = problem.single_objective_optima()
+    for method in ("weighted", "epsilon"):
+        rows = both[both["method"] == method].set_index("parameter")
+        for c in front_chains(method, 4):
+            end = rows.loc[c.parameters[0]]
+            anchor = anchors[c.anchor]
+            assert (end["total_time_s"], end["energy_N2m2s"]) == (
+                anchor.total_time_s, anchor.energy_N2m2s)  # fmt: skip
+            alone = solve_point(problem, method, c.parameters[1])
+            assert alone["energy_N2m2s"] == rows.loc[c.parameters[1], "energy_N2m2s"]
 
     # a killed ε sweep, resumed, gives the same rows
     out = tmp_path / "killed"

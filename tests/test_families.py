@@ -101,6 +101,22 @@ def test_family_min_time_is_feasible_and_never_below_the_bound(which, hybrid, re
     assert np.all(x >= lower - slack[: x.size]) and np.all(x <= upper + slack[x.size :])
 
 
+@pytest.mark.parametrize("which", ["quintic", "septic"])
+def test_min_time_is_the_least_energy_among_the_fastest(which, request):
+    """Lexicographic: an independent ε solve capped at T_min·(1 + 1e-9) finds at most
+    1e-4 relative less energy (before the second stage it found 1.2 % and 2.1 % less
+    here), and T_min is stage 1's to IPOPT's bound relaxation."""
+    problem, solution = request.getfixturevalue(which)
+    t1 = solution.first_stage_time_s
+    assert solution.total_time_s <= t1 * (1 + solution.time_slack + 1e-8)
+    assert solution.objective_energy <= solution.first_stage_energy
+    assert solution.second_stage_energy_saving > 0.01  # the freedom is real here
+    assert "lexicographic" in solution.message and solution.to_dict()["first_stage_time_s"] == t1
+    capped = problem.solve_min_energy(solution.total_time_s * (1 + 1e-9), warm_start=solution)
+    assert capped.success, capped.message
+    assert capped.energy_N2m2s >= solution.energy_N2m2s * (1 - 1e-4)
+
+
 def test_quintic_from_the_535_optimum_is_never_slower(hybrid, quintic):
     assert quintic[1].total_time_s <= hybrid[1].total_time_s * (1 + 1e-9)
     # and the freedom is worth something here: strictly faster

@@ -323,7 +323,8 @@ def test_wrong_point_files_are_detected_and_recomputed(tmp_path):
         strict=True,
     ):
         assert any(m.startswith(str(path)) and reason in m for m in messages), (reason, messages)
-    assert _Stub.solves - before == 5  # each wrong file recomputed once, nothing else
+    # each wrong file recomputed once, nothing else; the two ends are the (cached) anchors
+    assert _Stub.solves - before == 3
     columns = ["parameter", "total_time_s", "energy_N2m2s", "success"]
     assert again[columns].equals(first[columns])
     assert all(

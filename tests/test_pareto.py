@@ -276,13 +276,13 @@ def test_each_chain_point_starts_from_the_last_converged_one_before_it():
     front = pareto_front(fake, points=5, method="weighted")  # chains [1, .75, .5], [0, .25]
     fastest, cheapest = (float(s.warm_start["x0"][0]) for s in fake.optima)
     assert (fastest, cheapest) == (1.0, 2.0)
+    # the ends (w = 1, w = 0) are the anchors themselves, not solved again
     assert fake.received == {
-        1.0: fastest,
-        0.75: fake.produced[1.0],
-        0.5: fake.produced[1.0],  # 0.75 failed: no point of its own, the chain keeps 1.0's
-        0.0: cheapest,
-        0.25: fake.produced[0.0],
+        0.75: fastest,
+        0.5: fastest,  # 0.75 failed: no point of its own, the chain keeps the anchor's
+        0.25: cheapest,
     }
+    assert front["total_time_s"].iloc[0] == fake.optima[0].total_time_s
     np.testing.assert_array_equal(front["weight"], [1.0, 0.75, 0.5, 0.25, 0.0])
 
 

@@ -131,8 +131,9 @@ def test_interrupted_write_leaves_no_partial_file_and_resume_completes(tmp_path,
     CountingProblem.calls = 0
     frame = run_sweep([TASK], points=4, out=tmp_path, factory=counting_factory, progress=False)
     assert len(frame) == 8 and len(point_files(tmp_path)) == 8
-    # the 6 missing points were computed: each weighted/epsilon point is one solve (+ anchors)
-    assert 6 <= CountingProblem.calls <= 6 + 2
+    # the 6 missing points were computed: each interior point is one solve, the ends
+    # (w = 1, 0; f = 0, 1) are the anchors themselves (+ the anchors' solves)
+    assert 3 <= CountingProblem.calls <= 6 + 2
 
 
 def test_stale_temp_file_from_hard_kill_is_ignored_and_removed(tmp_path):
@@ -238,11 +239,12 @@ def test_editing_the_task_file_recomputes_and_results_follow_the_current_plan(tm
     calls = CountingProblem.calls
     fewer = run_sweep([str(task_file)], points=2, methods=["weighted"], out=out,
                       factory=counting_factory, progress=False)  # fmt: skip
-    assert sorted(fewer["parameter"]) == [0.0, 1.0] and CountingProblem.calls == calls + 2
+    # both points are the anchors themselves (cached by the worker): nothing solved again
+    assert sorted(fewer["parameter"]) == [0.0, 1.0] and CountingProblem.calls == calls
     assert fewer["fingerprint"].iloc[0] != first["fingerprint"].iloc[0]
     again = run_sweep([str(task_file)], points=3, methods=["weighted"], out=out,
                       factory=counting_factory, progress=False)  # fmt: skip
-    assert CountingProblem.calls == calls + 2  # the 3-point plan is still stored
+    assert CountingProblem.calls == calls  # the 3-point plan is still stored
     pd.testing.assert_frame_equal(again, first)
     calls = CountingProblem.calls
 

@@ -132,19 +132,23 @@ def test_puma_energy_with_coulomb_friction_matches_independent_quadrature(puma56
 # (a more conservative hull, a coarser torque check, a worse solver setting). Their
 # correctness is checked independently elsewhere: every solution passes the exact and
 # dense limit checks (tests/test_optim.py) and T_min stays above time_lower_bound.
+# Re-pinned (2026-12-17) when solve_min_time became lexicographic (least energy subject to
+# T <= T_1 (1 + 1e-9), optim._lexicographic): T_min +9.9e-10 relative on every task (the
+# stated δ), E at T_min lower by 1.8e-7 (kr16) ... 2.4e-5 (paper_joints123; pick_and_place
+# 668598.365 -> 668597.149); the E_min columns are unchanged (within 3e-10).
 # fmt: off
 GOLDEN = {
-    "pick_and_place": (3.374911360682046, 668598.3653941248, 3.487133332275653, 664838.0143873945),
-    "pick_and_place_fast": (2.671341347061216, 715477.5422678419, 3.194142919579944,
+    "pick_and_place": (3.374911364026917, 668597.1493311734, 3.487133332275653, 664838.0143873945),
+    "pick_and_place_fast": (2.671341349703412, 715476.0318705591, 3.194142919579944,
                             646982.2666794581),
-    "paper_joints123": (2.3010658804544537, 321244.8210920291, 2.7986954082258024,
+    "paper_joints123": (2.3010658827240476, 321237.0278363995, 2.7986954082258024,
                         276115.08281155187),
-    "long_path": (5.081028003343258, 828709.8621472055, 5.274201353903544, 808840.7963373121),
-    "kr16_2_pick_and_place": (3.550583543019739, 1978045.6262045093, 3.9973587863772577,
+    "long_path": (5.081028008424166, 828709.1402011554, 5.274201353903544, 808840.7963373121),
+    "kr16_2_pick_and_place": (3.550583546546293, 1978045.2788291392, 3.9973587863772577,
                               1877618.4319855953),
     # re-pinned after the IPOPT warm-start pushes went 1e-9 -> 1e-6: the min-energy solve
     # now reaches a lower local optimum (E_min 13254.46 -> 13239.62, -0.11 %)
-    "puma560_pick_and_place": (3.5212744748239695, 13412.472771198754, 3.6332509905525345,
+    "puma560_pick_and_place": (3.521274478306606, 13412.469455417393, 3.6332509905525345,
                                13239.621748752183),
 }
 # fmt: on

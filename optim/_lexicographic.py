@@ -1,0 +1,90 @@
+"""The two ends of every front, each lexicographic: least energy at the minimum time.
+
+Minimum time (:func:`min_time`)
+    Many trajectories of the quintic and septic families reach the same minimum time
+    (the limits that bind leave knot states free), and IPOPT's minimum-time solve
+    returns any of them: an ε solve capped at T_min·(1 + 1e-9) found 0.6–10 % less
+    energy on ``pick_and_place`` and two random tasks. So the minimum time is solved in
+    two stages: stage 1 minimises T (T₁); stage 2 minimises the energy subject to
+    T ≤ T₁·(1 + δ), δ = :data:`TIME_SLACK` = 1e-9, warm from stage 1's primal-dual
+    point and its torque nodes. IPOPT relaxes every bound by its ``bound_relax_factor``
+    (1e-8 relative; the limits in both stages alike, so T₁ is the minimum over the
+    same relaxed set), so the cap handed to IPOPT is lowered by that relaxation and
+    T₂ ≤ T₁·(1 + δ) holds (without it T₂/T₁ − 1 = 1.1e-8 was seen). Stage 2 is kept only when
+    it succeeds and its exact energy is not above stage 1's; the Solution records
+    T₁, stage 1's energy and δ (:attr:`optim.Solution.first_stage_time_s`, …).
+
+Minimum energy (:func:`optima`)
+    The energy optimum is where dE = 0 with T free: a local minimum of E alone, which
+    is isolated where its reduced Hessian is positive definite, so "the fastest of the
+    least-energy trajectories" is that point itself; it is solved from several starts
+    (E is not convex in the durations) and the least exact energy wins, the spread
+    recorded (:attr:`optim.Solution.energy_spread`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from ._solve import solve_rounds
+from .solution import Solution
+
+TIME_SLACK = 1e-9  # δ: stage 2 caps T at T₁·(1 + δ)
+
+# the starts of the minimum energy agree when their exact energies are within this
+ENERGY_AGREEMENT = 1e-6
+
+
+def min_time(problem, warm_start) -> Solution:
+    """The least-energy trajectory among the minimum-time ones (two stages, see above)."""
+    first = solve_rounds(problem, 1.0, 1.0, 1.0, np.inf, warm_start, weight=1.0)
+    if not first.success:
+        return first
+    t1, e1 = first.total_time_s, first.objective_energy
+    state = problem.__dict__.get("_refinement")
+    cap = t1 * (1.0 + TIME_SLACK)
+    # IPOPT relaxes the cap by bound_relax_factor·max(1, cap): ask for that much less
+    relax = float({"ipopt.bound_relax_factor": 1e-8, **problem.options.ipopt_options}
+                  ["ipopt.bound_relax_factor"])  # fmt: skip
+    cap -= relax * max(1.0, cap)
+    second = solve_rounds(problem, 0.0, 1.0, problem._energy_scale, cap, first, weight=1.0,
+                          refinement=state)  # fmt: skip
+    stamp = {"first_stage_time_s": t1, "first_stage_energy": e1, "time_slack": TIME_SLACK,
+             "first_stage_iterations": first.iterations}  # fmt: skip
+    total = {"iterations": first.iterations + second.iterations,
+             "solve_time_s": first.solve_time_s + second.solve_time_s}  # fmt: skip
+    if second.success and second.objective_energy <= e1:
+        saved = 1.0 - second.objective_energy / e1
+        message = (f"{second.message}; lexicographic: stage 1 T₁ = {t1:.12g} s, stage 2 "
+                   f"least energy at T ≤ T₁·(1 + {TIME_SLACK:g}) saved {saved:.3%}")  # fmt: skip
+        return dataclasses.replace(
+            second, message=message, max_time_s=None, time_cap_ratio=float("nan"), **stamp, **total
+        )
+    problem._warm = first.warm_start
+    why = "gained nothing" if second.success else f"failed ({second.status}: {second.message})"
+    message = f"{first.message}; lexicographic stage 2 {why}: stage 1 kept"
+    return dataclasses.replace(first, message=message, **stamp, **total)
+
+
+def optima(problem) -> tuple[Solution, Solution]:
+    """(minimum time, minimum energy): the lexicographic minimum time (cold) and the least
+    exact energy of the minimum-energy solves from its point and from the initial guess
+    (the first on a tie), with the starts' spread in ``energy_spread``."""
+    fastest = problem.solve_min_time(warm_start=False)
+    starts = [problem.solve_min_energy(None, warm_start=fastest),
+              problem.solve_min_energy(None, warm_start=False)]  # fmt: skip
+    good = [s for s in starts if s.success]
+    if not good:
+        return fastest, starts[0]
+    energies = np.array([s.objective_energy for s in good])
+    best = good[int(np.argmin(energies))]
+    spread = float((energies.max() - energies.min()) / energies.min())
+    if spread > ENERGY_AGREEMENT:
+        best = dataclasses.replace(
+            best,
+            message=f"{best.message}; the best of {len(good)} starts, whose energies spread "
+            f"{spread:.2e} relative (the optimum may be local)",
+        )
+    return fastest, dataclasses.replace(best, energy_spread=spread)
