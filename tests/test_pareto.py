@@ -314,3 +314,29 @@ def test_spacing_is_checked():
         pareto_front(AnalyticProblem(), points=3, method="epsilon", spacing="log")
     with pytest.raises(ValueError, match="spacing='hypervolume' places ε caps; method 'weighted'"):
         pareto_front(AnalyticProblem(), points=3, method="weighted", spacing="hypervolume")
+
+
+class SloppyEnds(AnalyticProblem):
+    """Its weighted ends land 1e-5 off the optima, as IPOPT's do from another start."""
+
+    def solve(self, weight, warm_start=True):
+        solution = super().solve(weight, warm_start)
+        if weight in (0.0, 1.0):
+            h = solution.durations_s * (1 + 1e-5)
+            return self._solution(h, weight=weight)
+        return solution
+
+
+def test_both_methods_share_the_ends_of_the_front():
+    fake = SloppyEnds()
+    front = pareto_front(fake, points=5, method="both")
+    fastest, cheapest = fake.single_objective_optima()
+    ends = front[front["parameter"].isin([0.0, 1.0])]
+    time_end = ends[(ends["method"] == "weighted") == (ends["parameter"] == 1.0)]
+    for rows, anchor in ((time_end, fastest), (ends.drop(time_end.index), cheapest)):
+        assert len(rows) == 2
+        assert (rows["total_time_s"] == anchor.total_time_s).all()
+        assert (rows["energy_N2m2s"] == anchor.energy_N2m2s).all()
+    # so no successful point of the whole front dominates another beyond 1e-7 relative
+    T, E = front["total_time_s"].to_numpy(), front["energy_N2m2s"].to_numpy()
+    assert non_dominated_mask(T, E, tolerance=(1e-7 * T.max(), 1e-7 * E.max())).all()
