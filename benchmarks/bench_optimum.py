@@ -10,7 +10,9 @@ proven lower bound (:func:`optim.time_lower_bound`) and the kinematic reference
 (:func:`optim.reference_min_time`, torque not limited: where torque binds the family's T
 may exceed it), the energy its second stage saved over stage 1, the energy an ε solve
 capped at T_min·(1 + 1e-9) saves over it (target ≤ 0.01 %), and the IPOPT iterations of
-the cold solve (stage 1 / both stages) with torque limits on and off.
+the cold solve (stage 1 / both stages) with torque limits on and off, and the spread
+of the minimum energy's four starts (``energy_starts``: min time, initial guess,
+stretched min time, stop-and-go).
 """
 
 from __future__ import annotations
@@ -24,6 +26,8 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 from _common import uptime
 
 from optim import reference_min_time, time_lower_bound
+from optim._lexicographic import optima
+from optim.options import ENERGY_STARTS
 from studies._cli import make_parser
 from studies.families import random_task
 from studies.tasks import load_task
@@ -43,9 +47,9 @@ def main(argv: list[str] | None = None) -> None:
     print(
         "| task | family | bound [s] | reference [s] | T_min [s] | T/ref | T/bound "
         "| T/T₁ − 1 | stage 2 saved | ε(1e-9) saves | cold iter τ on (T₁/all) "
-        "| cold iter τ off (T₁/all) | time τ on |"
+        "| cold iter τ off (T₁/all) | time τ on | E_min spread |"
     )
-    print("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    print("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for name in args.tasks:
         task = _task(name)
         bound = time_lower_bound(task.limits, task.waypoints_rad)
@@ -53,7 +57,8 @@ def main(argv: list[str] | None = None) -> None:
         for family in args.families:
             cells = {}
             for torque in (True, False):
-                problem = task.problem(family=family, torque_limits=torque)
+                problem = task.problem(family=family, torque_limits=torque,
+                                       energy_starts=ENERGY_STARTS)  # fmt: skip
                 problem.build_solver()
                 start = time.perf_counter()
                 fastest = problem.solve_min_time()
@@ -65,6 +70,7 @@ def main(argv: list[str] | None = None) -> None:
             saves = (
                 1 - capped.energy_N2m2s / fastest.energy_N2m2s if capped.success else float("nan")
             )
+            spread = optima(problem, fastest)[1].energy_spread
             T = fastest.total_time_s
             off = cells[False]
             print(
@@ -73,7 +79,7 @@ def main(argv: list[str] | None = None) -> None:
                 f"| {T / bound:.4f} | {T / fastest.first_stage_time_s - 1:.1e} "
                 f"| {fastest.second_stage_energy_saving:.3%} | {saves:.4%} "
                 f"| {stage1}/{fastest.iterations} | {off[2]}/{off[0].iterations} "
-                f"| {seconds:.1f} s |",
+                f"| {seconds:.1f} s | {spread:.1e} |",
                 flush=True,
             )
     print(f"<!-- {uptime()} -->")

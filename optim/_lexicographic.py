@@ -9,8 +9,10 @@ Minimum time (:func:`min_time`)
     T ≤ T₁·(1 + δ), δ = :data:`TIME_SLACK` = 1e-9, warm from stage 1's primal-dual
     point and its torque nodes. IPOPT relaxes every bound by its ``bound_relax_factor``
     (1e-8 relative; the limits in both stages alike, so T₁ is the minimum over the
-    same relaxed set), so the cap handed to IPOPT is lowered by that relaxation and
-    T₂ ≤ T₁·(1 + δ) holds (without it T₂/T₁ − 1 = 1.1e-8 was seen). Stage 2 is kept only when
+    same relaxed set), so every time cap handed to IPOPT is lowered by that relaxation
+    (:func:`optim._solve.solve_rounds`) and T₂ ≤ T₁·(1 + δ) holds (without it T₂/T₁ − 1 =
+    1.1e-8 was seen: near T_min the energy falls as the square root of the extra time,
+    so 1e-8 of it is worth 1e-4 of energy on the septic). Stage 2 is kept only when
     it succeeds and its exact energy is not above stage 1's; the Solution records
     T₁, stage 1's energy and δ (:attr:`optim.Solution.first_stage_time_s`, …).
 
@@ -29,6 +31,7 @@ import dataclasses
 import numpy as np
 
 from ._solve import solve_rounds
+from .lower_bound import stop_to_stop_time
 from .solution import Solution
 
 TIME_SLACK = 1e-9  # δ: stage 2 caps T at T₁·(1 + δ)
@@ -44,11 +47,7 @@ def min_time(problem, warm_start) -> Solution:
         return first
     t1, e1 = first.total_time_s, first.objective_energy
     state = problem.__dict__.get("_refinement")
-    cap = t1 * (1.0 + TIME_SLACK)
-    # IPOPT relaxes the cap by bound_relax_factor·max(1, cap): ask for that much less
-    relax = float({"ipopt.bound_relax_factor": 1e-8, **problem.options.ipopt_options}
-                  ["ipopt.bound_relax_factor"])  # fmt: skip
-    cap -= relax * max(1.0, cap)
+    cap = t1 * (1.0 + TIME_SLACK)  # held exactly (optim._solve.solve_rounds)
     second = solve_rounds(problem, 0.0, 1.0, problem._energy_scale, cap, first, weight=1.0,
                           refinement=state)  # fmt: skip
     stamp = {"first_stage_time_s": t1, "first_stage_energy": e1, "time_slack": TIME_SLACK,
@@ -68,13 +67,14 @@ def min_time(problem, warm_start) -> Solution:
     return dataclasses.replace(first, message=message, **stamp, **total)
 
 
-def optima(problem) -> tuple[Solution, Solution]:
+def optima(problem, fastest: Solution | None = None) -> tuple[Solution, Solution]:
     """(minimum time, minimum energy): the lexicographic minimum time (cold) and the least
-    exact energy of the minimum-energy solves from its point and from the initial guess
-    (the first on a tie), with the starts' spread in ``energy_spread``."""
-    fastest = problem.solve_min_time(warm_start=False)
-    starts = [problem.solve_min_energy(None, warm_start=fastest),
-              problem.solve_min_energy(None, warm_start=False)]  # fmt: skip
+    exact energy of the minimum-energy solves from the starts of
+    ``problem.options.energy_starts`` (the first on a tie), with their spread in
+    ``energy_spread``. ``fastest``: the minimum time when already solved (cold)."""
+    fastest = problem.solve_min_time(warm_start=False) if fastest is None else fastest
+    starts = [problem.solve_min_energy(None, warm_start=start)
+              for start in _energy_starts(problem, fastest)]  # fmt: skip
     good = [s for s in starts if s.success]
     if not good:
         return fastest, starts[0]
@@ -88,3 +88,27 @@ def optima(problem) -> tuple[Solution, Solution]:
             f"{spread:.2e} relative (the optimum may be local)",
         )
     return fastest, dataclasses.replace(best, energy_spread=spread)
+
+
+def _energy_starts(problem, fastest) -> list:
+    """The warm starts of the minimum energy named in ``problem.options.energy_starts``."""
+    starts = []
+    for name in problem.options.energy_starts:
+        if name == "min_time":
+            starts.append(fastest)
+        elif name == "initial":
+            starts.append(False)
+        else:
+            if name == "stretched":
+                if not fastest.success:
+                    continue
+                durations = 1.15 * fastest.durations_s
+            else:  # stop_and_go: each segment's slowest joint, rest to rest
+                dq, limits = np.diff(problem.waypoints, axis=0), problem.limits
+                moves = stop_to_stop_time(dq, limits.velocity, limits.acceleration, limits.jerk,
+                                          start_at_rest=True, end_at_rest=True)  # fmt: skip
+                durations = np.max(moves.duration_s, axis=1)
+            lo, hi = problem._segment_lower, problem._segment_upper
+            x = problem.family.initial_guess(np.clip(durations, lo, hi))
+            starts.append(np.clip(x, *problem.bounds))
+    return starts

@@ -161,11 +161,11 @@ def family_spec(family, via_points_per_segment=None, formulation=None):
 class BuiltNLP:
     """What a family builds: the solver and how to move between x and the NLP's z.
 
-    ``make_solver()`` creates the IPOPT solver (with the NLP's exact derivatives, and
-    the compiled libraries they need): the problem calls it at its first solve.
+    ``make_solver(extra=None)`` creates the IPOPT solver (``extra``: options over the
+    problem's; the NLP's exact derivatives, compiled): the problem calls it at its first solve.
     """
 
-    make_solver: Callable[[], ca.Function]
+    make_solver: Callable[..., ca.Function]
     blocks: Blocks
     evaluate: ca.Function  # x -> (T s, E (N·m)²·s, worst bound ratio)
     lift: ca.Function | None  # x -> z (None: z = x)
@@ -269,11 +269,12 @@ class _Hybrid535:
         nlp = {"x": z, "p": params, "f": objective, "g": blocks.g}
         options = dict(options)  # not expanded: the pieces give the derivatives
 
-        def make_solver():
+        def make_solver(extra=None):
             derivatives = lifted.derivative_functions(
                 lambda t, q: (lambda f, b: (f, b.g))(*compose(t, q)), params
             )
-            return ca.nlpsol("time_energy", "ipopt", nlp, {**options, **derivatives})
+            return ca.nlpsol("time_energy", "ipopt", nlp, {**options, **(extra or {}),
+                                                          **derivatives})  # fmt: skip
 
         # the same quantities over the durations alone, for evaluate(): the knot
         # velocities of the 5-3-5 hybrid put the lifted point on the constraint manifold
@@ -345,8 +346,8 @@ class _Hybrid535:
         nlp = {"x": h, "p": params, "f": objective, "g": blocks.g}
         options = dict(options)
 
-        def make_solver():
-            return ca.nlpsol("time_energy", "ipopt", nlp, options)
+        def make_solver(extra=None):
+            return ca.nlpsol("time_energy", "ipopt", nlp, {**options, **(extra or {})})
 
         limit_rows = [terms.kinematic] + ([torque] if torque is not None else [])
         worst = ca.mmax(ca.fabs(ca.vertcat(*limit_rows)))
@@ -533,11 +534,12 @@ class _Hermite:
         nlp = {"x": z, "p": params, "f": objective, "g": blocks.g}
         options = dict(options)  # not expanded: the pieces give the derivatives
 
-        def make_solver():
+        def make_solver(extra=None):
             derivatives = nlp_parts.derivative_functions(
                 lambda t, q: (lambda f, b: (f, b.g))(*composed(t, q)), params
             )
-            return ca.nlpsol(f"time_energy_{self.name}", "ipopt", nlp, {**options, **derivatives})
+            return ca.nlpsol(f"time_energy_{self.name}", "ipopt", nlp,
+                             {**options, **(extra or {}), **derivatives})  # fmt: skip
 
         lo_full = np.concatenate([np.zeros(P), self._knot_lo[P:]])
         hi_full = np.concatenate([np.zeros(P), self._knot_hi[P:]])

@@ -25,6 +25,8 @@ from ._validation import (
 
 __all__ = ["Boundary", "ProblemOptions", "split_keywords"]
 
+ENERGY_STARTS = ("min_time", "initial", "stretched", "stop_and_go")
+
 # IPOPT's settings of every solve (``ipopt_options=`` adds to or overrides them)
 DEFAULT_IPOPT_OPTIONS = {
     "ipopt.print_level": 0,
@@ -96,6 +98,11 @@ class ProblemOptions:
         with the ``ipopt.`` prefix).
     compiled : bool, optional
         Compile the node derivatives to C (None: ``$TIME_ENERGY_COMPILE`` or a compiler).
+    energy_starts : tuple of str
+        Starts of the minimum-energy solve (the least exact energy wins, the spread is
+        reported): ``"min_time"`` (its optimum), ``"initial"`` (the initial guess),
+        ``"stretched"`` (the min-time durations × 1.15) and ``"stop_and_go"`` (the
+        rest-to-rest S-curve time of each segment's slowest joint).
     """
 
     quadrature_nodes: int = 8
@@ -108,8 +115,14 @@ class ProblemOptions:
     friction: bool = True
     ipopt_options: dict | None = None
     compiled: bool | None = None
+    energy_starts: tuple[str, ...] = ("min_time", "initial")
 
     def __post_init__(self) -> None:
+        starts = self.energy_starts
+        if isinstance(starts, str) or not starts or not set(starts) <= set(ENERGY_STARTS):
+            raise ValueError(f"energy_starts must be a non-empty tuple of {ENERGY_STARTS}, "
+                             f"got {starts!r}")  # fmt: skip
+        self._set("energy_starts", tuple(starts))
         if not isinstance(self.friction, (bool, np.bool_)):
             raise TypeError(f"friction must be True or False, got "
                             f"{type(self.friction).__name__} {self.friction!r}")  # fmt: skip

@@ -150,3 +150,19 @@ def test_the_time_cap_is_part_of_success(shipped_problem):
     assert verdict.time_cap_ratio == pytest.approx(1 / (1 - 1e-3), rel=1e-12)
     # without a cap there is no ratio
     assert np.isnan(problem.single_objective_optima()[0].time_cap_ratio)
+
+
+def test_the_minimum_energy_from_several_starts_reports_their_spread(pick):
+    with pytest.raises(ValueError, match="energy_starts must be a non-empty tuple"):
+        ProblemOptions(energy_starts=("min_time", "random"))
+    problem = TimeEnergyProblem(pick.robot, pick.waypoints_rad[:5], pick.limits,
+                                torque_limits=False,
+                                energy_starts=("initial", "stretched", "stop_and_go"))  # fmt: skip
+    fastest, cheapest = problem.single_objective_optima()
+    assert fastest.success and cheapest.success
+    assert 0.0 <= cheapest.energy_spread < 1e-6  # the three starts agree here
+    assert cheapest.to_dict()["energy_spread"] == cheapest.energy_spread
+    assert np.isnan(fastest.energy_spread)
+    # the best start is no worse than the plain start from the initial guess
+    plain = problem.solve_min_energy(None, warm_start=False)
+    assert cheapest.energy_N2m2s <= plain.energy_N2m2s * (1 + 1e-9)
