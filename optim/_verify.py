@@ -7,8 +7,9 @@ converged *and* every limit of the problem holds on the numeric trajectory to
 gives the exact value of every energy model, :func:`kinematics.energy_values`), and the
 ε-constraint's time cap T ≤ cap.
 
-The time cap is held by IPOPT only to its own tolerance (T = cap·(1 + 1.1e-8) was seen
-for a cap of T_min·(1 + 1e-9)); like every other limit it is reported as met when
+IPOPT relaxes every bound by its bound_relax_factor (T = cap·(1 + 1.1e-8) was seen for a
+cap of T_min·(1 + 1e-9)), so :func:`optim._solve.solve_rounds` hands it the cap lowered by
+that relaxation; like every other limit the cap is reported as met when
 T ≤ cap·(1 + 1e-6), with ``Solution.time_cap_ratio`` = T / cap, and as a
 ``Limit_Violation`` beyond.
 """
