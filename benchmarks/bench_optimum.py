@@ -39,8 +39,10 @@ def _task(name: str):
 
 def main(argv: list[str] | None = None) -> None:
     parser = make_parser("python benchmarks/bench_optimum.py", __doc__)
-    parser.add_argument("--tasks", nargs="+", default=["pick_and_place", "random_1", "random_2"])
-    parser.add_argument("--families", nargs="+", default=["hybrid535", "quintic", "septic"])
+    parser.add_argument("--tasks", nargs="+", default=["pick_and_place", "random_1", "random_2"],
+                        help="task names; random_<seed>: studies.families.random_task")  # fmt: skip
+    parser.add_argument("--families", nargs="+", default=["hybrid535", "quintic", "septic"],
+                        help="trajectory families")  # fmt: skip
     parser.add_argument("--intervals", type=int, default=20, help="reference jerk intervals")
     args = parser.parse_args(argv)
     print(f"<!-- {uptime()} -->")
