@@ -113,7 +113,8 @@ __all__ = [
 ]
 
 DEFAULT_OUT = Path("results/sweep")
-CHAIN_RULE = "two-chains-from-the-anchors-v1"  # part of the fingerprint: see front_chains
+# part of the fingerprint: see front_chains; v2: the ends are the anchors themselves
+CHAIN_RULE = "two-chains-from-the-anchors-v2"
 _STATE = "chain_warm_start"  # the chain's primal-dual point after a point, in its file
 
 
@@ -157,12 +158,28 @@ def point_path(out: Path, key: PointKey) -> Path:
 
 # --- worker side --------------------------------------------------------------------
 
-_CACHE: dict[tuple[int, TaskRef, int], tuple[Any, Any]] = {}
+_CACHE: dict[tuple, tuple[Any, Any]] = {}
+
+
+def _file_stamp(text: str | None) -> tuple[int, int] | None:
+    path = Path(text) if text is not None else None
+    if path is None or not path.is_file():
+        return None
+    stat = path.stat()
+    return (stat.st_mtime_ns, stat.st_size)
+
+
+def _cache_key(spec: TaskRef, factory: Callable) -> tuple:
+    """Per worker thread, task and factory, and the state of the task's (and the robot
+    override's) file: an edited file (another size or modification time) is a new task,
+    its problem and anchors anew."""
+    stamps = (_file_stamp(spec.task), _file_stamp(spec.robot))
+    return (threading.get_ident(), spec, id(factory), stamps)
 
 
 def _prepared(spec: TaskRef, factory: Callable):
-    """(task, problem) cached per worker thread, task and factory."""
-    key = (threading.get_ident(), spec, id(factory))
+    """(task, problem) cached per :func:`_cache_key`."""
+    key = _cache_key(spec, factory)
     if key not in _CACHE:
         task = spec.load()
         _CACHE[key] = (task, factory(task))
@@ -184,7 +201,7 @@ def _light(solution):
     return replace(solution, trajectory=None) if is_dataclass(solution) else solution
 
 
-_ANCHORS: dict[tuple[int, TaskRef, int], _Anchors] = {}
+_ANCHORS: dict[tuple, _Anchors] = {}
 
 
 def _prepared_only(spec: TaskRef, factory: Callable) -> None:
@@ -197,7 +214,7 @@ def _prepared_only(spec: TaskRef, factory: Callable) -> None:
 
 def _run_anchors(spec: TaskRef, factory: Callable) -> _Anchors:
     """A task's two single-objective optima (in a worker, cached like the problem)."""
-    key = (threading.get_ident(), spec, id(factory))
+    key = _cache_key(spec, factory)
     if key not in _ANCHORS:
         _ANCHORS[key] = _solve_anchors(spec, factory)
     return _ANCHORS[key]
