@@ -112,7 +112,7 @@ def verified(problem, x, converged, status, iterations, weight, max_time_s, t_ca
         torque_limits_enforced=torque_part is not None,
         extra_torque_nodes=extra_nodes,
         nlp_energy_N2m2s=nlp_energy if objective.model == "torque_squared" else np.nan,
-        family=problem.family.name,
+        family=problem.family_name,
         peak_snap_ratio=ratios.get("snap"),
         lower_bound_s=problem.lower_bound_s,
         energy_model=objective.model,
@@ -146,7 +146,7 @@ def failed(problem, status, message, weight, max_time_s, start, iterations=0) ->
         solve_time_s=time.perf_counter() - start,
         trajectory=None,
         torque_limits_enforced=problem.torque_limits,
-        family=problem.family.name,
+        family=problem.family_name,
         lower_bound_s=problem.lower_bound_s,
         energy_model=problem.energy_model,
     )

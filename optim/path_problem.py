@@ -61,9 +61,18 @@ import casadi as ca
 import numpy as np
 
 from kinematics.energy_models import energy_metrics_and_values
-from planning import JointPath, TimedJointPath, TimeLaw, chain_rule, joint_path
+from planning import JointPath, TimedJointPath, TimeLaw, joint_path
 
-from ._verify import LIMIT_TOLERANCE, _energy_value_dict
+from ._path_check import (
+    dense_ratios,
+    fine_samples,
+    finite_positive,
+    knot_grid,
+    sample_rows,
+    tighten_used,
+    tightening,
+)
+from ._verify import LIMIT_TOLERANCE, _energy_value_dict, failed
 from .objective import objective_part
 from .options import DEFAULT_IPOPT_OPTIONS, ProblemOptions
 from .pareto import nearest_anchor
@@ -94,41 +103,6 @@ _MAX_PIECE_S = 100.0
 # IPOPT on the s-grid: the monotone barrier from a small μ took 31 iterations, 1.4 s
 # (adaptive: 64, 4.2 s) for the 5-corner seam's cold minimum time (78 pieces, jerk on)
 _PATH_IPOPT_OPTIONS = {"ipopt.mu_strategy": "monotone", "ipopt.mu_init": 1e-3}
-
-
-def _finite_positive(value, name: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-        raise TypeError(f"{name} must be a number, got {type(value).__name__} {value!r}")
-    value = float(value)
-    if not (np.isfinite(value) and value > 0):
-        raise ValueError(f"{name} must be finite and > 0, got {value!r}")
-    return value
-
-
-def _grid(joints: JointPath, limits, points: int) -> np.ndarray:
-    """Knots: the path's piece boundaries plus ``points`` knots equidistributed in the time
-    the joint limits allow locally (∫ ds / v_cap(s), v_cap = min over joints of
-    v_max/|q'| and √(a_max/|q''|)), refined geometrically towards both ends (start-up)."""
-    g = joints.grid
-    dq, d2q = np.abs(g.dq_rad_m), np.abs(g.d2q_rad_m2)
-    with np.errstate(divide="ignore"):
-        cap = np.minimum(
-            np.min(limits.velocity / np.maximum(dq, 1e-12), axis=1),
-            np.min(np.sqrt(limits.acceleration / np.maximum(d2q, 1e-12)), axis=1),
-        )
-    density = 1.0 / cap
-    density = np.maximum(density, 0.25 * np.mean(density))
-    cum = np.concatenate([[0.0], np.cumsum(0.5 * (density[1:] + density[:-1]) * np.diff(g.s_m))])
-    base = np.interp(np.linspace(0.0, cum[-1], points), cum, g.s_m)
-    length = joints.length_m
-    step = length / points
-    ends = step * np.geomspace(0.02, 0.5, 5)
-    boundaries = np.asarray(getattr(joints.path, "boundaries_m", [0.0, length]), float)
-    fixed = np.unique(np.concatenate([ends, length - ends, boundaries, [0.0, length]]))
-    # a base knot next to a fixed one would make a sliver piece (its row (Δs − …)/Δs is
-    # then scaled by 1/Δs: IPOPT declared the seam infeasible with a 1e-8 m piece)
-    near = np.min(np.abs(base[:, None] - fixed[None, :]), axis=1) < 0.3 * np.min(np.diff(base))
-    return np.union1d(fixed, base[~near])
 
 
 class PathProblem:
@@ -220,9 +194,9 @@ class PathProblem:
             if not (np.all(np.isfinite(values)) and np.all(values > 0)):
                 raise ValueError(f"robot {name} limits must be finite and > 0, got {values}")
         self.tool_speed_m_s = (
-            None if tool_speed_m_s is None else _finite_positive(tool_speed_m_s, "tool_speed_m_s")
+            None if tool_speed_m_s is None else finite_positive(tool_speed_m_s, "tool_speed_m_s")
         )
-        self.check_period_s = _finite_positive(check_period_s, "check_period_s")
+        self.check_period_s = finite_positive(check_period_s, "check_period_s")
         self.robot, self.joints, self.limits = robot, joints, limits
         self.jerk_limits, self.torque_limits = bool(jerk_limits), bool(torque_limits)
         self.options = ProblemOptions() if options is None else options
@@ -234,14 +208,15 @@ class PathProblem:
         self.energy_models = tuple(dict.fromkeys(("torque_squared", self.energy_model)))
         self.refinement_rounds = int(refinement_rounds)
         self.dof = robot.n_joints
-        self.knots_m = _grid(joints, limits, int(grid_points))
+        self.knots_m = knot_grid(joints, limits, int(grid_points))
         self.n_segments = self.knots_m.size - 1
         self.family_name = "path_time_law"
         self.lower_bound_s = float("nan")
         self._right = joints.evaluate(self.knots_m, "right")
         self._left = joints.evaluate(self.knots_m, "left")
         self._check_static()
-        self._fine = self._fine_samples()
+        self._fine = fine_samples(joints, limits, self.knots_m, self.check_period_s,
+                                  self.tool_speed_m_s)  # fmt: skip
         # the same joint path, its Taylor start points the fine samples: IK at any s
         # converges in one or two Newton steps (the values are those of joint_path)
         self._dense_joints = replace(joints, grid=self._fine)
@@ -304,8 +279,8 @@ class PathProblem:
         add(qdd @ ca.DM(np.diag(1 / lim.acceleration)), "acceleration")
         if self.jerk_limits:
             # piece k's jerk at its start knot (right side) and its end knot (left side)
-            _, _, start = self._rates(v0, a0, j, _rows(self._right, slice(0, -1)))
-            _, _, end = self._rates(v1, a1, j, _rows(self._left, slice(1, None)))
+            _, _, start = self._rates(v0, a0, j, sample_rows(self._right, slice(0, -1)))
+            _, _, end = self._rates(v1, a1, j, sample_rows(self._left, slice(1, None)))
             add(ca.vertcat(start, end) @ ca.DM(np.diag(1 / lim.jerk)), "jerk")
         rne = self.robot.rne_casadi(friction=self.options.friction)
         q = ca.DM(self._right.q_rad.T)
@@ -444,7 +419,7 @@ class PathProblem:
 
     def solve_min_energy(self, max_time_s: float | None = None, *, warm_start=None) -> Solution:
         """Minimise E subject to T ≤ ``max_time_s`` (None: no cap)."""
-        cap = _T_CAP_NONE if max_time_s is None else _finite_positive(max_time_s, "max_time_s")
+        cap = _T_CAP_NONE if max_time_s is None else finite_positive(max_time_s, "max_time_s")
         if warm_start is None and max_time_s is not None:
             fastest, cheapest = self.single_objective_optima()
             if fastest.success and cheapest.success:
@@ -511,13 +486,13 @@ class PathProblem:
             _log.debug("round: %s, T = %.9g, iterations %d", status,
                        float(np.sum(self._split(x)[2])),
                        int(stats.get("iter_count", 0)))  # fmt: skip
-            if not converged and retries and not np.any(_tighten_used(tighten)):
+            if not converged and retries and not np.any(tighten_used(tighten)):
                 point = retries.pop(0)  # a cold start failed: from a slower guess
                 continue
             if not converged or np.any(self._split(x)[2] <= 0):
                 break
             dense = self.check(self.trajectory(x))
-            worst = self._tightening(self.trajectory(x), dense, self._enforced())
+            worst = tightening(self.trajectory(x), dense, self._enforced())
             _log.debug("violations: %s", {k: float(1 / np.min(f)) for k, f in worst.items()})
             if not worst:
                 break
@@ -538,72 +513,14 @@ class PathProblem:
     def trajectory(self, x) -> TimedJointPath:
         return TimedJointPath(self._dense_joints, self.law(x))
 
-    def _fine_samples(self):
-        """q and its s-derivatives (exact) at the knots and at fine path parameters spaced so
-        that a motion within the velocity (and tool speed) limits passes them at most
-        0.8·``check_period_s`` apart (∫ ds / v_cap(s)); computed once per problem."""
-        g = self.joints.grid
-        cap = np.min(self.limits.velocity / np.maximum(np.abs(g.dq_rad_m), 1e-12), axis=1)
-        if self.tool_speed_m_s is not None:
-            speed = np.linalg.norm(self.joints.path.derivative(g.s_m, 1), axis=1)
-            cap = np.minimum(cap, self.tool_speed_m_s / np.maximum(speed, 1e-12))
-        rate = 1.0 / cap
-        cum = np.concatenate([[0.0], np.cumsum(0.5 * (rate[1:] + rate[:-1]) * np.diff(g.s_m))])
-        m = int(np.ceil(cum[-1] / (0.8 * self.check_period_s))) + 1
-        s = np.union1d(np.interp(np.linspace(0.0, cum[-1], m), cum, g.s_m), self.knots_m)
-        return self.joints.evaluate(s, "right")
-
     def check(self, trajectory: TimedJointPath) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-        """Every limit's ratio at dense samples: {name: (times s (M,), ratios (M, n))}.
-
-        The samples: the fine path parameters (:meth:`_fine_samples`) at their times
-        t(s), both sides of every knot, and every ``check_period_s`` inside any gap
-        between them longer than that (the slow start and stop; IK solved there), so no
-        two consecutive samples are more than ``check_period_s`` apart. Joint rates by
-        the chain rule (:func:`planning.chain_rule`), torque by
-        :func:`kinematics.dynamics.rne`, the tool speed as |p'(s)| ṡ.
-        """
-        law, fine = trajectory.law, self._fine
-        t_fine = law.time_at(fine.s_m)
-        t_fine[np.searchsorted(fine.s_m, self.knots_m)] = law.breakpoints  # knots exactly
-        gaps = np.diff(t_fine)
-        steps = np.ceil(gaps / self.check_period_s).astype(int) + 1
-        fill = [np.linspace(t_fine[i], t_fine[i + 1], steps[i])[1:-1]
-                for i in np.flatnonzero(gaps > self.check_period_s)]  # fmt: skip
-        t_fill = np.concatenate(fill) if fill else np.zeros(0)
-        parts = [
-            (chain_rule(fine, t_fine, *(law.derivative(t_fine, k) for k in (1, 2, 3))), "right"),
-            (chain_rule(_rows(self._left, slice(1, None)), law.breakpoints[1:],
-                        *(law.derivative(law.breakpoints[1:], k, "left") for k in (1, 2, 3))),
-             "left"),
-        ]  # fmt: skip
-        if t_fill.size:
-            parts.append((trajectory.motion(t_fill), "right"))
-        lim = self.limits
-        middle, half = lim.position.mean(axis=1), np.diff(lim.position, axis=1).ravel() / 2
-        out: dict[str, list] = {}
-        for m, side in parts:
-            values = {"velocity": np.abs(m.qd_rad_s) / lim.velocity,
-                      "acceleration": np.abs(m.qdd_rad_s2) / lim.acceleration,
-                      "jerk": np.abs(m.qddd_rad_s3) / lim.jerk,
-                      "position": np.abs(m.q_rad - middle) / half}  # fmt: skip
-            if lim.torque is not None:
-                tau = self.robot.rne(
-                    m.q_rad, m.qd_rad_s, m.qdd_rad_s2, friction=self.options.friction
-                )
-                values["torque"] = np.abs(tau) / lim.torque
-            if self.tool_speed_m_s is not None:
-                speed = np.linalg.norm(self.joints.path.derivative(m.s_m, 1, side), axis=1)
-                values["tool_speed"] = (
-                    speed * law.derivative(m.time_s, 1, side) / self.tool_speed_m_s
-                )[:, None]
-            values["s_dot"] = -law.derivative(m.time_s, 1, side)[:, None]
-            for name, r in values.items():
-                out.setdefault(name, []).append((m.time_s, r))
-        return {
-            k: (np.concatenate([a for a, _ in v]), np.concatenate([b for _, b in v]))
-            for k, v in out.items()
-        }
+        """Every limit's ratio at dense samples: {name: (times s (M,), ratios (M, n))};
+        see :func:`optim._path_check.dense_ratios`."""
+        return dense_ratios(
+            trajectory, self._fine, self._left, self.knots_m, self.robot, self.limits,
+            friction=self.options.friction, tool_speed_m_s=self.tool_speed_m_s,
+            check_period_s=self.check_period_s, path=self.joints.path,
+        )  # fmt: skip
 
     def _enforced(self) -> list[str]:
         names = ["velocity", "acceleration", "position"]
@@ -678,53 +595,6 @@ class PathProblem:
         )  # fmt: skip
         return solution
 
-    def _tightening(self, trajectory, dense, enforced) -> dict[str, np.ndarray]:
-        """New row factors: for each violated enforced limit, the knots of every piece
-        with a sample above 1 + tolerance get 1 / (its worst ratio), with a margin."""
-        b = trajectory.breakpoints
-        n_pieces = b.size - 1
-        out = {}
-        for name in enforced:
-            if name == "position":
-                continue
-            times, r = dense[name]
-            worst = np.max(r, axis=1)
-            over = worst > 1.0 + LIMIT_TOLERANCE
-            if not np.any(over):
-                continue
-            piece = np.clip(np.searchsorted(b, times[over], side="right") - 1, 0, n_pieces - 1)
-            per_piece = np.ones(n_pieces)
-            np.maximum.at(per_piece, piece, worst[over])
-            factor = 1.0 / (1.0 + 2.0 * (per_piece - 1.0) + 10 * LIMIT_TOLERANCE)  # overshoot 2x
-            factor[per_piece <= 1.0] = 1.0
-            if name == "jerk":  # rows: every piece's start, then every piece's end
-                out[name] = np.concatenate([factor, factor])
-            else:  # rows per knot: both knots of a piece
-                knot = np.ones(n_pieces + 1)
-                knot[:-1] = np.minimum(knot[:-1], factor)
-                knot[1:] = np.minimum(knot[1:], factor)
-                out[name] = knot
-        return out
-
     def _failed(self, status, message, weight, max_time_s, start, iterations=0) -> Solution:
-        nan = np.full(self.dof, np.nan)
-        return Solution(
-            success=False, status=status, message=message, weight=weight, max_time_s=max_time_s,
-            durations_s=np.full(self.n_segments, np.nan), total_time_s=np.nan, energy_N2m2s=np.nan,
-            mechanical_work_J=np.nan, peak_velocity_ratio=nan, peak_acceleration_ratio=nan,
-            peak_jerk_ratio=nan, peak_torque_ratio=nan, peak_position_ratio=nan,
-            iterations=iterations, solve_time_s=time.perf_counter() - start,
-            torque_limits_enforced=self.torque_limits, family=self.family_name,
-            energy_model=self.energy_model,
-        )  # fmt: skip
-
-
-def _tighten_used(tighten: dict) -> list[bool]:
-    """Whether any row of each limit has been tightened."""
-    return [bool(np.any(f < 1.0)) for f in tighten.values()]
-
-
-def _rows(sample, rows):
-    """The rows ``rows`` of a :class:`planning.JointPathSample`."""
-    fields = ("s_m", "q_rad", "dq_rad_m", "d2q_rad_m2", "d3q_rad_m3", "min_singular_value")
-    return replace(sample, **{f: getattr(sample, f)[rows] for f in fields})
+        """A failed Solution that says why (:func:`optim._verify.failed`)."""
+        return failed(self, status, message, weight, max_time_s, start, iterations)

@@ -1,0 +1,172 @@
+"""The independent dense check of a path motion and the row tightening it drives (private).
+
+:class:`optim.PathProblem` imposes its limits at the knots of an s-grid; these functions
+check a result between the knots (every ``check_period_s``, exact s-derivatives from
+:class:`planning.JointPath`, joint rates by the chain rule, torque by ``robot.rne``) and
+turn a violation into tighter rows on the pieces where it happened.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from planning import JointPath, TimedJointPath, chain_rule
+
+from ._verify import LIMIT_TOLERANCE
+
+__all__ = [
+    "dense_ratios",
+    "fine_samples",
+    "finite_positive",
+    "knot_grid",
+    "sample_rows",
+    "tighten_used",
+    "tightening",
+]
+
+
+def finite_positive(value, name: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
+        raise TypeError(f"{name} must be a number, got {type(value).__name__} {value!r}")
+    value = float(value)
+    if not (np.isfinite(value) and value > 0):
+        raise ValueError(f"{name} must be finite and > 0, got {value!r}")
+    return value
+
+
+def knot_grid(joints: JointPath, limits, points: int) -> np.ndarray:
+    """Knots: the path's piece boundaries plus ``points`` knots equidistributed in the time
+    the joint limits allow locally (∫ ds / v_cap(s), v_cap = min over joints of
+    v_max/|q'| and √(a_max/|q''|)), refined geometrically towards both ends (start-up)."""
+    g = joints.grid
+    dq, d2q = np.abs(g.dq_rad_m), np.abs(g.d2q_rad_m2)
+    with np.errstate(divide="ignore"):
+        cap = np.minimum(
+            np.min(limits.velocity / np.maximum(dq, 1e-12), axis=1),
+            np.min(np.sqrt(limits.acceleration / np.maximum(d2q, 1e-12)), axis=1),
+        )
+    density = 1.0 / cap
+    density = np.maximum(density, 0.25 * np.mean(density))
+    cum = np.concatenate([[0.0], np.cumsum(0.5 * (density[1:] + density[:-1]) * np.diff(g.s_m))])
+    base = np.interp(np.linspace(0.0, cum[-1], points), cum, g.s_m)
+    length = joints.length_m
+    step = length / points
+    ends = step * np.geomspace(0.02, 0.5, 5)
+    boundaries = np.asarray(getattr(joints.path, "boundaries_m", [0.0, length]), float)
+    fixed = np.unique(np.concatenate([ends, length - ends, boundaries, [0.0, length]]))
+    # a base knot next to a fixed one would make a sliver piece (its row (Δs − …)/Δs is
+    # then scaled by 1/Δs: IPOPT declared the seam infeasible with a 1e-8 m piece)
+    near = np.min(np.abs(base[:, None] - fixed[None, :]), axis=1) < 0.3 * np.min(np.diff(base))
+    return np.union1d(fixed, base[~near])
+
+
+def fine_samples(joints: JointPath, limits, knots_m, check_period_s: float, tool_speed_m_s):
+    """q and its s-derivatives (exact) at the knots and at fine path parameters spaced so
+    that a motion within the velocity (and tool speed) limits passes them at most
+    0.8·``check_period_s`` apart (∫ ds / v_cap(s)); computed once per problem."""
+    g = joints.grid
+    cap = np.min(limits.velocity / np.maximum(np.abs(g.dq_rad_m), 1e-12), axis=1)
+    if tool_speed_m_s is not None:
+        speed = np.linalg.norm(joints.path.derivative(g.s_m, 1), axis=1)
+        cap = np.minimum(cap, tool_speed_m_s / np.maximum(speed, 1e-12))
+    rate = 1.0 / cap
+    cum = np.concatenate([[0.0], np.cumsum(0.5 * (rate[1:] + rate[:-1]) * np.diff(g.s_m))])
+    m = int(np.ceil(cum[-1] / (0.8 * check_period_s))) + 1
+    s = np.union1d(np.interp(np.linspace(0.0, cum[-1], m), cum, g.s_m), knots_m)
+    return joints.evaluate(s, "right")
+
+
+def dense_ratios(
+    trajectory: TimedJointPath, fine, left, knots_m, robot, limits, *, friction: bool,
+    tool_speed_m_s, check_period_s: float, path=None,
+) -> dict[str, tuple[np.ndarray, np.ndarray]]:  # fmt: skip
+    """Every limit's ratio at dense samples: {name: (times s (M,), ratios (M, n))}.
+
+    The samples: the fine path parameters (:func:`fine_samples`) at their times
+    t(s), both sides of every knot, and every ``check_period_s`` inside any gap
+    between them longer than that (the slow start and stop; IK solved there), so no
+    two consecutive samples are more than ``check_period_s`` apart. Joint rates by
+    the chain rule (:func:`planning.chain_rule`), torque by
+    :func:`kinematics.dynamics.rne`, the tool speed as |p'(s)| ṡ.
+    """
+    law = trajectory.law
+    t_fine = law.time_at(fine.s_m)
+    t_fine[np.searchsorted(fine.s_m, knots_m)] = law.breakpoints  # knots exactly
+    gaps = np.diff(t_fine)
+    steps = np.ceil(gaps / check_period_s).astype(int) + 1
+    fill = [np.linspace(t_fine[i], t_fine[i + 1], steps[i])[1:-1]
+            for i in np.flatnonzero(gaps > check_period_s)]  # fmt: skip
+    t_fill = np.concatenate(fill) if fill else np.zeros(0)
+    parts = [
+        (chain_rule(fine, t_fine, *(law.derivative(t_fine, k) for k in (1, 2, 3))), "right"),
+        (chain_rule(sample_rows(left, slice(1, None)), law.breakpoints[1:],
+                    *(law.derivative(law.breakpoints[1:], k, "left") for k in (1, 2, 3))),
+         "left"),
+    ]  # fmt: skip
+    if t_fill.size:
+        parts.append((trajectory.motion(t_fill), "right"))
+    lim = limits
+    middle, half = lim.position.mean(axis=1), np.diff(lim.position, axis=1).ravel() / 2
+    out: dict[str, list] = {}
+    for m, side in parts:
+        values = {"velocity": np.abs(m.qd_rad_s) / lim.velocity,
+                  "acceleration": np.abs(m.qdd_rad_s2) / lim.acceleration,
+                  "jerk": np.abs(m.qddd_rad_s3) / lim.jerk,
+                  "position": np.abs(m.q_rad - middle) / half}  # fmt: skip
+        if lim.torque is not None:
+            tau = robot.rne(m.q_rad, m.qd_rad_s, m.qdd_rad_s2, friction=friction)
+            values["torque"] = np.abs(tau) / lim.torque
+        if tool_speed_m_s is not None:
+            speed = np.linalg.norm(path.derivative(m.s_m, 1, side), axis=1)
+            values["tool_speed"] = (speed * law.derivative(m.time_s, 1, side) / tool_speed_m_s)[
+                :, None
+            ]
+        values["s_dot"] = -law.derivative(m.time_s, 1, side)[:, None]
+        for name, r in values.items():
+            out.setdefault(name, []).append((m.time_s, r))
+    return {
+        k: (np.concatenate([a for a, _ in v]), np.concatenate([b for _, b in v]))
+        for k, v in out.items()
+    }
+
+
+def tightening(trajectory, dense, enforced) -> dict[str, np.ndarray]:
+    """New row factors: for each violated enforced limit, the knots of every piece
+    with a sample above 1 + tolerance get 1 / (its worst ratio), with a margin."""
+    b = trajectory.breakpoints
+    n_pieces = b.size - 1
+    out = {}
+    for name in enforced:
+        if name == "position":
+            continue
+        times, r = dense[name]
+        worst = np.max(r, axis=1)
+        over = worst > 1.0 + LIMIT_TOLERANCE
+        if not np.any(over):
+            continue
+        piece = np.clip(np.searchsorted(b, times[over], side="right") - 1, 0, n_pieces - 1)
+        per_piece = np.ones(n_pieces)
+        np.maximum.at(per_piece, piece, worst[over])
+        factor = 1.0 / (1.0 + 2.0 * (per_piece - 1.0) + 10 * LIMIT_TOLERANCE)  # overshoot 2x
+        factor[per_piece <= 1.0] = 1.0
+        if name == "jerk":  # rows: every piece's start, then every piece's end
+            out[name] = np.concatenate([factor, factor])
+        else:  # rows per knot: both knots of a piece
+            knot = np.ones(n_pieces + 1)
+            knot[:-1] = np.minimum(knot[:-1], factor)
+            knot[1:] = np.minimum(knot[1:], factor)
+            out[name] = knot
+    return out
+
+
+def tighten_used(tighten: dict) -> list[bool]:
+    """Whether any row of each limit has been tightened."""
+    return [bool(np.any(f < 1.0)) for f in tighten.values()]
+
+
+def sample_rows(sample, rows):
+    """The rows ``rows`` of a :class:`planning.JointPathSample`."""
+    fields = ("s_m", "q_rad", "dq_rad_m", "d2q_rad_m2", "d3q_rad_m3", "min_singular_value")
+    return replace(sample, **{f: getattr(sample, f)[rows] for f in fields})
