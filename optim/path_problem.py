@@ -63,6 +63,7 @@ import numpy as np
 from kinematics.energy_models import energy_metrics_and_values
 from planning import JointPath, TimedJointPath, TimeLaw, joint_path
 
+from ._lexicographic import TIME_SLACK
 from ._path_check import (
     dense_ratios,
     fine_samples,
@@ -82,8 +83,6 @@ __all__ = ["PathProblem"]
 
 _log = logging.getLogger("optim.path_problem")
 
-#: Relative slack of the lexicographic second stage: T ≤ T_min (1 + LEXICOGRAPHIC_SLACK).
-LEXICOGRAPHIC_SLACK = 1e-9
 #: With ``jerk_limits=False`` the path jerk |s⃛| of a piece is still bounded, by this factor
 #: times the path jerk the joint jerk limits allow at rest at its knots (min_j J_j/|q'_j|):
 #: without a bound IPOPT found the cubic's equations infeasible (the seam, 78 pieces).
@@ -401,7 +400,7 @@ class PathProblem:
 
     def solve_min_time(self, *, warm_start=None, lexicographic: bool = True) -> Solution:
         """The least-energy motion among the fastest: min T, then min E with
-        T ≤ T_min (1 + :data:`LEXICOGRAPHIC_SLACK`) from the first stage's optimum
+        T ≤ T_min (1 + :data:`optim._lexicographic.TIME_SLACK`) from the first stage's optimum
         (``lexicographic=False``: the first stage alone, whichever fastest motion IPOPT
         ends at)."""
         if not lexicographic:
@@ -409,7 +408,7 @@ class PathProblem:
         fastest = self._solve(1.0, 1.0, 1.0, _T_CAP_NONE, warm_start, weight=1.0, exact=False)
         if not fastest.success:
             return fastest
-        cap = fastest.total_time_s * (1.0 + LEXICOGRAPHIC_SLACK)
+        cap = fastest.total_time_s * (1.0 + TIME_SLACK)
         second = self._solve(0.0, 1.0, self._energy_scale, cap, fastest, weight=1.0,
                              t_cap_label=cap)  # fmt: skip
         if second.success and second.nlp_objective_energy <= fastest.nlp_objective_energy:
