@@ -7,7 +7,10 @@ Minimum time (:func:`min_time`)
     energy on ``pick_and_place`` and two random tasks. So the minimum time is solved in
     two stages: stage 1 minimises T (T₁); stage 2 minimises the energy subject to
     T ≤ T₁·(1 + δ), δ = :data:`TIME_SLACK` = 1e-9, warm from stage 1's primal-dual
-    point and its torque nodes. IPOPT relaxes every bound by its ``bound_relax_factor``
+    point and its torque nodes (:func:`optim._solve.solve_rounds` with
+    ``second_stage``: IPOPT's tolerance 1e-8, the degenerate sliver's dual noise stays
+    above 1e-9; a piece violated again after a new node is also tightened).
+    IPOPT relaxes every bound by its ``bound_relax_factor``
     (1e-8 relative; the limits in both stages alike, so T₁ is the minimum over the
     same relaxed set), so every time cap handed to IPOPT is lowered by that relaxation
     (:func:`optim._solve.solve_rounds`) and T₂ ≤ T₁·(1 + δ) holds (without it T₂/T₁ − 1 =
@@ -49,7 +52,7 @@ def min_time(problem, warm_start) -> Solution:
     state = problem.__dict__.get("_refinement")
     cap = t1 * (1.0 + TIME_SLACK)  # held exactly (optim._solve.solve_rounds)
     second = solve_rounds(problem, 0.0, 1.0, problem._energy_scale, cap, first, weight=1.0,
-                          refinement=state)  # fmt: skip
+                          refinement=state, second_stage=True)  # fmt: skip
     stamp = {"first_stage_time_s": t1, "first_stage_energy": e1, "time_slack": TIME_SLACK,
              "first_stage_iterations": first.iterations}  # fmt: skip
     total = {"iterations": first.iterations + second.iterations,

@@ -26,7 +26,7 @@ _MAX_TORQUE_ROUNDS = 12
 
 
 def solve_rounds(problem, w, t_ref, e_ref, t_cap, warm_start, *, weight=None, max_time_s=None,
-                 refinement=None):  # fmt: skip
+                 refinement=None, second_stage=False):  # fmt: skip
     """IPOPT, then torque refinement rounds; every outcome becomes a Solution.
 
     Each round solves with the extra torque nodes found so far (none at first, or
@@ -35,6 +35,8 @@ def solve_rounds(problem, w, t_ref, e_ref, t_cap, warm_start, *, weight=None, ma
     violation is torque between the nodes, adds a node at every violating maximum and
     re-solves from the round's primal-dual point. Pure: the rounds depend only on the
     arguments. The state the rounds end with is kept as ``problem._refinement``.
+    ``second_stage``: a warm round uses :func:`second_stage_solver` (the lexicographic
+    stage 2, :mod:`optim._lexicographic`).
     """
     try:
         problem.build_solver()  # once; not part of the solve time
@@ -59,6 +61,7 @@ def solve_rounds(problem, w, t_ref, e_ref, t_cap, warm_start, *, weight=None, ma
                   ["ipopt.bound_relax_factor"])  # fmt: skip
     held_cap = t_cap - relax * max(1.0, t_cap) if np.isfinite(t_cap) else t_cap
     iterations = 0
+    refined = np.zeros(n, dtype=bool)  # pieces given extra nodes by this solve
     blocks = problem.blocks
     extra_rows, torque_rows = blocks.slice("extra_torque"), blocks.slice("torque")
     try:
@@ -75,7 +78,10 @@ def solve_rounds(problem, w, t_ref, e_ref, t_cap, warm_start, *, weight=None, ma
                     row_bound = bound[blocks[name].segment]
                     lbg[rows] *= row_bound
                     ubg[rows] *= row_bound
-            solver = problem._solver if "lam_g0" in point else cold_solver(problem)
+            if "lam_g0" not in point:
+                solver = cold_solver(problem)
+            else:
+                solver = second_stage_solver(problem) if second_stage else problem._solver
             result = solver(
                 p=np.concatenate([[w, t_ref, e_ref], fractions.ravel()]),
                 lbx=problem._z_lower,
@@ -104,7 +110,7 @@ def solve_rounds(problem, w, t_ref, e_ref, t_cap, warm_start, *, weight=None, ma
             if violations is None:
                 return solution
             refine_torque(violations, problem.family.piece_durations(x), fractions, used,
-                          bound, slots)  # fmt: skip
+                          bound, slots, again=refined if second_stage else None)  # fmt: skip
         return dataclasses.replace(
             solution,
             message=solution.message
@@ -117,7 +123,7 @@ def solve_rounds(problem, w, t_ref, e_ref, t_cap, warm_start, *, weight=None, ma
         )
 
 
-def refine_torque(violations, durations, fractions, used, bound, slots: int) -> None:
+def refine_torque(violations, durations, fractions, used, bound, slots: int, again=None) -> None:
     """Answer torque violations between the nodes, in place.
 
     A piece with a free extra node gets one at each of its violating maxima
@@ -126,13 +132,20 @@ def refine_torque(violations, durations, fractions, used, bound, slots: int) -> 
     rides its limit the bulge between nodes shrinks only as the square of their
     spacing, so more nodes alone would converge slowly. ``violations``: (times s,
     ratios) from :func:`optim._verify.verified`; ``durations``: of the pieces.
+    ``again``: (n,) bool, the pieces this solve already gave nodes (updated in place);
+    such a piece violated again gets a node *and* its bound tightened by r: the
+    lexicographic stage 2 pushes the torque onto an arc, where each round shrank the
+    bulge only 4× (pick_and_place septic: 4.2e-4, 1.1e-4, 2.6e-5, 6.5e-6, then the
+    tightening; 130 stage-2 iterations in 5 rounds, 76 in 3 with this, E +3e-5).
+    None: nodes until a piece is full, as every other solve.
     """
     times, ratios = violations
     n = durations.size
     b = np.concatenate([[0.0], np.cumsum(durations)])
     segment = np.clip(np.searchsorted(b, times, side="right") - 1, 0, n - 1)
     full = used >= slots
-    for i in np.unique(segment[full[segment]]):
+    tighten = full if again is None else full | again
+    for i in np.unique(segment[tighten[segment]]):
         bound[i] /= float(np.max(ratios[segment == i])) * (1.0 + 1e-8)
     for k in np.argsort(-ratios, kind="stable"):
         i = segment[k]
@@ -140,6 +153,8 @@ def refine_torque(violations, durations, fractions, used, bound, slots: int) -> 
         if not full[i] and used[i] < slots and fraction not in fractions[i, : used[i]]:
             fractions[i, used[i]] = fraction
             used[i] += 1
+            if again is not None:
+                again[i] = True
 
 
 def start_point(problem, warm_start) -> dict:
@@ -212,14 +227,37 @@ def make_solver(problem) -> float:
 _COLD = {"ipopt.warm_start_init_point": "no"}
 
 
+# The lexicographic stage 2 (least energy at T ≤ T₁·(1 + δ)) is degenerate: its feasible
+# set is a sliver of relative width δ = 1e-9 in T, the time cap and the limits that fix T₁
+# are nearly dependent and the cap's multiplier is ill-determined, so once the energy has
+# converged IPOPT's dual infeasibility jumps between 2e-9 and 1e2 ("slack too small") at
+# an unchanged objective, short of tol = 1e-9: random_1's septic spent 72 of its 117
+# stage-2 iterations there (E equal to 2e-9; an ε solve from the result at the same cap
+# changes E by 1.9e-9). Stage 2 stops at 1e-8 instead (every limit is still verified).
+_SECOND_STAGE = {"ipopt.tol": 1e-8}
+
+
 def cold_solver(problem):
     """``problem``'s solver for starts without multipliers (made once, like the other)."""
-    if "_cold_solver" not in problem.__dict__:
+    return _extra_solver(problem, "_cold_solver", _COLD)
+
+
+def second_stage_solver(problem):
+    """``problem``'s solver for the lexicographic stage 2 (``_SECOND_STAGE`` unless the
+    problem's ``ipopt_options`` set the tolerance; made once)."""
+    own = problem.options.ipopt_options or {}
+    return _extra_solver(problem, "_second_stage_solver",
+                         {} if "ipopt.tol" in own else _SECOND_STAGE)  # fmt: skip
+
+
+def _extra_solver(problem, key: str, options: dict):
+    """``problem``'s solver with ``options`` over its own, cached under ``key``."""
+    if key not in problem.__dict__:
         start = time.perf_counter()
-        problem.__dict__["_cold_solver"] = problem._nlp.make_solver(_COLD)
+        problem.__dict__[key] = problem._nlp.make_solver(options)
         problem.solver_build_time_s = (getattr(problem, "solver_build_time_s", 0.0)
                                        + time.perf_counter() - start)  # fmt: skip
-    return problem.__dict__["_cold_solver"]
+    return problem.__dict__[key]
 
 
 def decision_vector(problem, solution: Solution):
