@@ -102,7 +102,9 @@ class ProblemOptions:
         Starts of the minimum-energy solve (the least exact energy wins, the spread is
         reported): ``"min_time"`` (its optimum), ``"initial"`` (the initial guess),
         ``"stretched"`` (the min-time durations × 1.15) and ``"stop_and_go"`` (the
-        rest-to-rest S-curve time of each segment's slowest joint).
+        rest-to-rest S-curve time of each segment's slowest joint); default all four
+        (E is not convex in the durations: on the held-out septic tasks the starts
+        ended up to 2 % apart).
     """
 
     quadrature_nodes: int = 8
@@ -115,7 +117,7 @@ class ProblemOptions:
     friction: bool = True
     ipopt_options: dict | None = None
     compiled: bool | None = None
-    energy_starts: tuple[str, ...] = ("min_time", "initial")
+    energy_starts: tuple[str, ...] = ENERGY_STARTS
 
     def __post_init__(self) -> None:
         starts = self.energy_starts

@@ -45,7 +45,7 @@ Normalisers
 w = 1 and w = 0 are the two ends of the front and the weights mean the same
 across tasks (both terms are 1 at their own optimum). They are computed at the
 first weighted solve (always in the same way: min-time cold, then min-energy from
-it and from the initial guess, the lower NLP objective winning), or given by the
+the starts of ``energy_starts``, the least exact energy winning), or given by the
 user (``references=``). If either optimum fails there is no fallback:
 :attr:`TimeEnergyProblem.references` raises :class:`ReferenceSolveError` and a weighted
 solve returns a failed Solution (status ``Reference_Failed``) that
@@ -399,11 +399,13 @@ class TimeEnergyProblem:
 
         Solved once, deterministically, and cached; they also give the default
         normalisers T_ref and E_ref. The minimum time is lexicographic and starts cold
-        (:meth:`solve_min_time`). The minimum energy is solved from the minimum-time
-        optimum and from the initial guess, and the least exact energy wins (the first
-        on a tie; :func:`optim._lexicographic.optima`): E is not convex in the durations
-        (on the Puma 560 cycle one start ends 0.2 % above the other); the starts' spread
-        is kept as ``energy_spread``.
+        (:meth:`solve_min_time`). The minimum energy is solved from each start of
+        ``energy_starts`` (default: the minimum-time optimum, the initial guess, the
+        minimum-time durations stretched by 1.15 and the stop-and-go timing) and the
+        least exact energy wins (the first on a tie; :func:`optim._lexicographic.optima`):
+        E is not convex in the durations (on the Puma 560 cycle the starts end 1.2 %
+        apart); the starts' spread is kept as ``energy_spread`` and, beyond 1e-6, said in
+        the message.
         """
         if self._optima is None:
             self._optima = optima(self)
