@@ -9,10 +9,12 @@ family it prints, in one run: the cold lexicographic minimum time
 proven lower bound (:func:`optim.time_lower_bound`) and the kinematic reference
 (:func:`optim.reference_min_time`, torque not limited: where torque binds the family's T
 may exceed it), the energy its second stage saved over stage 1, the energy an ε solve
-capped at T_min·(1 + 1e-9) saves over it (target ≤ 0.01 %), and the IPOPT iterations of
-the cold solve (stage 1 / both stages) with torque limits on and off, and the spread
-of the minimum energy's four starts (``energy_starts``: min time, initial guess,
-stretched min time, stop-and-go).
+capped at T_min·(1 + 1e-9) saves over it (target ≤ 0.01 %), the IPOPT iterations of the
+cold solve (stage 1 / stage 2 / total; target total ≤ 40) and its seconds with torque
+limits on and off, and the minimum energy from each of its starts (``energy_starts``:
+min time, initial guess, stretched min time, stop-and-go): the spread of their exact
+energies, which start won, and the seconds and iterations of each start. The last lines
+give the worst ε saving and the worst cold total.
 """
 
 from __future__ import annotations
@@ -23,10 +25,11 @@ import time
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
+import numpy as np
 from _common import uptime
 
 from optim import reference_min_time, time_lower_bound
-from optim._lexicographic import optima
+from optim._lexicographic import _energy_starts
 from optim.options import ENERGY_STARTS
 from studies._cli import make_parser
 from studies.families import random_task
@@ -35,6 +38,27 @@ from studies.tasks import load_task
 
 def _task(name: str):
     return random_task(int(name.split("_")[1])) if name.startswith("random_") else load_task(name)
+
+
+def _starts(problem, fastest) -> tuple[str, str]:
+    """The minimum energy from each start: (spread of the successful ones' exact energies
+    (the winner), each start's seconds (iterations), or its status when it failed)."""
+    if not fastest.success:
+        return "min time failed", ""
+    energies, cells = {}, []
+    for label, start in zip(ENERGY_STARTS, _energy_starts(problem, fastest), strict=True):
+        t = time.perf_counter()
+        solution = problem.solve_min_energy(None, warm_start=start)
+        seconds = time.perf_counter() - t
+        if solution.success:
+            energies[label] = solution.objective_energy
+        cells.append(f"{seconds:.1f} ({solution.iterations})" if solution.success
+                     else solution.status)  # fmt: skip
+    if not energies:
+        return "all failed", " / ".join(cells)
+    best = min(energies, key=energies.get)
+    low, high = energies[best], max(energies.values())
+    return f"{(high - low) / low:.1e} ({best})", " / ".join(cells)
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -48,10 +72,12 @@ def main(argv: list[str] | None = None) -> None:
     print(f"<!-- {uptime()} -->")
     print(
         "| task | family | bound [s] | reference [s] | T_min [s] | T/ref | T/bound "
-        "| T/T₁ − 1 | stage 2 saved | ε(1e-9) saves | cold iter τ on (T₁/all) "
-        "| cold iter τ off (T₁/all) | time τ on | E_min spread |"
+        "| T/T₁ − 1 | stage 2 saved | ε(1e-9) saves | cold iter τ on (T₁/T₂/all) "
+        "| cold iter τ off (T₁/T₂/all) | cold s τ on/off | E_min spread (winner) "
+        "| E_min starts s (iter): " + " / ".join(ENERGY_STARTS) + " |"
     )
-    print("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    print("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    worst_saving, worst_total = (-np.inf, ""), (0, "")
     for name in args.tasks:
         task = _task(name)
         bound = time_lower_bound(task.limits, task.waypoints_rad)
@@ -66,24 +92,32 @@ def main(argv: list[str] | None = None) -> None:
                 fastest = problem.solve_min_time()
                 seconds = time.perf_counter() - start
                 stage1 = fastest.first_stage_iterations
-                cells[torque] = (fastest, seconds, stage1, problem)
-            fastest, seconds, stage1, problem = cells[True]
+                iters = f"{stage1}/{fastest.iterations - stage1}/{fastest.iterations}"
+                cells[torque] = (fastest, seconds, iters, problem)
+                if fastest.iterations > worst_total[0]:
+                    worst_total = (fastest.iterations, f"{name} {family} τ {torque}")
+            fastest, seconds, _, problem = cells[True]
             capped = problem.solve_min_energy(fastest.total_time_s * (1 + 1e-9), warm_start=fastest)
             saves = (
                 1 - capped.energy_N2m2s / fastest.energy_N2m2s if capped.success else float("nan")
             )
-            spread = optima(problem, fastest)[1].energy_spread
+            if not saves <= worst_saving[0]:
+                worst_saving = (saves, f"{name} {family}")
+            spread, starts = _starts(problem, fastest)
             T = fastest.total_time_s
-            off = cells[False]
             print(
                 f"| {name} | {family} | {bound:.4f} | {ref:.4f} | {T:.6f}"
                 f"{'' if fastest.success else ' (' + fastest.status + ')'} | {T / ref:.4f} "
                 f"| {T / bound:.4f} | {T / fastest.first_stage_time_s - 1:.1e} "
                 f"| {fastest.second_stage_energy_saving:.3%} | {saves:.4%} "
-                f"| {stage1}/{fastest.iterations} | {off[2]}/{off[0].iterations} "
-                f"| {seconds:.1f} s | {spread:.1e} |",
+                f"| {cells[True][2]} | {cells[False][2]} | {seconds:.1f}/{cells[False][1]:.1f} "
+                f"| {spread} | {starts} |",
                 flush=True,
             )
+    print(
+        f"\nworst ε(1e-9) saving {worst_saving[0]:.4%} ({worst_saving[1]}; target ≤ 0.01 %);"
+        f" worst cold total {worst_total[0]} iterations ({worst_total[1]}; target ≤ 40)"
+    )
     print(f"<!-- {uptime()} -->")
 
 
