@@ -292,6 +292,15 @@ def _durations(row: pd.Series) -> np.ndarray:
 # --- summary ---------------------------------------------------------------------------
 
 
+def _local_note(spread: float) -> str:
+    """What the minimum energy's starts' spread says (optim._lexicographic.optima)."""
+    return (
+        " (the starts disagree: the optimum may be local; the best is used)"
+        if spread > 1e-6
+        else ""
+    )
+
+
 def _summary(task, problem, front, picks, bases, timings, points, methods) -> dict:
     sel = {label: front.loc[i] for label, i in picks.items()}
     t_min = sel["time_optimal"]["total_time_s"]
@@ -360,6 +369,9 @@ def _summary(task, problem, front, picks, bases, timings, points, methods) -> di
         "failed_points": int((~ok).sum()),
         **timings,
     }
+    # the energy anchor's row (the front's ends are the anchors) carries its starts' spread
+    spreads = front.get("energy_spread", pd.Series(dtype=float)).dropna()
+    numbers["energy_starts_spread"] = float(spreads.max()) if len(spreads) else float("nan")
     violation = _figures.violation_note(cubic.worst_limit_ratio)  # "" when within limits
     same_durations = f"same durations; it {violation}" if violation else "same durations"
     cubic_note = f" (it {violation})" if violation else ""
@@ -379,6 +391,9 @@ def _summary(task, problem, front, picks, bases, timings, points, methods) -> di
         f"{numbers['front_time_range_pct']:.1f} % |",
         f"| front size (non-dominated/points) | {sizes} |",
         f"| failed points | {numbers['failed_points']} |",
+        f"| min energy: spread of its {len(problem.options.energy_starts)} starts "
+        f"({', '.join(problem.options.energy_starts)}) | "
+        f"{numbers['energy_starts_spread']:.2e}{_local_note(numbers['energy_starts_spread'])} |",
         f"| wall time: build / total | {timings['build_s']:.2f} s / {timings['total_s']:.1f} s |",
         "",
         "The cubic B-spline uses the time-optimal durations but is not limit-checked by any",
