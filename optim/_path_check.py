@@ -94,11 +94,7 @@ def dense_ratios(
     law = trajectory.law
     t_fine = law.time_at(fine.s_m)
     t_fine[np.searchsorted(fine.s_m, knots_m)] = law.breakpoints  # knots exactly
-    gaps = np.diff(t_fine)
-    steps = np.ceil(gaps / check_period_s).astype(int) + 1
-    fill = [np.linspace(t_fine[i], t_fine[i + 1], steps[i])[1:-1]
-            for i in np.flatnonzero(gaps > check_period_s)]  # fmt: skip
-    t_fill = np.concatenate(fill) if fill else np.zeros(0)
+    t_fill = _fill(t_fine, check_period_s)
     parts = [
         (chain_rule(fine, t_fine, *(law.derivative(t_fine, k) for k in (1, 2, 3))), "right"),
         (chain_rule(sample_rows(left, slice(1, None)), law.breakpoints[1:],
@@ -130,6 +126,19 @@ def dense_ratios(
         k: (np.concatenate([a for a, _ in v]), np.concatenate([b for _, b in v]))
         for k, v in out.items()
     }
+
+
+def _fill(t: np.ndarray, period: float) -> np.ndarray:
+    """Times that split every gap of ``t`` longer than ``period`` into equal parts of at
+    most ``period`` (the interior points only), as one vectorised linspace."""
+    gaps = np.diff(t)
+    i = np.flatnonzero(gaps > period)
+    parts = np.ceil(gaps[i] / period).astype(int)  # equal parts per gap
+    counts = parts - 1  # interior points per gap
+    gap = np.repeat(np.arange(i.size), counts)
+    first = np.concatenate([[0], np.cumsum(counts)[:-1]]) if i.size else np.zeros(0, int)
+    j = np.arange(gap.size) - first[gap] + 1  # 1 … parts − 1 within its gap
+    return t[i][gap] + gaps[i][gap] * (j / parts[gap])
 
 
 def tightening(trajectory, dense, enforced) -> dict[str, np.ndarray]:

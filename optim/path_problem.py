@@ -61,7 +61,7 @@ import casadi as ca
 import numpy as np
 
 from kinematics.energy_models import energy_metrics_and_values
-from planning import JointPath, TimedJointPath, TimeLaw, joint_path
+from planning import JointPath, TimedJointPath, TimeLaw, dense_joint_path, joint_path
 
 from ._lexicographic import TIME_SLACK
 from ._path_check import (
@@ -219,6 +219,9 @@ class PathProblem:
         # the same joint path, its Taylor start points the fine samples: IK at any s
         # converges in one or two Newton steps (the values are those of joint_path)
         self._dense_joints = replace(joints, grid=self._fine)
+        # the energy pass's q, q', q'' between the fine samples (planning.DenseJointPath:
+        # Hermite, error measured on every 8th interval; 3e-9 of q'' on the seam)
+        self._interp = dense_joint_path(joints, self._fine, error_stride=8)
         self._optima = None
         self._solver = None
         self._references = None
@@ -471,6 +474,7 @@ class PathProblem:
         retries = [{"x0": self._initial_guess(f)} for f in _COLD_SLOWDOWNS] if cold else []
         iterations = 0
         for _ in range(self.refinement_rounds + 1 + len(retries)):
+            dense = None
             lbg, ubg = self._bounds(cap, tighten)
             result = self._solver(
                 p=[w, t_ref, e_ref], lbx=self._lbx, ubx=self._ubx, lbg=lbg, ubg=ubg, **point
@@ -500,7 +504,7 @@ class PathProblem:
         point.update({f"tighten_{k}": f for k, f in tighten.items()})
         cap_label = cap if t_cap_label is None else t_cap_label
         return self._verified(x, converged, status, iterations, weight, max_time_s, cap_label,
-                              start, point, exact)  # fmt: skip
+                              start, point, exact, dense)  # fmt: skip
 
     # --- the independent check ------------------------------------------------------
 
@@ -532,7 +536,7 @@ class PathProblem:
         return names
 
     def _verified(self, x, converged, status, iterations, weight, max_time_s, cap, start, warm,
-                  exact=True):  # fmt: skip
+                  exact=True, dense=None):  # fmt: skip
         """The Solution of one NLP result, checked densely (:meth:`check`) and with the
         exact energies (:func:`kinematics.energy_metrics_and_values`; NaN unless ``exact``:
         the first stage of :meth:`solve_min_time` compares NLP energies only)."""
@@ -542,11 +546,12 @@ class PathProblem:
                                 max_time_s,
                                 start, iterations)  # fmt: skip
         trajectory = self.trajectory(x)
-        dense = self.check(trajectory)
+        dense = self.check(trajectory) if dense is None else dense  # that of the last round
         metrics, values = None, None
-        if exact:
+        if exact:  # on the interpolant of the exact fine samples (planning.DenseJointPath)
             metrics, values = energy_metrics_and_values(
-                trajectory, self.robot, models=self.energy_models, friction=self.options.friction,
+                TimedJointPath(self._interp, trajectory.law), self.robot,
+                models=self.energy_models, friction=self.options.friction,
                 torque_limits_Nm=None,  # the dense check holds the torque samples (rne, 0.5 ms)
             )  # fmt: skip
         peaks = {k: np.max(r, axis=0) for k, (_, r) in dense.items()}

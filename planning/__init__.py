@@ -16,6 +16,8 @@ from .cartesian import pose_path_to_joints as pose_path_to_joints
 from .corners import CornerSmoothingError as CornerSmoothingError
 from .corners import SmoothPath as SmoothPath
 from .corners import smooth_corners as smooth_corners
+from .dense_joint_path import DenseJointPath as DenseJointPath
+from .dense_joint_path import dense_joint_path as dense_joint_path
 from .geometry import CircularArc as CircularArc
 from .geometry import LineSegment as LineSegment
 from .geometry import PosePath as PosePath
