@@ -66,6 +66,7 @@ __all__ = [
     "DEFAULT_COULOMB_SMOOTHING_RAD_S",
     "LinkInertia",
     "RigidBodyDynamics",
+    "friction_casadi",
     "gravity_torque",
     "inertia_matrix",
     "rne",
@@ -452,12 +453,16 @@ def _rnea(links, cos_q, sin_q, qd, qdd, base_acc, coulomb_sign):
         n_next = _vadd(nr, _cross(link.com, forces[i]), moments[i])
         t = _add(n_next[2], _mul(link.armature, qdd[i]))
         if coulomb_sign is not None:
-            sig = coulomb_sign[i]
-            t = _add(t, _mul(link.viscous, qd[i]))
-            t = _add(t, _mul(link.coulomb_sym, sig))
-            t = _add(t, _mul(link.coulomb_asym, _mul(sig, sig)))
+            t = _with_friction(t, link, qd[i], coulomb_sign[i])
         tau[i] = t
     return tau
+
+
+def _with_friction(t, link: _Link, qd, sig):
+    """t plus the joint's friction B G² q̇ + T_s σ + T_a σ² (σ the sign or its surrogate)."""
+    t = _add(t, _mul(link.viscous, qd))
+    t = _add(t, _mul(link.coulomb_sym, sig))
+    return _add(t, _mul(link.coulomb_asym, _mul(sig, sig)))
 
 
 # --- numeric and symbolic front ends ------------------------------------------------
@@ -672,6 +677,27 @@ def rne_casadi(
     )
     tau = casadi.vertcat(*[casadi.SX(t) if _is_const(t) else t for t in tau])
     return casadi.Function("rne", [q, qd, qdd], [tau], ["q", "qd", "qdd"], ["tau"])
+
+
+def friction_casadi(
+    robot: RobotLike, *, coulomb_smoothing_rad_s: float = DEFAULT_COULOMB_SMOOTHING_RAD_S
+):
+    """The friction torque of :func:`rne_casadi`, alone: ``friction(qd[n×1]) -> tau[n×1]``.
+
+    :math:`\\tau_{f,j} = B_j G_j^2 \\dot q_j + T_{s,j}\\tanh(\\dot q_j/\\varepsilon)
+    + T_{a,j}\\tanh^2(\\dot q_j/\\varepsilon)` (N·m; the module docstring), so that
+    ``rne_casadi(friction=True) = rne_casadi(friction=False) + friction_casadi`` term by
+    term: for a path s ↦ q(s) at fixed q the rest of τ is affine in (ṡ², s̈).
+    """
+    import casadi
+
+    dyn = _require(robot)
+    eps = optional_positive(coulomb_smoothing_rad_s, "coulomb_smoothing_rad_s")
+    qd = casadi.SX.sym("qd", robot.n_joints)
+    links = _link_constants(robot, dyn)
+    tau = [_with_friction(0.0, link, qd[i], casadi.tanh(qd[i] / eps))
+           for i, link in enumerate(links)]  # fmt: skip
+    return casadi.Function("friction", [qd], [casadi.vertcat(*tau)], ["qd"], ["tau"])
 
 
 # --- loading from the robot file ----------------------------------------------------

@@ -57,25 +57,24 @@ import logging
 import time
 from dataclasses import replace
 
-import casadi as ca
 import numpy as np
 
 from kinematics.energy_models import energy_metrics_and_values
 from planning import JointPath, TimedJointPath, TimeLaw, dense_joint_path, joint_path
 
+from . import _path_nlp as _nlp
 from ._lexicographic import TIME_SLACK
 from ._path_check import (
     dense_ratios,
     fine_samples,
     finite_positive,
     knot_grid,
-    sample_rows,
     tighten_used,
     tightening,
 )
 from ._verify import LIMIT_TOLERANCE, _energy_value_dict, failed
 from .objective import objective_part
-from .options import DEFAULT_IPOPT_OPTIONS, ProblemOptions
+from .options import ProblemOptions
 from .pareto import nearest_anchor
 from .solution import Solution
 
@@ -83,25 +82,12 @@ __all__ = ["PathProblem"]
 
 _log = logging.getLogger("optim.path_problem")
 
-#: With ``jerk_limits=False`` the path jerk |s⃛| of a piece is still bounded, by this factor
-#: times the path jerk the joint jerk limits allow at rest at its knots (min_j J_j/|q'_j|):
-#: without a bound IPOPT found the cubic's equations infeasible (the seam, 78 pieces).
-JERK_OFF_FACTOR = 30.0
-_T_CAP_NONE = 1e6
+JERK_OFF_FACTOR = _nlp.JERK_OFF_FACTOR
+_T_CAP_NONE = 1e6  # s: no time cap
 # a cold start that IPOPT ends as infeasible is retried from these slower guesses (the
 # 12-point contour, 100 knots, jerk on: infeasible from the first, solved from the second)
 _COLD_SLOWDOWNS = (4.0, 16.0)
-_STRUCTURAL = (
-    "eq_s",
-    "eq_v",
-    "eq_a",
-    "monotone",
-    "total_time",
-)  # rows that are no limit  # s: no time cap
-_MAX_PIECE_S = 100.0
-# IPOPT on the s-grid: the monotone barrier from a small μ took 31 iterations, 1.4 s
-# (adaptive: 64, 4.2 s) for the 5-corner seam's cold minimum time (78 pieces, jerk on)
-_PATH_IPOPT_OPTIONS = {"ipopt.mu_strategy": "monotone", "ipopt.mu_init": 1e-3}
+_STRUCTURAL = ("eq_s", "eq_v", "eq_a", "monotone", "total_time")  # rows that are no limit
 
 
 class PathProblem:
@@ -223,6 +209,7 @@ class PathProblem:
         # Hermite, error measured on every 8th interval; 3e-9 of q'' on the seam)
         self._interp = dense_joint_path(joints, self._fine, error_stride=8)
         self._optima = None
+        self._min_time = None  # the cold lexicographic minimum time, once solved
         self._solver = None
         self._references = None
         self._x_init = self._initial_guess()
@@ -251,137 +238,16 @@ class PathProblem:
         return x[:n], x[n : 2 * n], x[2 * n : 3 * n - 1], x[3 * n - 1 :]
 
     def _rates(self, v, a, j, sample):
-        """Joint velocity, acceleration and (with the piece jerk j) jerk rows at knots."""
-        dq, d2q, d3q = (ca.DM(sample.derivative(k)) for k in (1, 2, 3))
-        v, a = ca.repmat(v, 1, self.dof), ca.repmat(a, 1, self.dof)
-        qd = dq * v
-        qdd = d2q * v * v + dq * a
-        qddd = None if j is None else d3q * v**3 + 3 * d2q * v * a + dq * ca.repmat(j, 1, self.dof)
-        return qd, qdd, qddd
+        return _nlp.rates(self, v, a, j, sample)
 
     def _build(self) -> None:
-        n = self._n
-        x = ca.SX.sym("x", 4 * n - 2)
-        v, a, h, j = self._split(x)
-        ds = np.diff(self.knots_m)
-        rows, kinds = [], []
-
-        def add(expr, kind):
-            rows.append(ca.vec(expr))
-            kinds.append((kind, expr.numel()))
-
-        v0, a0, v1, a1 = v[:-1], a[:-1], v[1:], a[1:]
-        add((v0 * h + a0 * h**2 / 2 + j * h**3 / 6 - ds) / ds, "eq_s")
-        add(v0 + a0 * h + j * h**2 / 2 - v1, "eq_v")
-        add(a0 + j * h - a1, "eq_a")
-        add(v0 + a0 * h / 2 + j * h**2 / 8, "monotone")
-        qd, qdd, _ = self._rates(v, a, None, self._right)
-        lim = self.limits
-        add(qd @ ca.DM(np.diag(1 / lim.velocity)), "velocity")
-        add(qdd @ ca.DM(np.diag(1 / lim.acceleration)), "acceleration")
-        if self.jerk_limits:
-            # piece k's jerk at its start knot (right side) and its end knot (left side)
-            _, _, start = self._rates(v0, a0, j, sample_rows(self._right, slice(0, -1)))
-            _, _, end = self._rates(v1, a1, j, sample_rows(self._left, slice(1, None)))
-            add(ca.vertcat(start, end) @ ca.DM(np.diag(1 / lim.jerk)), "jerk")
-        rne = self.robot.rne_casadi(friction=self.options.friction)
-        q = ca.DM(self._right.q_rad.T)
-        # one inlined call per knot: q is a number there, so the SX graph folds to
-        # τ = m(s) s̈ + c(s) ṡ² + g(s) + friction (Verscheure et al. 2009)
-        tau = ca.horzcat(*(rne(q[:, k], qd[k, :].T, qdd[k, :].T) for k in range(n)))  # dof × n
-        if self.torque_limits:
-            add((ca.DM(np.diag(1 / lim.torque)) @ tau).T, "torque")
-        if self.tool_speed_m_s is not None:
-            speed = np.linalg.norm(self.joints.path.derivative(self.knots_m, 1), axis=1)
-            add(v * ca.DM(speed / self.tool_speed_m_s), "tool_speed")
-        total = ca.sum1(h)
-        add(total, "total_time")
-        e = ca.horzcat(
-            *(self.energy_objective.function(q[:, k], qd[k, :].T, tau[:, k]) for k in range(n))
-        )  # 1 × n, the model's integrand per knot
-        energy = ca.sum1(h * (e[:-1].T + e[1:].T) / 2)
-        p = ca.SX.sym("p", 3)  # w, T_ref, E_ref
-        f = p[0] * total / p[1] + (1 - p[0]) * energy / p[2]
-        g = ca.vertcat(*rows)
-        self._kinds = kinds
-        self._eval = ca.Function("path_eval", [x], [total, energy])
-        opts = {
-            **DEFAULT_IPOPT_OPTIONS,
-            **_PATH_IPOPT_OPTIONS,
-            **(self.options.ipopt_options or {}),
-        }
-        self._solver = ca.nlpsol("path", "ipopt", {"x": x, "f": f, "g": g, "p": p}, opts)
-        lbx = np.concatenate(
-            [np.zeros(n), np.full(n, -np.inf), np.full(n - 1, 1e-7), np.full(n - 1, -np.inf)]
-        )
-        ubx = np.concatenate(
-            [
-                np.full(n, np.inf),
-                np.full(n, np.inf),
-                np.full(n - 1, _MAX_PIECE_S),
-                np.full(n - 1, np.inf),
-            ]
-        )
-        if (
-            not self.jerk_limits
-        ):  # keep the NLP scaled: |s⃛| ≤ factor × what the jerk limits allow at rest
-            j_rest = np.min(
-                self.limits.jerk / np.maximum(np.abs(self._right.dq_rad_m), 1e-12), axis=1
-            )
-            j_cap = JERK_OFF_FACTOR * np.minimum(j_rest[:-1], j_rest[1:])
-            lbx[3 * n - 1 :], ubx[3 * n - 1 :] = -j_cap, j_cap
-        for i in (0, n - 1):  # at rest, zero acceleration
-            lbx[i] = ubx[i] = 0.0
-            lbx[n + i] = ubx[n + i] = 0.0
-        self._lbx, self._ubx = lbx, ubx
+        _nlp.build(self)
 
     def _bounds(self, cap: float, tighten: dict) -> tuple[np.ndarray, np.ndarray]:
-        """lbg, ubg: equalities 0, monotone ≥ 0, limit rows in [-f, f] (f the tightening
-        factor per knot, or per jerk row), the time row ≤ cap."""
-        lo, hi = [], []
-        for kind, size in self._kinds:
-            if kind.startswith("eq"):
-                lo.append(np.zeros(size)), hi.append(np.zeros(size))
-            elif kind == "monotone":
-                lo.append(np.zeros(size)), hi.append(np.full(size, np.inf))
-            elif kind == "total_time":
-                lo.append(np.zeros(1)), hi.append(np.array([cap]))
-            else:
-                factor = tighten[kind]
-                cols = size // factor.size
-                f = np.tile(factor, cols)
-                lo.append(-f) if kind != "tool_speed" else lo.append(np.full(size, -np.inf))
-                hi.append(f)
-        return np.concatenate(lo), np.concatenate(hi)
+        return _nlp.bounds(self, cap, tighten)
 
     def _initial_guess(self, slowdown: float = 1.0) -> np.ndarray:
-        """A slow septic-smoothstep law (zero ṡ, s̈, s⃛ at the ends) scaled within the limits."""
-        L, s = self.joints.length_m, self.knots_m
-        u = np.linspace(0.0, 1.0, 20001)
-        sigma = u**4 * (35 - 84 * u + 70 * u**2 - 20 * u**3)
-        d1 = 140 * u**3 * (1 - u) ** 3
-        d2 = 420 * u**2 * (1 - u) ** 2 * (1 - 2 * u)
-        d3 = 840 * u * (1 - u) * (1 - 5 * u + 5 * u**2)
-        uk = np.interp(s / L, sigma, u)
-        v1, a1, j1 = (L * np.interp(uk, u, d) for d in (d1, d2, d3))
-        r = self._right
-        lim = self.limits
-        ratios = [
-            np.max(np.abs(r.dq_rad_m * v1[:, None]) / lim.velocity),
-            np.sqrt(np.max(np.abs(r.d2q_rad_m2 * v1[:, None] ** 2 + r.dq_rad_m * a1[:, None])
-                           / lim.acceleration)),
-            np.cbrt(np.max(np.abs(r.d3q_rad_m3 * v1[:, None] ** 3
-                                  + 3 * r.d2q_rad_m2 * (v1 * a1)[:, None]
-                                  + r.dq_rad_m * j1[:, None]) / lim.jerk)),
-        ]  # fmt: skip
-        if self.tool_speed_m_s is not None:
-            ratios.append(np.max(v1) / self.tool_speed_m_s)
-        T0 = 2.0 * slowdown * max(ratios)
-        t = T0 * uk
-        v, a = v1 / T0, a1 / T0**2
-        h = np.diff(t)
-        jerk = np.diff(a) / h
-        return np.concatenate([v, a, h, jerk])
+        return _nlp.initial_guess(self, slowdown)
 
     # --- references -------------------------------------------------------------
 
@@ -408,6 +274,13 @@ class PathProblem:
         ends at)."""
         if not lexicographic:
             return self._solve(1.0, 1.0, 1.0, _T_CAP_NONE, warm_start, weight=1.0)
+        if warm_start is None:  # cold: a pure function of the problem, solved once
+            if self._min_time is None:
+                self._min_time = self._lexicographic_min_time(None)
+            return self._min_time
+        return self._lexicographic_min_time(warm_start)
+
+    def _lexicographic_min_time(self, warm_start) -> Solution:
         fastest = self._solve(1.0, 1.0, 1.0, _T_CAP_NONE, warm_start, weight=1.0, exact=False)
         if not fastest.success:
             return fastest
