@@ -78,39 +78,51 @@ def fine_samples(joints: JointPath, limits, knots_m, check_period_s: float, tool
     return joints.evaluate(s, "right")
 
 
+#: Fill samples whose ratio by the interpolant, plus its error bound, is above 1 − this
+#: (or whose torque ratio is) are solved exactly by IK (:func:`dense_ratios`).
+SCREEN = 1e-3
+
+
 def dense_ratios(
     trajectory: TimedJointPath, fine, left, knots_m, robot, limits, *, friction: bool,
-    tool_speed_m_s, check_period_s: float, path=None,
+    tool_speed_m_s, check_period_s: float, path=None, interpolant=None,
 ) -> dict[str, tuple[np.ndarray, np.ndarray]]:  # fmt: skip
     """Every limit's ratio at dense samples: {name: (times s (M,), ratios (M, n))}.
 
     The samples: the fine path parameters (:func:`fine_samples`) at their times
     t(s), both sides of every knot, and every ``check_period_s`` inside any gap
-    between them longer than that (the slow start and stop; IK solved there), so no
-    two consecutive samples are more than ``check_period_s`` apart. Joint rates by
-    the chain rule (:func:`planning.chain_rule`), torque by
-    :func:`kinematics.dynamics.rne`, the tool speed as |p'(s)| ṡ.
+    between them longer than that (the slow start and stop), so no two consecutive
+    samples are more than ``check_period_s`` apart. Joint rates by the chain rule
+    (:func:`planning.chain_rule`), torque by :func:`kinematics.dynamics.rne`, the tool
+    speed as |p'(s)| ṡ. The fine samples and the knots are exact (IK). The gap samples
+    are exact too without an ``interpolant`` (:class:`planning.DenseJointPath` of the
+    fine samples); with one, they are screened by it: each ratio plus the bound of the
+    interpolation error carried through the chain rule (:func:`_interpolation_margin`)
+    is reported, and every sample where that is above 1 − :data:`SCREEN` or its torque
+    ratio is (the torque error from q, q̇, q̈ within ~1e-12, 1e-12, 1e-8 relative is
+    far below it) is solved exactly by IK instead. A ratio above 1 − ``SCREEN`` is
+    thus always exact, and no reported ratio is below the exact one.
     """
     law = trajectory.law
     t_fine = law.time_at(fine.s_m)
     t_fine[np.searchsorted(fine.s_m, knots_m)] = law.breakpoints  # knots exactly
     t_fill = _fill(t_fine, check_period_s)
     parts = [
-        (chain_rule(fine, t_fine, *(law.derivative(t_fine, k) for k in (1, 2, 3))), "right"),
+        (chain_rule(fine, t_fine, *(law.derivative(t_fine, k) for k in (1, 2, 3))), "right", None),
         (chain_rule(sample_rows(left, slice(1, None)), law.breakpoints[1:],
                     *(law.derivative(law.breakpoints[1:], k, "left") for k in (1, 2, 3))),
-         "left"),
+         "left", None),
     ]  # fmt: skip
-    if t_fill.size:
-        parts.append((trajectory.motion(t_fill), "right"))
     lim = limits
     middle, half = lim.position.mean(axis=1), np.diff(lim.position, axis=1).ravel() / 2
-    out: dict[str, list] = {}
-    for m, side in parts:
+
+    def ratios(m, side, margin=None):
         values = {"velocity": np.abs(m.qd_rad_s) / lim.velocity,
                   "acceleration": np.abs(m.qdd_rad_s2) / lim.acceleration,
                   "jerk": np.abs(m.qddd_rad_s3) / lim.jerk,
                   "position": np.abs(m.q_rad - middle) / half}  # fmt: skip
+        if margin is not None:
+            values = {k: r + margin[k] for k, r in values.items()}
         if lim.torque is not None:
             tau = robot.rne(m.q_rad, m.qd_rad_s, m.qdd_rad_s2, friction=friction)
             values["torque"] = np.abs(tau) / lim.torque
@@ -120,11 +132,45 @@ def dense_ratios(
                 :, None
             ]
         values["s_dot"] = -law.derivative(m.time_s, 1, side)[:, None]
-        for name, r in values.items():
+        return values
+
+    out: dict[str, list] = {}
+    for m, side, _ in parts:
+        for name, r in ratios(m, side).items():
             out.setdefault(name, []).append((m.time_s, r))
+    if t_fill.size and interpolant is None:
+        for name, r in ratios(trajectory.motion(t_fill), "right").items():
+            out.setdefault(name, []).append((t_fill, r))
+    elif t_fill.size:
+        approx = TimedJointPath(interpolant, law).motion(t_fill)
+        margin = _interpolation_margin(interpolant.error_bound, law, t_fill, lim, half)
+        values = ratios(approx, "right", margin)
+        near = np.zeros(t_fill.size, bool)
+        for name in ("velocity", "acceleration", "jerk", "position", "torque"):
+            if name in values:
+                near |= np.max(values[name], axis=1) > 1.0 - SCREEN
+        if np.any(near):
+            exact = ratios(trajectory.motion(t_fill[near]), "right")
+            for name in values:
+                values[name][near] = exact[name]
+        for name, r in values.items():
+            out.setdefault(name, []).append((t_fill, r))
     return {
         k: (np.concatenate([a for a, _ in v]), np.concatenate([b for _, b in v]))
         for k, v in out.items()
+    }
+
+
+def _interpolation_margin(bound, law, t, lim, half) -> dict[str, np.ndarray]:
+    """Bounds of the ratio errors from q^(k) errors ``bound`` (4, n) by the chain rule:
+    |Δq̇| ≤ e₁|ṡ|, |Δq̈| ≤ e₂ṡ² + e₁|s̈|, |Δq⃛| ≤ e₃|ṡ|³ + 3e₂|ṡ s̈| + e₁|s⃛|, |Δq| ≤ e₀."""
+    v, a, j = (np.abs(law.derivative(t, k))[:, None] for k in (1, 2, 3))
+    e0, e1, e2, e3 = bound
+    return {
+        "velocity": e1 * v / lim.velocity,
+        "acceleration": (e2 * v**2 + e1 * a) / lim.acceleration,
+        "jerk": (e3 * v**3 + 3 * e2 * v * a + e1 * j) / lim.jerk,
+        "position": np.broadcast_to(e0 / half, (t.size, e0.size)),
     }
 
 

@@ -396,6 +396,7 @@ class PathProblem:
             trajectory, self._fine, self._left, self.knots_m, self.robot, self.limits,
             friction=self.options.friction, tool_speed_m_s=self.tool_speed_m_s,
             check_period_s=self.check_period_s, path=self.joints.path,
+            interpolant=self._interp,
         )  # fmt: skip
 
     def _enforced(self) -> list[str]:
