@@ -19,7 +19,11 @@ within a 5 mm tolerance, tool pointing down or tilting along the seam):
 * contour only: the paper's blended S-curve (``planning.blended_path``, its own tool
   speeds) with its joint-limit ratios by finite differences at the 2 ms controller
   period (the jerk violation at the G1 line/arc joins is shown, not hidden);
-* seam only: a ``--front``-point ε front of the jerk-limited problem (wall time).
+* seam only: a ``--front``-point ε front of the jerk-limited problem (wall time);
+* ``--front-tasks``: the ``--front``-point ε front of each study task file
+  (``studies/tasks/cartesian/<name>.toml``, as ``python -m studies.cartesian`` builds
+  it: clothoid corners, the task's grid and tool speed), timed from the joint path:
+  the problem's build, its minimum time, minimum energy and the other points.
 
 Progress goes to stderr, the markdown table and ``uptime`` to stdout.
 """
@@ -188,6 +192,31 @@ def blended_baseline(robot) -> dict:
     }
 
 
+def task_front(robot, name: str, points: int) -> tuple:
+    """The ``points``-point ε front of a study task file, timed from its joint path (a row)."""
+    from studies.cartesian import TASKS, load_cartesian_task
+
+    task = load_cartesian_task(TASKS / f"{name}.toml")
+    path = planning.smooth_corners(task.points_m, task.tolerance_m, task.rotations,
+                                   shape="clothoid")  # fmt: skip
+    joints = planning.joint_path(robot, path, robot.ik_nearest(path.pose(0.0)[0], READY))
+    start = time.perf_counter()
+    problem = PathProblem(robot, joints, tool_speed_m_s=task.tool_speed_m_s,
+                          grid_points=task.grid_points)  # fmt: skip
+    built = time.perf_counter() - start
+    fastest = problem.solve_min_time()
+    t_min = time.perf_counter() - start - built
+    front = pareto_front(problem, points, "epsilon")
+    elapsed = time.perf_counter() - start
+    _log(f"{name}: {points}-point front in {elapsed:.1f} s")
+    return (name, f"{points}-point ε front (task file, jerk on)", fastest.total_time_s, elapsed,
+            float(front["worst_limit_ratio"].max()),
+            f"front size {len(front)}, {int(front['success'].sum())} succeeded, "
+            f"{int(front['on_front'].sum())} on the front; total {elapsed:.2f} s = build "
+            f"{built:.2f} + min time {t_min:.2f} + the rest {elapsed - built - t_min:.2f}; "
+            f"{problem.n_segments} pieces")  # fmt: skip
+
+
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(
         prog="python benchmarks/bench_cartesian.py",
@@ -200,12 +229,16 @@ def main(argv=None) -> None:
     parser.add_argument("--toppra-grid", type=int, default=1000, help="TOPP-RA grid points")
     parser.add_argument("--front", type=int, default=21, help="ε front points (seam; 0: none)")
     parser.add_argument("--cases", default="seam,contour12", help="comma-separated cases")
+    parser.add_argument("--front-tasks", default="weld_seam,contour12",
+                        help="comma-separated study task files whose front is timed")  # fmt: skip
     args = parser.parse_args(argv)
     print(f"load before: {uptime()}")
     robot = kinematics.load_robot("rb08a3")
     rows = []
     wall = time.perf_counter()
-    for case in args.cases.split(","):
+    for name in filter(None, args.front_tasks.split(",")):
+        rows.append(task_front(robot, name, args.front))
+    for case in filter(None, args.cases.split(",")):
         path, R = case_paths(case)
         joints = joints_of(robot, path, R)
         _log(f"{case}: length {path.length_m:.3f} m, {len(path.boundaries_m) - 1} pieces")
