@@ -27,7 +27,7 @@ from kinematics.dynamics import friction_casadi
 from ._path_check import sample_rows
 from .options import DEFAULT_IPOPT_OPTIONS
 
-__all__ = ["JERK_OFF_FACTOR", "bounds", "build", "initial_guess", "rates", "torque_rows"]
+__all__ = ["JERK_OFF_FACTOR", "bounds", "build", "initial_guess", "rates", "solver", "torque_rows"]
 
 #: With ``jerk_limits=False`` the path jerk |s⃛| of a piece is still bounded, by this factor
 #: times the path jerk the joint jerk limits allow at rest at its knots (min_j J_j/|q'_j|):
@@ -35,7 +35,9 @@ __all__ = ["JERK_OFF_FACTOR", "bounds", "build", "initial_guess", "rates", "torq
 JERK_OFF_FACTOR = 30.0
 _MAX_PIECE_S = 100.0  # s
 # IPOPT on the s-grid: the monotone barrier from a small μ took 31 iterations, 1.4 s
-# (adaptive: 64, 4.2 s) for the 5-corner seam's cold minimum time (78 pieces, jerk on)
+# (adaptive: 64, 4.2 s) for the 5-corner seam's cold minimum time (78 pieces, jerk on);
+# on the 12-point contour task (131 pieces) it failed from the first two guesses (48 and
+# 84 iterations, then 141 from the third), the adaptive one took 28 from the first
 _PATH_IPOPT_OPTIONS = {"ipopt.mu_strategy": "monotone", "ipopt.mu_init": 1e-3}
 
 
@@ -68,6 +70,16 @@ def torque_rows(p, v, a, qd):
         friction = friction_casadi(p.robot)
         tau = tau + ca.horzcat(*(friction(qd[k, :].T) for k in range(qd.shape[0]))).T
     return tau
+
+
+def solver(p, strategy: str):
+    """IPOPT on the NLP of :func:`build` with the barrier ``strategy`` ("monotone", the
+    default, or "adaptive": the fallback of a failed cold start), built once each."""
+    if strategy not in p._solvers:
+        opts = {**DEFAULT_IPOPT_OPTIONS, **_PATH_IPOPT_OPTIONS, "ipopt.mu_strategy": strategy,
+                **(p.options.ipopt_options or {})}  # fmt: skip
+        p._solvers[strategy] = ca.nlpsol(f"path_{strategy}", "ipopt", p._nlp, opts)
+    return p._solvers[strategy]
 
 
 def build(p) -> None:
@@ -113,12 +125,9 @@ def build(p) -> None:
     g = ca.vertcat(*rows)
     p._kinds = kinds
     p._eval = ca.Function("path_eval", [x], [total, energy])
-    opts = {
-        **DEFAULT_IPOPT_OPTIONS,
-        **_PATH_IPOPT_OPTIONS,
-        **(p.options.ipopt_options or {}),
-    }
-    p._solver = ca.nlpsol("path", "ipopt", {"x": x, "f": f, "g": g, "p": par}, opts)
+    p._nlp = {"x": x, "f": f, "g": g, "p": par}
+    p._solvers = {}
+    p._solver = solver(p, "monotone")
     lbx = np.concatenate(
         [np.zeros(n), np.full(n, -np.inf), np.full(n - 1, 1e-7), np.full(n - 1, -np.inf)]
     )

@@ -84,9 +84,11 @@ _log = logging.getLogger("optim.path_problem")
 
 JERK_OFF_FACTOR = _nlp.JERK_OFF_FACTOR
 _T_CAP_NONE = 1e6  # s: no time cap
-# a cold start that IPOPT ends as infeasible is retried from these slower guesses (the
-# 12-point contour, 100 knots, jerk on: infeasible from the first, solved from the second)
-_COLD_SLOWDOWNS = (4.0, 16.0)
+# a cold start that IPOPT ends as infeasible is retried: the same guess with the adaptive
+# barrier (the contour task: 28 iterations, where the monotone one failed from the first
+# two guesses), then slower guesses (the 12-point contour, 100 knots, jerk on: infeasible
+# from the first, solved from the second)
+_COLD_RETRIES = (("adaptive", 1.0), ("monotone", 4.0), ("monotone", 16.0))
 _STRUCTURAL = ("eq_s", "eq_v", "eq_a", "monotone", "total_time")  # rows that are no limit
 
 
@@ -344,15 +346,17 @@ class PathProblem:
         start = time.perf_counter()
         point, tighten = self._start_point(warm_start)
         cold = point.get("x0") is self._x_init
-        retries = [{"x0": self._initial_guess(f)} for f in _COLD_SLOWDOWNS] if cold else []
-        iterations = 0
+        retries = [(strategy, {"x0": self._initial_guess(f)}) for strategy, f in _COLD_RETRIES]
+        retries = retries if cold else []
+        iterations, solver = 0, self._solver
         for _ in range(self.refinement_rounds + 1 + len(retries)):
             dense = None
             lbg, ubg = self._bounds(cap, tighten)
-            result = self._solver(
+            result = solver(
                 p=[w, t_ref, e_ref], lbx=self._lbx, ubx=self._ubx, lbg=lbg, ubg=ubg, **point
             )
-            stats = self._solver.stats()
+            stats = solver.stats()
+            solver = self._solver  # every round after the first: warm, monotone
             iterations += int(stats.get("iter_count", 0))
             x = np.asarray(result["x"]).ravel()
             status = str(stats.get("return_status", "unknown"))
@@ -363,7 +367,8 @@ class PathProblem:
                        float(np.sum(self._split(x)[2])),
                        int(stats.get("iter_count", 0)))  # fmt: skip
             if not converged and retries and not np.any(tighten_used(tighten)):
-                point = retries.pop(0)  # a cold start failed: from a slower guess
+                strategy, point = retries.pop(0)  # a cold start failed: retried
+                solver = _nlp.solver(self, strategy)
                 continue
             if not converged or np.any(self._split(x)[2] <= 0):
                 break
