@@ -62,10 +62,16 @@ def knot_grid(joints: JointPath, limits, points: int) -> np.ndarray:
     return np.union1d(fixed, base[~near])
 
 
+#: Largest step of the fine samples, m: the Hermite interpolant between them
+#: (planning.DenseJointPath) is then within ~1e-8 of q'' (its error ∝ h⁴)
+FINE_STEP_M = 1e-4
+
+
 def fine_samples(joints: JointPath, limits, knots_m, check_period_s: float, tool_speed_m_s):
     """q and its s-derivatives (exact) at the knots and at fine path parameters spaced so
     that a motion within the velocity (and tool speed) limits passes them at most
-    0.8·``check_period_s`` apart (∫ ds / v_cap(s)); computed once per problem."""
+    0.8·``check_period_s`` apart (∫ ds / v_cap(s)), and at most :data:`FINE_STEP_M`
+    apart; computed once per problem."""
     g = joints.grid
     cap = np.min(limits.velocity / np.maximum(np.abs(g.dq_rad_m), 1e-12), axis=1)
     if tool_speed_m_s is not None:
@@ -75,6 +81,8 @@ def fine_samples(joints: JointPath, limits, knots_m, check_period_s: float, tool
     cum = np.concatenate([[0.0], np.cumsum(0.5 * (rate[1:] + rate[:-1]) * np.diff(g.s_m))])
     m = int(np.ceil(cum[-1] / (0.8 * check_period_s))) + 1
     s = np.union1d(np.interp(np.linspace(0.0, cum[-1], m), cum, g.s_m), knots_m)
+    gaps = np.diff(s)  # no gap longer than FINE_STEP_M (the interpolant's accuracy)
+    s = np.union1d(s, _fill(s, FINE_STEP_M)) if np.any(gaps > FINE_STEP_M) else s
     return joints.evaluate(s, "right")
 
 

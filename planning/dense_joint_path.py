@@ -21,7 +21,8 @@ remainder (e.g. Stoer & Bulirsch, *Introduction to Numerical Analysis*, §2.1.5)
 The error is *measured* at construction against the exact joint path at
 :math:`u^* = 1/4` of every ``error_stride``-th interval, scaled by
 :math:`\\sup_u u^m(1-u)^m / (u^*(1-u^*))^m = (4/3)^m` and a safety factor 2 (the
-estimate takes :math:`f^{(2m)}` as near constant on an interval):
+estimate takes :math:`f^{(2m)}` as near constant on an interval), plus a floor of
+1e-12 of the largest value (the nodes are exact to the IK's tolerance and round-off):
 :attr:`DenseJointPath.error_bound`, per order and joint. The four interpolants are
 not exactly each other's derivatives; they agree to that bound.
 """
@@ -40,6 +41,9 @@ __all__ = ["DenseJointPath", "dense_joint_path"]
 #: where the error is measured in each sampled interval, and the safety factor on it
 _U_STAR = 0.25
 _SAFETY = 2.0
+#: the exact values are exact to the IK's tolerance and round-off: this much of each
+#: derivative's largest value (over the joints) is added to the bound
+_FLOOR = 1e-12
 _FIELDS = ("q_rad", "dq_rad_m", "d2q_rad_m2", "d3q_rad_m3")
 
 
@@ -169,6 +173,7 @@ def dense_joint_path(
         [np.max(np.abs(exact.derivative(k) - approx.derivative(k)), axis=0) for k in range(4)]
     )
     ratio = (4.0 / 3.0) ** (4 - np.arange(4))  # sup u^m(1-u)^m over its value at u* = 1/4
-    bound = _SAFETY * ratio[:, None] * error
+    floor = _FLOOR * np.array([np.max(np.abs(nodes.derivative(k))) for k in range(4)])
+    bound = _SAFETY * ratio[:, None] * error + floor[:, None]
     bound.setflags(write=False)
     return DenseJointPath(joints, nodes, coefficients, bound)

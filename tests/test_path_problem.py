@@ -178,3 +178,83 @@ def test_impossible_torque_limits_raise(rb, problem):
     weak = dataclasses.replace(rb, limits=limits)
     with pytest.raises(ValueError, match="gravity torque of joint"):
         PathProblem(weak, joint_path(weak, problem.joints.path, problem.joints.grid.q_rad[0]))
+
+
+def test_interpolant_error_is_within_its_bound_on_every_interval(problem):
+    # the energy pass's q(s) (planning.DenseJointPath) against exact IK at three points
+    # of every fine interval; its bound was measured on every 8th interval at u = 1/4
+    interp = problem._interp
+    nodes = interp.grid.s_m
+    s = np.concatenate([nodes[:-1] + u * np.diff(nodes) for u in (0.1, 0.5, 0.9)])
+    exact, approx = problem.joints.evaluate(s), interp.evaluate(s)
+    for k in range(4):
+        error = np.max(np.abs(exact.derivative(k) - approx.derivative(k)), axis=0)
+        assert np.all(error <= interp.error_bound[k] + 1e-14), (k, error, interp.error_bound[k])
+    scale = np.max(np.abs(exact.derivative(2)))
+    assert np.max(interp.error_bound[2]) <= 1e-6 * scale  # q'' (the energy's q̈) to 1e-6
+
+
+def test_energy_on_the_interpolant_matches_the_exact_joint_path(problem, fastest):
+    from kinematics.energy_models import energy_metrics_and_values
+    from planning import TimedJointPath
+
+    exact = TimedJointPath(problem.joints, fastest.trajectory.law)  # IK at every sample
+    metrics, _ = energy_metrics_and_values(exact, problem.robot, models=("torque_squared",))
+    assert fastest.energy_N2m2s == pytest.approx(metrics.torque_squared_N2m2s, rel=1e-9)
+
+
+def test_screened_check_reports_the_exact_peaks(problem, fastest):
+    screened = problem.check(fastest.trajectory)
+    interp, problem._interp = problem._interp, None  # every gap sample by IK
+    try:
+        exact = problem.check(fastest.trajectory)
+    finally:
+        problem._interp = interp
+    for name, (times, r) in exact.items():
+        t2, r2 = screened[name]
+        np.testing.assert_array_equal(times, t2)
+        assert np.all(r2 >= r - 1e-9), name  # never below the exact ratio
+        assert np.max(r2) == pytest.approx(np.max(r), abs=1e-9), name
+
+
+def test_torque_rows_equal_the_robots_rne_at_the_knots(rb, problem):
+    import casadi as ca
+
+    from optim import _path_nlp
+
+    n = problem.knots_m.size
+    rng = np.random.default_rng(3)
+    v, a = rng.uniform(0.0, 0.5, n), rng.uniform(-3.0, 3.0, n)
+    vs, as_ = ca.SX.sym("v", n), ca.SX.sym("a", n)
+    qd_sym, _, _ = problem._rates(vs, as_, None, problem._right)
+    rows = ca.Function("tau", [vs, as_], [_path_nlp.torque_rows(problem, vs, as_, qd_sym)])
+    r = problem._right
+    qd = r.dq_rad_m * v[:, None]
+    qdd = r.d2q_rad_m2 * v[:, None] ** 2 + r.dq_rad_m * a[:, None]
+    rne = rb.rne_casadi(friction=True)  # the recursion itself, smooth Coulomb friction
+    expected = np.array([rne(r.q_rad[k], qd[k], qdd[k]).full().ravel() for k in range(n)])
+    np.testing.assert_allclose(rows(v, a).full(), expected, rtol=0, atol=1e-9)
+
+
+def test_friction_casadi_is_the_friction_part_of_rne_casadi(rb):
+    from kinematics.dynamics import friction_casadi
+
+    rng = np.random.default_rng(4)
+    q, qd, qdd = (rng.uniform(-1.0, 1.0, 6) for _ in range(3))
+    qd[2] = 1e-3  # inside the smoothing band of tanh(q̇/ε)
+    full = rb.rne_casadi(friction=True)(q, qd, qdd).full().ravel()
+    bare = rb.rne_casadi(friction=False)(q, qd, qdd).full().ravel()
+    np.testing.assert_allclose(friction_casadi(rb)(qd).full().ravel(), full - bare, atol=1e-10)
+
+
+def test_fill_splits_every_long_gap_as_linspace():
+    from optim._path_check import _fill
+
+    t = np.cumsum(np.random.default_rng(5).uniform(0.0, 3e-3, 300))
+    gaps = np.diff(t)
+    steps = np.ceil(gaps / PERIOD).astype(int) + 1
+    reference = np.concatenate(
+        [np.linspace(t[i], t[i + 1], steps[i])[1:-1] for i in np.flatnonzero(gaps > PERIOD)]
+    )
+    np.testing.assert_allclose(_fill(t, PERIOD), reference, rtol=0, atol=1e-15)
+    assert _fill(np.array([0.0, 1e-4, 2e-4]), PERIOD).size == 0
