@@ -200,15 +200,15 @@ def task_front(robot, name: str, points: int) -> tuple:
     path = planning.smooth_corners(task.points_m, task.tolerance_m, task.rotations,
                                    shape="clothoid")  # fmt: skip
     joints = planning.joint_path(robot, path, robot.ik_nearest(path.pose(0.0)[0], READY))
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     problem = PathProblem(robot, joints, tool_speed_m_s=task.tool_speed_m_s,
                           grid_points=task.grid_points)  # fmt: skip
     built = time.perf_counter() - start
     fastest = problem.solve_min_time()
     t_min = time.perf_counter() - start - built
     front = pareto_front(problem, points, "epsilon")
-    elapsed = time.perf_counter() - start
-    _log(f"{name}: {points}-point front in {elapsed:.1f} s")
+    elapsed, cpu = time.perf_counter() - start, time.process_time() - cpu
+    _log(f"{name}: {points}-point front in {elapsed:.1f} s (CPU {cpu:.1f} s)")
     return (name, f"{points}-point ε front (task file, jerk on)", fastest.total_time_s, elapsed,
             float(front["worst_limit_ratio"].max()),
             f"front size {len(front)}, {int(front['success'].sum())} succeeded, "
