@@ -214,7 +214,8 @@ def task_front(robot, name: str, points: int) -> tuple:
             f"front size {len(front)}, {int(front['success'].sum())} succeeded, "
             f"{int(front['on_front'].sum())} on the front; total {elapsed:.2f} s = build "
             f"{built:.2f} + min time {t_min:.2f} + the rest {elapsed - built - t_min:.2f}; "
-            f"CPU {cpu:.2f} s (the wall time grows with the load); {problem.n_segments} pieces")  # fmt: skip
+            f"CPU {cpu:.2f} s (wall time grows with the load); "
+            f"{problem.n_segments} pieces")  # fmt: skip
 
 
 def main(argv=None) -> None:
