@@ -12,7 +12,8 @@ all pieces), its control :math:`u_k = (h_k, \\dddot s_k)`, variables ordered
 T + h) and each stage's rows in :math:`(x_k, u_k)` only: the s equation, the monotone
 row, the knot's velocity, acceleration, torque and tool-speed rows, the piece's jerk at
 its start and (through f) at its end. The same rows as IPOPT's NLP, so the same optimum;
-the script solves both from the same guess and prints T, iterations, wall time.
+the script solves both from the same guess (``--warm``: from IPOPT's minimum-time
+optimum, primal only) and prints T, iterations, wall time.
 """
 
 from __future__ import annotations
@@ -134,6 +135,11 @@ def main(argv=None) -> None:
                                      description=__doc__.splitlines()[0])  # fmt: skip
     parser.add_argument("--task", default="weld_seam", help="study task file name")
     parser.add_argument("--weight", type=float, default=1.0, help="w of w·T + (1 − w)·E")
+    parser.add_argument(
+        "--warm",
+        action="store_true",
+        help="start every solver from IPOPT's minimum-time optimum (primal only)",
+    )
     args = parser.parse_args(argv)
     task = load_cartesian_task(TASKS / f"{args.task}.toml")
     robot = kinematics.load_robot(task.robot)
@@ -149,6 +155,10 @@ def main(argv=None) -> None:
     p = [args.weight, 1.0, e_ref]
     _, tighten = problem._start_point(None)
     lbg, ubg = problem._bounds(1e6, tighten)
+    if args.warm:  # the minimum time first (not timed), then every solver from it
+        first = problem._solver(x0=x0, p=[1.0, 1.0, 1.0], lbx=problem._lbx, ubx=problem._ubx,
+                                lbg=lbg, ubg=ubg)  # fmt: skip
+        x0 = np.asarray(first["x"]).ravel()
     start = time.perf_counter()
     res = problem._solver(x0=x0, p=p, lbx=problem._lbx, ubx=problem._ubx, lbg=lbg, ubg=ubg)
     wall = time.perf_counter() - start
