@@ -33,8 +33,11 @@ Between the knots
 The rows hold at the knots. Every result is then checked independently of the NLP
 (:meth:`PathProblem.check`): the joint motion of the returned trajectory by the chain
 rule every ``check_period_s`` (0.5 ms) plus both sides of every knot, torque by
-:func:`kinematics.dynamics.rne` at the same samples (and the dense, maxima-refined
-torque of :func:`kinematics.energy_metrics_and_values`), the tool speed likewise.
+:func:`kinematics.dynamics.rne` at the same samples, the tool speed likewise
+(:func:`optim._path_check.dense_ratios`: q and its s-derivatives by IK at fine path
+parameters at most 0.1 mm apart, solved once per problem; the samples in between,
+where the motion is slow, screened by their Hermite interpolant with its error bound
+and solved by IK wherever a ratio comes within 1e-3 of its limit).
 Where a limit is exceeded by more than 1e-6 relative, the rows of that limit at the
 two knots of the piece are tightened by the ratio found (NLP bounds, nothing rebuilt)
 and the problem is re-solved warm, up to ``refinement_rounds`` times; a trajectory
@@ -46,7 +49,10 @@ Objective
 :math:`w\\,T/T_{ref} + (1 - w)\\,E/E_{ref}` with :math:`T = \\sum h_k` and
 :math:`E = \\int e_m(q, \\dot q, \\tau)\\,dt` of the energy model's integrand
 (:class:`optim.EnergyObjective`), by the trapezoidal rule over the knots in time;
-the Solution's energies are the exact ones (:func:`kinematics.energy_values`).
+the Solution's energies are the exact ones (:func:`kinematics.energy_values`) of the
+motion along the Hermite interpolant of the fine IK samples
+(:class:`planning.DenseJointPath`: q, q', q'' within its measured error bound, ~1e-8
+of q''; the energies agree with IK at every sample to ~1e-11 relative).
 :meth:`PathProblem.solve_min_time` is lexicographic: the fastest, then the least
 energy with :math:`T \\le T_{min}(1 + 10^{-9})`.
 """
