@@ -131,8 +131,11 @@ def stagewise(problem: PathProblem, weight: float):
 
 
 def main(argv=None) -> None:
-    parser = argparse.ArgumentParser(prog="python benchmarks/bench_path_fatrop.py",
-                                     description=__doc__.splitlines()[0])  # fmt: skip
+    parser = argparse.ArgumentParser(
+        prog="python benchmarks/bench_path_fatrop.py",
+        description=__doc__.splitlines()[0],
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
     parser.add_argument("--task", default="weld_seam", help="study task file name")
     parser.add_argument("--weight", type=float, default=1.0, help="w of w·T + (1 − w)·E")
     parser.add_argument(
