@@ -38,7 +38,10 @@ _MAX_PIECE_S = 100.0  # s
 # (adaptive: 64, 4.2 s) for the 5-corner seam's cold minimum time (78 pieces, jerk on);
 # on the 12-point contour task (131 pieces) it failed from the first two guesses (48 and
 # 84 iterations, then 141 from the third), the adaptive one took 28 from the first
-_PATH_IPOPT_OPTIONS = {"ipopt.mu_strategy": "monotone", "ipopt.mu_init": 1e-3}
+# MUMPS without its (permuting) scaling: the same 42 iterations and optimum (to 1e-15) on
+# the seam's cold minimum time, IPOPT's CPU time 0.83 -> 0.53 s
+_PATH_IPOPT_OPTIONS = {"ipopt.mu_strategy": "monotone", "ipopt.mu_init": 1e-3,
+                       "ipopt.mumps_permuting_scaling": 0, "ipopt.mumps_scaling": 0}  # fmt: skip
 
 
 def rates(p, v, a, j, sample):
