@@ -36,6 +36,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from ._placement import first_pass, model_fractions, spans
+
 __all__ = [
     "Chain",
     "front_chains",
@@ -49,7 +51,7 @@ __all__ = [
 ]
 
 METHODS = ("weighted", "epsilon")
-SPACINGS = ("even", "hypervolume")
+SPACINGS = ("adaptive", "even", "hypervolume")
 _DOMINANCE_RTOL = 1e-9  # pareto_front: differences below this x the objective's scale are ties
 
 
@@ -432,7 +434,7 @@ def flag_dominated(frame: pd.DataFrame) -> pd.DataFrame:
 
 
 def pareto_front(
-    problem, points: int = 21, method: str = "weighted", *, spacing: str = "even"
+    problem, points: int = 21, method: str = "weighted", *, spacing: str | None = None
 ) -> pd.DataFrame:
     """Sweep a time–energy front of one problem (built once, re-solved warm).
 
@@ -454,13 +456,21 @@ def pareto_front(
         sum crowds points where the front is flat; the caps space them evenly in T).
         ``"both"``: the weighted rows, then the epsilon rows (``points`` each;
         ``dominated``/``on_front`` flagged per method), as ``python -m studies.pareto``.
-    spacing : {"even", "hypervolume"}
-        ε caps only. ``"even"``: the fixed grid of :func:`sweep_parameters`, solved as
-        the chains of :func:`front_chains`. ``"hypervolume"``: both ends first, then each
-        new cap bisects the gap between neighbouring points whose staircase leaves the
+    spacing : {"adaptive", "even", "hypervolume"}, optional
+        Where the ε caps go (ε only; the weighted sweep is always even in w). Default
+        (None): ``"adaptive"`` for ε. ``"adaptive"``: ``"hypervolume"`` bisection for
+        the first ⌈2n/5⌉ points (:func:`optim._placement.first_pass`), then the remaining
+        caps where they add the most hypervolume on a model of the front through the first pass
+        (:func:`optim._placement.model_fractions`: a monotone cubic through the solved
+        points, the caps shared out between the gaps by dynamic programming), each solved
+        warm from the first-pass point just faster than it, so their order does not
+        matter (:func:`_adaptive_rows`). ``"even"``: the fixed grid of
+        :func:`sweep_parameters`, solved as the chains of :func:`front_chains` (what
+        :mod:`studies.sweep` solves). ``"hypervolume"``: both ends first, then each new
+        cap bisects the gap between neighbouring points whose staircase leaves the
         largest area undominated, (ΔT/T_span)·(ΔE/E_span), warm from the faster
-        neighbour (:func:`_hypervolume_rows`); serial, and deterministic: the caps
-        depend only on the problem and ``points``.
+        neighbour (:func:`_hypervolume_rows`). All are serial and deterministic: the
+        caps depend only on the problem and ``points``.
 
     Returns
     -------
@@ -471,13 +481,16 @@ def pareto_front(
         (successful and non-dominated). Failed points are kept with ``success=False``
         and their status and message.
     """
-    if spacing not in SPACINGS:
+    if spacing is not None and spacing not in SPACINGS:
         raise ValueError(f"spacing must be one of {SPACINGS}, got {spacing!r}")
     if method == "both":
-        parts = [pareto_front(problem, points, m, spacing=spacing) for m in METHODS]
+        parts = [pareto_front(problem, points, m, spacing=spacing if m == "epsilon" else None)
+                 for m in METHODS]  # fmt: skip
         return pd.concat(parts, ignore_index=True)
-    if spacing == "hypervolume" and method != "epsilon":
-        raise ValueError(f"spacing='hypervolume' places ε caps; method {method!r} has none")
+    if spacing not in (None, "even") and method != "epsilon":
+        raise ValueError(f"spacing={spacing!r} places ε caps; method {method!r} has none")
+    if spacing is None:
+        spacing = "adaptive" if method == "epsilon" else "even"
     parameters = sweep_parameters(method, points)
     try:
         anchors = epsilon_anchors(problem)
@@ -494,8 +507,9 @@ def pareto_front(
             for p in parameters
         ]
         return flag_dominated(pd.DataFrame(rows))
-    if spacing == "hypervolume":
-        return flag_dominated(pd.DataFrame(_hypervolume_rows(problem, points, anchors)))
+    if spacing != "even":
+        place = _hypervolume_rows if spacing == "hypervolume" else _adaptive_rows
+        return flag_dominated(pd.DataFrame(place(problem, points, anchors)))
     by_parameter = {}
     for chain in front_chains(method, points):
         state = None
@@ -516,12 +530,18 @@ def _hypervolume_rows(problem, points: int, anchors) -> list[dict[str, Any]]:
     neighbour (its T is below the new cap, so it is feasible). Ties go to the faster
     gap. Returns the rows sorted by f.
     """
-    first = solve_link(problem, "epsilon", 0.0, anchors, 0)
-    if points == 1:
-        return [first[0]]
-    solved = [(0.0, *first), (1.0, *solve_link(problem, "epsilon", 1.0, anchors, 1))]
-    span_t = max(anchors[1].total_time_s - anchors[0].total_time_s, 0.0)
-    span_e = max(anchors[0].energy_N2m2s - anchors[1].energy_N2m2s, 0.0)
+    return [row for _, row, _ in _bisection(problem, points, anchors)]
+
+
+def _bisection(problem, points: int, anchors, solved=None) -> list[tuple[float, dict, Any]]:
+    """(f, row, chain state) of :func:`_hypervolume_rows`, sorted by f; ``solved``: such
+    a list to go on from (default: the two ends)."""
+    if solved is None:
+        first = solve_link(problem, "epsilon", 0.0, anchors, 0)
+        if points == 1:
+            return [(0.0, *first)]
+        solved = [(0.0, *first), (1.0, *solve_link(problem, "epsilon", 1.0, anchors, 1))]
+    span_t, span_e = spans(anchors)
 
     def area(left, right) -> float:
         (fa, a, _), (fb, b, _) = left, right
@@ -539,4 +559,34 @@ def _hypervolume_rows(problem, points: int, anchors) -> list[dict[str, Any]]:
         f = 0.5 * (solved[i][0] + solved[i + 1][0])
         row, state = solve_link(problem, "epsilon", f, anchors, 0, solved[i][2])
         solved.insert(i + 1, (f, row, state))
-    return [row for _, row, _ in solved]
+    return solved
+
+
+def _adaptive_rows(problem, points: int, anchors) -> list[dict[str, Any]]:
+    """ε rows: the first pass by bisection, the rest at the model's hypervolume optimum.
+
+    The successful first-pass points, normalised by the anchors' spans, define the model
+    (:func:`optim._placement.model_fractions`); each remaining cap is solved warm from
+    the first-pass point just faster than it (its primal-dual point), so the rows do not
+    depend on the order of the second pass. When the model cannot be made (a degenerate
+    front, fewer than two usable points), bisection goes on. Returns the rows sorted by f.
+    """
+    solved = _bisection(problem, first_pass(points), anchors)
+    span_t, span_e = spans(anchors)
+    ok = [(f, r, s) for f, r, s in solved if r["success"]]
+    x = np.array([(r["total_time_s"] - anchors[0].total_time_s) / span_t if span_t > 0 else 0
+                  for _, r, _ in ok])  # fmt: skip
+    y = np.array([(r["energy_N2m2s"] - anchors[1].energy_N2m2s) / span_e if span_e > 0 else 0
+                  for _, r, _ in ok])  # fmt: skip
+    usable = len(ok) >= 2 and span_t > 0 and span_e > 0
+    order = np.argsort(x, kind="stable") if usable else np.arange(len(ok))
+    x, y = x[order], y[order]
+    usable = usable and bool(np.all(np.diff(x - y) > 0))
+    if not usable:
+        return [row for _, row, _ in _bisection(problem, points, anchors, solved)]
+    starts = [ok[i][2] for i in order]
+    for f in model_fractions(x, y, points - len(solved)):
+        state = starts[int(np.searchsorted(x, f)) - 1]  # the point just faster
+        row, _ = solve_link(problem, "epsilon", float(f), anchors, 0, state)
+        solved.append((float(f), row, None))
+    return [row for _, row, _ in sorted(solved, key=lambda item: item[0])]

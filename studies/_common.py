@@ -62,12 +62,12 @@ def fronts_with_progress(
     name: str,
     timings: dict | None = None,
     progress: bool = True,
-    spacing: str = "even",
+    spacing: str | None = None,
 ) -> list[pd.DataFrame]:
     """:func:`optim.pareto_front` for each method, with a tqdm bar over the points.
 
     The wall time of each sweep goes to ``timings[f"sweep_{method}_s"]`` when given;
-    ``spacing`` is passed on for the ε method.
+    ``spacing`` is passed on for the ε method (None: :func:`optim.pareto_front`'s default).
     """
     from tqdm.auto import tqdm
 
@@ -77,7 +77,7 @@ def fronts_with_progress(
         ticking = _Ticking(problem, bar)
         for method in methods:
             t0 = time.perf_counter()
-            options = {"spacing": spacing} if method == "epsilon" else {}
+            options = {"spacing": spacing} if method == "epsilon" and spacing else {}
             frames.append(pareto_front(ticking, points=points, method=method, **options))
             if timings is not None:
                 timings[f"sweep_{method}_s"] = time.perf_counter() - t0

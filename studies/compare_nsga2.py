@@ -14,7 +14,10 @@ relative tolerance the optimiser's own success check allows: IPOPT's solutions s
 ``problem.bounds``. NSGA-II evaluates its whole population per generation in one
 vectorised call, through the dense formulation's ``evaluate`` (:func:`nsga2_problem`,
 the faster one; not compiled to C). The framework's front points are re-evaluated through
-``problem.evaluate`` too, so both fronts are measured with the same function.
+``problem.evaluate`` too, so both fronts are measured with the same function, and
+NSGA-II's final population is put through the framework's own independent check of
+every limit (:func:`dense_feasible`: torque densely, not only at the NLP's nodes), which
+the framework's points pass by construction: both fronts hold only feasible points.
 
 Hypervolume reference point (common to both fronts): from the union U of the two
 feasible non-dominated sets, ``r = nadir(U) + 0.1 · (nadir(U) − ideal(U))`` — 10 % beyond
@@ -40,7 +43,7 @@ from studies._cli import int_at_least, make_parser, output_dir, positive_int, ta
 from studies._common import build_problem, fronts_with_progress, write_atomic, write_frame_atomic
 from studies.tasks import load_task
 
-__all__ = ["compare", "main", "reference_point", "run_nsga2"]
+__all__ = ["compare", "dense_feasible", "main", "reference_point", "run_nsga2"]
 
 LIMIT_TOLERANCE = 1e-6  # relative, the same for both optimisers
 
@@ -99,22 +102,43 @@ def run_nsga2(problem, generations: int, population: int, seed: int = 1, progres
     return F[feasible], X[feasible], wall
 
 
+def dense_feasible(problem, X: np.ndarray) -> np.ndarray:
+    """Which decision vectors pass the framework's own independent check of a solution
+    (:func:`optim._verify.verified`: every limit's exact ratio, the torque densely on a
+    2 ms grid with its maxima refined, each to 1e-6 relative), shape (N,) of bool.
+
+    The framework's front points pass it by construction (a point that does not is not
+    a success); NSGA-II's points, constrained only at the NLP's torque nodes, are put
+    through the same check, so both fronts hold only points that meet every limit."""
+    from optim._verify import verified
+
+    def ok(x) -> bool:
+        solution, _ = verified(problem, x, True, "NSGA-II", 0, np.nan, np.nan, np.inf,
+                               time.perf_counter(), 0)  # fmt: skip
+        return bool(solution.success)
+
+    return np.array([ok(x) for x in np.atleast_2d(X)], dtype=bool)
+
+
 def compare(
-    task_spec: str,
+    task,
     generations: int,
     population: int,
     points: int,
     methods,
     out: Path,
-    spacing: str = "even",
+    spacing: str | None = None,
     nsga2: tuple | None = None,
 ):
     """Run both optimisers, write CSV/PNG/summary, return the numbers (dict).
 
-    ``spacing``: of the framework's ε caps (:func:`optim.pareto_front`); ``nsga2``: a
-    result of :func:`run_nsga2` on this task to reuse (default: run it here).
+    ``task``: a :class:`studies.tasks.Task` or a task name / TOML file; ``spacing``: of
+    the framework's ε caps (:func:`optim.pareto_front`, default its default); ``nsga2``: a
+    result of :func:`run_nsga2` on this task to reuse (default: run it here). The
+    framework's wall time counts everything it does: the build, the cold minimum-time
+    and the minimum-energy anchors, and the front.
     """
-    task = load_task(task_spec)
+    task = load_task(task) if isinstance(task, str) else task
     start = time.perf_counter()
     problem = build_problem(task)
     print(f"{task.name}: framework front, then NSGA-II; writing to {out}/", flush=True)
@@ -129,7 +153,10 @@ def compare(
 
     if nsga2 is None:
         nsga2 = run_nsga2(nsga2_problem(task), generations, population)
-    F_nsga, _, nsga_wall = nsga2
+    F_nsga, X_nsga, nsga_wall = nsga2
+    nodal = len(F_nsga)
+    if nodal:  # the same independent check as the framework's points
+        F_nsga = F_nsga[dense_feasible(problem, X_nsga)]
 
     nd_ours = F_ours[non_dominated_mask(F_ours[:, 0], F_ours[:, 1])]
     nd_nsga = F_nsga[non_dominated_mask(F_nsga[:, 0], F_nsga[:, 1])] if len(F_nsga) else F_nsga
@@ -152,6 +179,8 @@ def compare(
         "nsga2_evaluations": generations * population,
         "framework_points": len(nd_ours),
         "nsga2_feasible_nondominated": len(nd_nsga),
+        "nsga2_feasible_at_nodes": nodal,
+        "nsga2_feasible_dense": len(F_nsga),
         "reference_T_s": reference[0],
         "reference_E_N2m2s": reference[1],
         "hv_framework": hv_ours,
@@ -219,6 +248,8 @@ def _markdown(n: dict) -> str:
             f"| wall time [s] | {n['wall_framework_s']:.2f} | {n['wall_nsga2_s']:.2f} | "
             f"{n['wall_ratio']:.4f} |",
             f"| front points | {n['framework_points']} | {n['nsga2_feasible_nondominated']} | |",
+            f"| NSGA-II final population feasible at the torque nodes / densely | | "
+            f"{n['nsga2_feasible_at_nodes']} / {n['nsga2_feasible_dense']} | |",
             f"| framework ε caps / derivatives | {n['spacing']} / "
             f"{'compiled' if n['compiled'] else 'CasADi VM'} | | |",
             f"| min T [s] | {n['T_min_framework_s']:.4f} | {n['T_min_nsga2_s']:.4f} | |",
@@ -260,9 +291,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--spacing",
         choices=SPACINGS,
-        default="even",
-        help="framework ε caps: evenly in T, or each bisecting the gap that leaves the most "
-        "hypervolume (optim.pareto_front)",
+        default="adaptive",
+        help="framework ε caps (optim.pareto_front): adaptive (default: the hypervolume "
+        "optimum on a model of the front), evenly in T, or each bisecting the gap that "
+        "leaves the most hypervolume",
     )
     parser.add_argument(
         "--out", type=output_dir, help="output folder (default results/compare_nsga2/<task>)"

@@ -180,7 +180,7 @@ def test_weighted_front_columns_order_and_monotone():
 
 def test_epsilon_front_caps_are_even_and_active():
     fake = AnalyticProblem()
-    front = pareto_front(fake, points=6, method="epsilon")
+    front = pareto_front(fake, points=6, method="epsilon", spacing="even")
     t_min, t_emin = fake.h_min.sum(), np.sqrt(fake.c / fake.g).sum()
     np.testing.assert_allclose(front["max_time_s"], np.linspace(t_min, t_emin, 6), rtol=1e-12)
     np.testing.assert_allclose(front["total_time_s"], front["max_time_s"], rtol=1e-9)
@@ -288,7 +288,7 @@ def test_each_chain_point_starts_from_the_last_converged_one_before_it():
 
 def test_hypervolume_spacing_beats_even_caps_on_the_analytic_front():
     fake = AnalyticProblem()
-    even = pareto_front(fake, points=7, method="epsilon")
+    even = pareto_front(fake, points=7, method="epsilon", spacing="even")
     greedy = pareto_front(fake, points=7, method="epsilon", spacing="hypervolume")
     assert len(greedy) == 7 and greedy["success"].all() and greedy["on_front"].all()
     f = greedy["parameter"].to_numpy()
@@ -340,3 +340,100 @@ def test_both_methods_share_the_ends_of_the_front():
     # so no successful point of the whole front dominates another beyond 1e-7 relative
     T, E = front["total_time_s"].to_numpy(), front["energy_N2m2s"].to_numpy()
     assert non_dominated_mask(T, E, tolerance=(1e-7 * T.max(), 1e-7 * E.max())).all()
+
+
+def _analytic_front_energy(fake: AnalyticProblem):
+    """E*(T) of the analytic front, independently of the fake's bisection: the ε optimum
+    h(λ) = max(h_min, sqrt(c / (g + λ))) traced over a dense λ grid and interpolated."""
+    lam = np.concatenate([[0.0], np.geomspace(1e-6, 1e6, 200_001)])
+    h = np.maximum(fake.h_min, np.sqrt(fake.c / (fake.g + lam[:, None])))
+    T, E = h.sum(axis=1)[::-1], ((fake.c / h).sum(axis=1) + fake.g * h.sum(axis=1))[::-1]
+    return lambda t: np.interp(t, T, E)
+
+
+def test_adaptive_spacing_is_the_default_and_near_the_optimal_placement():
+    """The default ε caps reach within 0.3 % of the best hypervolume any 9 points on the
+    analytic front can have (scipy's Nelder–Mead over the 7 interior times, pymoo's
+    indicator), and more than the bisection and the even caps (measured: 0.99803,
+    0.99644, 0.96711 of that optimum)."""
+    from scipy.optimize import minimize
+
+    n = 9
+    fronts = {s: pareto_front(AnalyticProblem(), n, "epsilon", spacing=s)
+              for s in ("even", "hypervolume", "adaptive")}  # fmt: skip
+    default = pareto_front(AnalyticProblem(), n, "epsilon")
+    pd.testing.assert_frame_equal(default.drop(columns="wall_time_s"),
+                                  fronts["adaptive"].drop(columns="wall_time_s"))  # fmt: skip
+    front = fronts["adaptive"]
+    assert len(front) == n and front["success"].all() and front["on_front"].all()
+    f = front["parameter"].to_numpy()
+    assert f[0] == 0.0 and f[-1] == 1.0 and np.all(np.diff(f) > 0)
+    # the first pass (4 of 9) bisects; the second pass lands off the dyadic grid
+    assert np.sum((f * 2**10) % 1 == 0) >= 4 and np.sum((f * 2**10) % 1 != 0) >= 1
+
+    points = {s: fr[["total_time_s", "energy_N2m2s"]].to_numpy() for s, fr in fronts.items()}
+    union = np.vstack(list(points.values()))
+    reference = union.max(axis=0) + 0.1 * np.ptp(union, axis=0)
+    indicator = HV(ref_point=reference)
+    fake = AnalyticProblem()
+    energy = _analytic_front_energy(fake)
+    t0, t1 = fake.h_min.sum(), np.sqrt(fake.c / fake.g).sum()
+
+    def negative_hv(z):  # the staircase of points on the front (T up, E down)
+        T = np.concatenate([[t0], t0 + (t1 - t0) * np.sort(np.clip(z, 0.0, 1.0)), [t1]])
+        return -np.sum(np.diff(np.append(T, reference[0])) * (reference[1] - energy(T)))
+
+    runs = [minimize(negative_hv, z, method="Nelder-Mead",
+                     options={"maxiter": 8_000, "xatol": 1e-8, "fatol": 1e-12})
+            for z in (np.linspace(0, 1, n)[1:-1], f[1:-1])]  # fmt: skip
+    z = min(runs, key=lambda run: run.fun).x
+    T = np.concatenate([[t0], t0 + (t1 - t0) * np.sort(np.clip(z, 0.0, 1.0)), [t1]])
+    best = indicator(np.column_stack([T, energy(T)]))
+    hv = {s: indicator(p) for s, p in points.items()}
+    assert hv["adaptive"] >= 0.997 * best
+    assert hv["adaptive"] > hv["hypervolume"] > hv["even"]
+    for s, p in points.items():  # our indicator agrees with pymoo's
+        assert hypervolume_2d(p, reference) == pytest.approx(hv[s], rel=1e-12)
+
+
+def test_adaptive_second_pass_does_not_depend_on_its_order():
+    """Every second-pass cap starts from the first-pass point just faster than it, so
+    solving one alone from that point gives its row exactly (any order, any worker)."""
+    from optim._placement import first_pass
+    from optim.pareto import _bisection, solve_link
+
+    fake = AnalyticProblem()
+    anchors = fake.single_objective_optima()
+    front = pareto_front(fake, 9, "epsilon")
+    first = _bisection(AnalyticProblem(), first_pass(9), anchors)
+    firsts = {f for f, _, _ in first}
+    assert len(firsts) == 4 and firsts <= set(front["parameter"])
+    T = [row["total_time_s"] for _, row, _ in first]
+    for _, row in front[~front["parameter"].isin(firsts)].iterrows():
+        k = int(np.searchsorted(T, row["total_time_s"])) - 1
+        alone, _ = solve_link(AnalyticProblem(), "epsilon", row["parameter"], anchors, 0,
+                              first[k][2])  # fmt: skip
+        assert alone["energy_N2m2s"] == row["energy_N2m2s"]
+        assert alone["total_time_s"] == row["total_time_s"]
+
+
+def test_model_fractions_place_points_optimally_on_a_known_curve():
+    """On the circular arc y = 1 − sqrt(1 − (1 − x)²) (convex, decreasing), one point
+    between the ends maximises (1 − x)(1 − y(x)); the model through 5 exact points
+    puts it within 1e-2 of the brute-force maximiser."""
+    from optim._placement import model_fractions
+
+    def curve(x):
+        return 1.0 - np.sqrt(np.clip(1.0 - (1.0 - x) ** 2, 0.0, None))
+
+    x = np.array([0.0, 0.05, 0.3, 0.6, 1.0])
+    grid = np.linspace(0.0, 1.0, 200_001)
+    # one more point in the gap (0.3, 0.6): it adds (0.6 − x)(y(0.3) − y(x))
+    inside = grid[(grid > 0.3) & (grid < 0.6)]
+    target = inside[np.argmax((0.6 - inside) * (curve(0.3) - curve(inside)))]
+    xs = model_fractions(x, curve(x), 4)
+    assert len(xs) == 4 and all(0 < v < 1 for v in xs) and not set(xs) & set(x)
+    near = [v for v in xs if 0.3 < v < 0.6]
+    assert len(near) == 1 and abs(near[0] - target) < 1e-2
+    with pytest.raises(ValueError, match="sorted"):
+        model_fractions(x[::-1], curve(x[::-1]), 2)
