@@ -2,7 +2,7 @@
 
 Run: ``python benchmarks/bench_study.py [--quick] [--points 21] [--tasks ...]
 [--sweep-tasks ...] [--generations 1000] [--population 100]
-[--nsga-task pick_and_place_fast] [--skip-nsga2]``
+[--nsga-tasks pick_and_place random_1 random_2] [--skip-nsga2] [--only-nsga2]``
 
 How long it takes on the 2-core machine: the full run 193 s at load average 1.0–1.2
 with compiled derivatives (fronts 69 s, the sweeps 58 s, NSGA-II and six framework
@@ -23,9 +23,11 @@ at the end.
   of all processes (work the parallel run duplicates, and what a loaded machine
   takes from the wall-clock ratio) and whether the rows are identical (every column
   but the wall-clock ones).
-* NSGA-II comparison (studies.compare_nsga2): NSGA-II once, the framework at
-  ``points``, twice that and as many points as the NSGA-II population, with even and
-  hypervolume-placed ε caps (``pareto_front(spacing=...)``).
+* NSGA-II comparison (studies.compare_nsga2), torque limits on: per task
+  (``pick_and_place`` and the held-out ``random_1``, ``random_2``), NSGA-II once, the
+  framework at ``points`` and twice that, with the adaptive (default), even and
+  bisection ε caps (``pareto_front(spacing=...)``); NSGA-II's final population is put
+  through the framework's own dense check of every limit.
 
 Prints markdown tables (wall-clock on this machine; other jobs may share it, so the
 ``uptime`` load average is printed with every table).
@@ -54,6 +56,8 @@ FRONT_TASKS = ("pick_and_place", "pick_and_place_fast", "paper_joints123", "long
                "kr16_2_pick_and_place")  # fmt: skip
 CLOCKS = ("wall_time_s", "solve_time_s")
 METHODS = ("weighted", "epsilon")
+#: the shipped cycle and the held-out tasks of benchmarks/bench_optimum.py
+NSGA_TASKS = ("pick_and_place", "random_1", "random_2")
 
 
 def _load() -> str:
@@ -146,27 +150,43 @@ def bench_sweep(tasks, points: int) -> None:
               f"| {failed} |", flush=True)  # fmt: skip
 
 
-def bench_nsga2(task: str, generations: int, population: int, points: int) -> None:
-    """NSGA-II once; the framework at ``points`` and ``population`` points, ε caps even and
-    placed by hypervolume, each from a fresh problem (build included in its wall time)."""
-    print(f"\n### NSGA-II ({generations} generations × {population}) vs framework on {task}\n")
-    print(f"({_load()})\n")
-    nsga2 = compare_nsga2.run_nsga2(compare_nsga2.nsga2_problem(load_task(task)), generations,
-                                    population)  # fmt: skip
-    print("| framework points | ε caps | derivatives | HV framework | HV NSGA-II | HV ratio "
-          "| wall framework [s] | wall NSGA-II [s] | wall ratio "
+def _task(name: str):
+    """A shipped task, or ``random_<seed>``: the held-out :func:`studies.families.random_task`
+    (the tasks of benchmarks/bench_optimum.py)."""
+    from studies.families import random_task
+
+    return random_task(int(name.split("_")[1])) if name.startswith("random_") else load_task(name)
+
+
+def bench_nsga2(tasks, generations: int, population: int, points: int) -> None:
+    """Per task, NSGA-II once; the framework at ``points`` and twice that, with each ε
+    placement (adaptive, the default, even and bisection), each from a fresh problem
+    (build and the cold anchors included in its wall time). NSGA-II's points are put
+    through the framework's own dense check (compare_nsga2.dense_feasible)."""
+    print(f"\n### NSGA-II ({generations} generations × {population}) vs framework, torque "
+          "limits on\n")  # fmt: skip
+    print("| task | framework points | ε caps | HV framework | HV NSGA-II | HV ratio "
+          "| wall framework [s] | wall NSGA-II [s] | wall ratio | NSGA-II feasible nodes/dense "
           "| NSGA-II E above front (median) |")  # fmt: skip
-    print("|---:|---|---|---:|---:|---:|---:|---:|---:|---:|")
-    for n_points in sorted({points, 2 * points, population}):
-        for spacing in SPACINGS:
-            with tempfile.TemporaryDirectory() as out:
-                n = compare_nsga2.compare(task, generations, population, n_points, ("epsilon",),
-                                          Path(out), spacing=spacing, nsga2=nsga2)  # fmt: skip
-            derivatives = "compiled" if n["compiled"] else "CasADi VM"
-            print(f"| {n_points} | {spacing} | {derivatives} | {n['hv_framework']:.6g} "
-                  f"| {n['hv_nsga2']:.6g} | {n['hv_ratio']:.4f} | {n['wall_framework_s']:.2f} "
-                  f"| {n['wall_nsga2_s']:.2f} | {n['wall_ratio']:.3f} "
-                  f"| {n['nsga2_energy_excess_median_pct']:.3f} % |", flush=True)  # fmt: skip
+    print("|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|")
+    for name in tasks:
+        task = _task(name)
+        print(f"<!-- {name}: NSGA-II start, {_load()} -->", flush=True)
+        nsga2 = compare_nsga2.run_nsga2(compare_nsga2.nsga2_problem(task), generations,
+                                        population)  # fmt: skip
+        for n_points in sorted({points, 2 * points}):
+            for spacing in SPACINGS:
+                with tempfile.TemporaryDirectory() as out:
+                    n = compare_nsga2.compare(task, generations, population, n_points,
+                                              ("epsilon",), Path(out), spacing=spacing,
+                                              nsga2=nsga2)  # fmt: skip
+                print(f"| {name} | {n_points} | {spacing} | {n['hv_framework']:.6g} "
+                      f"| {n['hv_nsga2']:.6g} | {n['hv_ratio']:.4f} "
+                      f"| {n['wall_framework_s']:.2f} | {n['wall_nsga2_s']:.2f} "
+                      f"| {n['wall_ratio']:.3f} "
+                      f"| {n['nsga2_feasible_at_nodes']}/{n['nsga2_feasible_dense']} "
+                      f"| {n['nsga2_energy_excess_median_pct']:.3f} % |", flush=True)  # fmt: skip
+        print(f"<!-- {name}: done, {_load()} -->", flush=True)
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -192,22 +212,27 @@ def main(argv: list[str] | None = None) -> None:
         "--population", type=int_at_least(2), default=100, help="NSGA-II population"
     )
     parser.add_argument(
-        "--nsga-task", type=task_spec, default="pick_and_place_fast", help="NSGA-II task"
-    )
+        "--nsga-tasks", nargs="+", default=list(NSGA_TASKS),
+        help="NSGA-II tasks (random_<seed>: studies.families.random_task)",
+    )  # fmt: skip
     parser.add_argument("--skip-nsga2", action="store_true", help="skip the NSGA-II comparison")
+    parser.add_argument("--only-nsga2", action="store_true", help="only the NSGA-II comparison")
     args = parser.parse_args(argv)
     if args.quick:
         args.points, args.tasks = 7, ["pick_and_place"]
         args.sweep_tasks = ["pick_and_place", "paper_joints123"]
         args.generations, args.population = 100, 20
+        args.nsga_tasks = ["pick_and_place"]
     start = time.perf_counter()
     sections = [
         ("fronts", lambda: bench_fronts(args.tasks, args.points)),
         ("one-task sweep", lambda: bench_sweep(args.tasks[:1], args.points)),
         ("multi-task sweep", lambda: bench_sweep(args.sweep_tasks, args.points)),
     ]
+    if args.only_nsga2:
+        sections = []
     if not args.skip_nsga2:
-        sections.append(("NSGA-II", lambda: bench_nsga2(args.nsga_task, args.generations,
+        sections.append(("NSGA-II", lambda: bench_nsga2(args.nsga_tasks, args.generations,
                                                         args.population, args.points)))  # fmt: skip
     mode = "quick" if args.quick else "full"
     print(f"bench_study ({mode}): {len(sections)} sections; {_load()}", flush=True)

@@ -1,0 +1,154 @@
+"""Fatrop against IPOPT on the same NLP, and where a warm solve's time goes.
+
+Run: ``PYTHONPATH=. python benchmarks/bench_fatrop.py [--task pick_and_place] [--caps 5]``
+
+1. **Profile of a warm ε solve** (``solve_min_energy`` at ``--caps`` caps evenly inside
+   (T_min, T(E_min)), each warm from the minimum-time optimum, as the fronts do): the
+   wall time of the call split into IPOPT (the solver calls, torque rounds included),
+   the independent check (:func:`optim._verify.verified`: the exact limit ratios and
+   the dense torque/energy pass) and the rest, with the solver calls per solve and
+   IPOPT iterations.
+2. **Fatrop** (``casadi.nlpsol(..., "fatrop", ...)``, ``structure_detection="auto"``,
+   ``equality`` from the rows' bounds) on the very NLP IPOPT solves (the lifted and the
+   dense formulation), put in place of ``problem._solver`` so the same caps, warm starts,
+   torque rounds and checks apply; the same optimum (energy to 1e-6 relative) and the
+   time per solve against IPOPT's in the same run. Where CasADi cannot make the Fatrop
+   solver the error (the stage structure it detected) is printed instead.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import casadi as ca
+import numpy as np
+from _common import uptime
+
+import optim._solve
+from studies._cli import make_parser, task_spec
+from studies._common import build_problem
+from studies.tasks import load_task
+
+
+class _Timed:
+    """A callable with the wall time and the number of its calls summed."""
+
+    def __init__(self, fn):
+        self.fn, self.seconds, self.calls, self.clocks = fn, 0.0, 0, {}
+
+    def __call__(self, *args, **kwargs):
+        start = time.perf_counter()
+        try:
+            return self.fn(*args, **kwargs)
+        finally:
+            self.seconds += time.perf_counter() - start
+            self.calls += 1
+            stats = getattr(self.fn, "stats", None)
+            for key, value in (stats() if callable(stats) else {}).items():
+                if key.startswith("t_wall_"):
+                    self.clocks[key[7:]] = self.clocks.get(key[7:], 0.0) + float(value)
+
+    def __getattr__(self, name):
+        return getattr(self.fn, name)
+
+
+def _nlp_of(problem) -> dict:
+    """The NLP dict (x, p, f, g) the problem's IPOPT solver was made from."""
+    make = problem._nlp.make_solver
+    cells = {
+        name: cell.cell_contents
+        for name, cell in zip(make.__code__.co_freevars, make.__closure__, strict=True)
+    }
+    return cells["nlp"]
+
+
+def _warm_solves(problem, caps, anchor):
+    """[(wall s, Solution)] of warm ε solves, and the (IPOPT, check) seconds and calls."""
+    solver, check = _Timed(problem.__dict__["_solver"]), _Timed(optim._solve.verified)
+    problem.__dict__["_solver"], optim._solve.verified = solver, check
+    try:
+        runs = []
+        for cap in caps:
+            start = time.perf_counter()
+            solution = problem.solve_min_energy(cap, warm_start=anchor)
+            runs.append((time.perf_counter() - start, solution))
+    finally:
+        problem.__dict__["_solver"], optim._solve.verified = solver.fn, check.fn
+    return runs, solver, check
+
+
+def profile(problem, caps, anchor) -> None:
+    runs, solver, check = _warm_solves(problem, caps, anchor)
+    n, wall = len(runs), sum(w for w, _ in runs)
+    print("| part of a warm ε solve | s per solve | share |")
+    print("|---|---:|---:|")
+    inside = {k: v for k, v in solver.clocks.items() if k.startswith("nlp_")}
+    ipopt_own = solver.clocks.get("total", 0.0) - sum(inside.values())
+    parts = [(f"  IPOPT: CasADi {k[4:]} evaluations", v) for k, v in sorted(inside.items())]
+    parts.append(("  IPOPT: its own work (linear solves, steps)", ipopt_own))
+    for label, seconds in (("IPOPT (solver calls)", solver.seconds), *parts,
+                           ("independent check (_verify.verified)", check.seconds),
+                           ("rest (setup, Solution)", wall - solver.seconds - check.seconds),
+                           ("total", wall)):  # fmt: skip
+        print(f"| {label} | {seconds / n:.4f} | {seconds / wall:.0%} |")
+    iterations = np.mean([s.iterations for _, s in runs])
+    print(f"\n{solver.calls / n:.1f} solver calls (torque rounds) and {iterations:.1f} IPOPT "
+          f"iterations per solve; {solver.seconds / n / max(iterations, 1) * 1e3:.1f} ms "
+          "per iteration\n")  # fmt: skip
+
+
+def fatrop_against_ipopt(problem, caps, anchor, label: str) -> None:
+    lbg, ubg = problem.blocks.bounds()
+    options = {"structure_detection": "auto", "equality": [bool(v) for v in lbg == ubg],
+               "print_time": False, "fatrop.print_level": 0}  # fmt: skip
+    try:
+        start = time.perf_counter()
+        fatrop = ca.nlpsol("fatrop", "fatrop", _nlp_of(problem), options)
+        build = time.perf_counter() - start
+    except RuntimeError as exc:
+        lines = [line for line in str(exc).splitlines() if "Structure is" in line
+                 or "Assertion" in line]  # fmt: skip
+        print(f"| {label} | Fatrop not made: {' '.join(lines)[:400]} | | | |")
+        return
+    ipopt_runs, _, _ = _warm_solves(problem, caps, anchor)
+    ipopt = problem.__dict__["_solver"]
+    problem.__dict__["_solver"] = fatrop
+    try:
+        fatrop_runs, _, _ = _warm_solves(problem, caps, anchor)
+    finally:
+        problem.__dict__["_solver"] = ipopt
+    same = all(f.success and abs(f.energy_N2m2s / i.energy_N2m2s - 1) < 1e-6
+               for (_, i), (_, f) in zip(ipopt_runs, fatrop_runs, strict=True))  # fmt: skip
+    mean = [np.mean([w for w, _ in runs]) for runs in (ipopt_runs, fatrop_runs)]
+    print(
+        f"| {label} | built in {build:.2f} s | {mean[0]:.4f} | {mean[1]:.4f} "
+        f"| {'yes' if same else 'no'} |"
+    )
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = make_parser("python benchmarks/bench_fatrop.py", __doc__)
+    parser.add_argument("--task", type=task_spec, default="pick_and_place", help="task")
+    parser.add_argument("--caps", type=int, default=5, help="warm ε solves per measurement")
+    args = parser.parse_args(argv)
+    print(f"<!-- {uptime()} -->")
+    task = load_task(args.task)
+    for formulation in ("lifted", "dense"):
+        problem = build_problem(task, formulation=formulation)
+        fastest, cheapest = problem.single_objective_optima()
+        span = cheapest.total_time_s - fastest.total_time_s
+        caps = fastest.total_time_s + span * (np.arange(args.caps) + 0.5) / args.caps
+        print(f"\n### {task.name}, {formulation} formulation: a warm ε solve\n")
+        profile(problem, caps, fastest)
+        print("| NLP | Fatrop | IPOPT s/solve | Fatrop s/solve | same optimum |")
+        print("|---|---|---:|---:|---|")
+        fatrop_against_ipopt(problem, caps, fastest, f"{task.name}, {formulation}")
+    print(f"\n<!-- {uptime()} -->")
+
+
+if __name__ == "__main__":
+    main()
