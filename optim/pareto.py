@@ -10,7 +10,8 @@ Sweeps:
 
 * :func:`pareto_front` — solve one :class:`optim.TimeEnergyProblem` at ``points``
   weights (``method="weighted"``: w from 1 to 0) or time caps (``method="epsilon"``:
-  T_max evenly from the minimum time to the time of the minimum-energy solution) and
+  T_max between the minimum time and the time of the minimum-energy solution, by
+  default where they add the most hypervolume, :mod:`optim._placement`) and
   return every point as a row of a :class:`pandas.DataFrame`; dominated points are
   flagged, failed points kept with ``success=False``.
 * :func:`solve_point` — one point of a sweep as a row, never raising.

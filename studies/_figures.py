@@ -114,7 +114,8 @@ def plot_front(front, picks, bases, title: str, path: Path, lower_bound_s=None) 
     The ε-constraint points are the front drawn as a line; the weighted-sum points are
     drawn hollow on top, and their legend entry says how many crowd into the fastest
     tenth of the front (a weighted sum of T and E places its points unevenly on a
-    curved front; the ε caps are evenly spaced in T). ``lower_bound_s``: the proven
+    curved front; the legend says whether the ε caps are evenly spaced in T or placed by
+    hypervolume, from the caps' parameters). ``lower_bound_s``: the proven
     lower bound on T (:func:`optim.time_lower_bound`), drawn as a vertical line on the
     full view when finite. The legend sits below the two views, outside the data.
     """
@@ -135,9 +136,11 @@ def plot_front(front, picks, bases, title: str, path: Path, lower_bound_s=None) 
             kw = dict(style[method])
             fmt = kw.pop("fmt")
             times = on["total_time_s"].to_numpy()
+            caps = np.sort(part["parameter"].to_numpy(dtype=float)) if "parameter" in part else []
+            even = len(caps) < 3 or np.allclose(np.diff(caps), np.diff(caps)[0], rtol=1e-9)
             label = {
                 "epsilon": f"5-3-5, ε-constraint: {len(on)} non-dominated points, T caps "
-                "evenly spaced",
+                + ("evenly spaced" if even else "where they add the most hypervolume"),
                 "weighted": f"5-3-5, weighted sum: {len(on)} non-dominated points, "
                 f"{_crowding(times, span)} of them in the fastest tenth of the front",
             }[method]
