@@ -87,9 +87,9 @@ def profile(problem, caps, anchor) -> None:
     print("| part of a warm ε solve | s per solve | share |")
     print("|---|---:|---:|")
     inside = {k: v for k, v in solver.clocks.items() if k.startswith("nlp_")}
-    ipopt_own = solver.clocks.get("total", 0.0) - sum(inside.values())
+    ipopt_own = solver.seconds - sum(inside.values())
     parts = [(f"  IPOPT: CasADi {k[4:]} evaluations", v) for k, v in sorted(inside.items())]
-    parts.append(("  IPOPT: its own work (linear solves, steps)", ipopt_own))
+    parts.append(("  IPOPT: its own work (linear solves, steps, interface)", ipopt_own))
     for label, seconds in (("IPOPT (solver calls)", solver.seconds), *parts,
                            ("independent check (_verify.verified)", check.seconds),
                            ("rest (setup, Solution)", wall - solver.seconds - check.seconds),
