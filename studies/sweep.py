@@ -55,7 +55,9 @@ point at a time: the driver hands the next point, with its predecessor's primal-
 point, to whichever worker is free, and saves each finished point at once. Each
 worker builds a task's problem once and caches it. The chains, not the workers,
 decide every warm start, so the serial, parallel and Dask rows are identical to each
-other and to :func:`optim.pareto_front`.
+other and to :func:`optim.pareto_front` with ``spacing="even"``: the sweep solves the
+even grid of ε caps, planned before any point is solved (``pareto_front``'s default ε
+placement depends on the points solved first, so it is not split into chains).
 """
 
 from __future__ import annotations
