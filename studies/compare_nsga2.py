@@ -38,6 +38,7 @@ import numpy as np
 import pandas as pd
 
 from optim import hypervolume_2d, non_dominated_mask
+from optim._verify import verified
 from optim.pareto import SPACINGS
 from studies._cli import int_at_least, make_parser, output_dir, positive_int, task_spec
 from studies._common import build_problem, fronts_with_progress, write_atomic, write_frame_atomic
@@ -110,8 +111,6 @@ def dense_feasible(problem, X: np.ndarray) -> np.ndarray:
     The framework's front points pass it by construction (a point that does not is not
     a success); NSGA-II's points, constrained only at the NLP's torque nodes, are put
     through the same check, so both fronts hold only points that meet every limit."""
-    from optim._verify import verified
-
     def ok(x) -> bool:
         solution, _ = verified(problem, x, True, "NSGA-II", 0, np.nan, np.nan, np.inf,
                                time.perf_counter(), 0)  # fmt: skip
