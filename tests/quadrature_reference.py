@@ -11,7 +11,9 @@ import numpy as np
 from scipy import integrate
 
 
-def simpson_on_pieces(trajectory, robot, cuts, integrand, points: int = 2001) -> float:
+def simpson_on_pieces(
+    trajectory, robot, cuts, integrand, points: int = 2001, *, friction: bool = True
+) -> float:
     """∫ integrand(q̇, τ) dt with Simpson on ``points`` samples of every piece.
 
     ``integrand(qd, tau)`` maps (K, n) arrays to (K,). Each piece's end samples are
@@ -23,15 +25,42 @@ def simpson_on_pieces(trajectory, robot, cuts, integrand, points: int = 2001) ->
     inside = np.clip(u, 1e-10, 1 - 1e-10)
     t = (cuts[:-1, None] + np.diff(cuts)[:, None] * inside).ravel()
     q, qd, qdd = (trajectory.evaluate(t, d) for d in (0, 1, 2))
-    f = integrand(qd, robot.rne(q, qd, qdd))
+    f = integrand(qd, robot.rne(q, qd, qdd, friction=friction))
     return float(integrate.simpson(f.reshape(-1, u.size), x=u, axis=1) @ np.diff(cuts))
 
 
-def simpson_energy_and_work(trajectory, robot, cuts, points: int = 2001):
+def simpson_energy_and_work(trajectory, robot, cuts, points: int = 2001, *, friction=True):
     """(∫Στ² dt, ∫Σ|τq̇| dt) with :func:`simpson_on_pieces`."""
     return (
-        simpson_on_pieces(trajectory, robot, cuts, lambda qd, tau: np.sum(tau**2, axis=1), points),
-        simpson_on_pieces(
-            trajectory, robot, cuts, lambda qd, tau: np.sum(np.abs(tau * qd), axis=1), points
-        ),
-    )
+        simpson_on_pieces(trajectory, robot, cuts, lambda qd, tau: np.sum(tau**2, axis=1),
+                          points, friction=friction),
+        simpson_on_pieces(trajectory, robot, cuts,
+                          lambda qd, tau: np.sum(np.abs(tau * qd), axis=1), points,
+                          friction=friction),
+    )  # fmt: skip
+
+
+def power_sign_changes(trajectory, robot, *, friction: bool, samples: int = 20001) -> np.ndarray:
+    """Times inside (0, T) where some joint power τ_j q̇_j changes sign: the kinks of
+    |τ q̇|, where Simpson's rule would lose its order.
+
+    Found on ``samples`` equally spaced times (the breakpoints added), each bracket then
+    halved 60 times (to the round-off of t): plain bisection on the trajectory and
+    ``robot.rne``, nothing of :mod:`kinematics.energy`'s root finder.
+    """
+    b = np.asarray(trajectory.breakpoints, dtype=float)
+    t = np.union1d(np.linspace(b[0], b[-1], samples), b)
+
+    def power(x: np.ndarray) -> np.ndarray:
+        q, qd, qdd = (trajectory.evaluate(x, d) for d in (0, 1, 2))
+        return robot.rne(q, qd, qdd, friction=friction) * qd
+
+    p = power(t)
+    k, j = np.nonzero(p[:-1] * p[1:] < 0.0)  # strict sign changes (a joint at rest has none)
+    lo, hi, sign_lo = t[k], t[k + 1], np.sign(p[k, j])
+    rows = np.arange(j.size)
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        same = np.sign(power(mid)[rows, j]) == sign_lo
+        lo, hi = np.where(same, mid, lo), np.where(same, hi, mid)
+    return np.unique(0.5 * (lo + hi))

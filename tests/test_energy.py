@@ -1,13 +1,12 @@
-"""Energy metrics: quadrature rules, convergence, and agreement with scipy's adaptive quad."""
+"""Energy metrics: quadrature rules, convergence, and agreement with independent quadratures."""
 
 from __future__ import annotations
 
 import dataclasses
-import warnings
 
 import numpy as np
 import pytest
-from quadrature_reference import simpson_energy_and_work
+from quadrature_reference import power_sign_changes, simpson_energy_and_work
 from scipy import integrate
 
 from kinematics import (
@@ -107,17 +106,21 @@ def _integrand(trajectory, robot, friction):
     return tau_sq, power_abs
 
 
-def test_energy_matches_scipy_quad(robot, trajectory):
+def test_energy_matches_an_independent_simpson_quadrature(robot, trajectory):
+    """E and W against Simpson's rule (2001 samples per piece) on pieces cut at the
+    breakpoints and at the sign changes of every joint power τ_j q̇_j, found here by
+    bisection: inside a piece Στ² and Σ|τ_j q̇_j| are smooth (each |τ_j q̇_j| is ±τ_j q̇_j
+    there), so Simpson's error is O(h⁴) ≈ 1e-14 relative; it is checked, not assumed:
+    twice the samples change neither integral by 1e-11, far inside the 1e-8 and 1e-7
+    asserted. (This replaced scipy's adaptive quad, one RNE call per node: 40 s of the
+    suite; the rule, the cuts and the root finder share nothing with kinematics.energy.)"""
     metrics = energy_metrics(trajectory, robot, friction=False)
-    tau_sq, power_abs = _integrand(trajectory, robot, friction=False)
-    b = trajectory.breakpoints
-    energy = sum(integrate.quad(tau_sq, b[k], b[k + 1], epsrel=1e-11)[0] for k in range(2))
-    with warnings.catch_warnings():  # quad warns about round-off at the kinks of |τ q̇|
-        warnings.simplefilter("ignore", integrate.IntegrationWarning)
-        work = sum(
-            integrate.quad(power_abs, b[k], b[k + 1], limit=500, epsabs=1e-12, epsrel=1e-12)[0]
-            for k in range(2)
-        )
+    kinks = power_sign_changes(trajectory, robot, friction=False)
+    assert kinks.size >= 2  # |τ q̇| really has kinks inside the segments here
+    cuts = np.union1d(trajectory.breakpoints, kinks)
+    energy, work = simpson_energy_and_work(trajectory, robot, cuts, 2001, friction=False)
+    finer = simpson_energy_and_work(trajectory, robot, cuts, 4001, friction=False)
+    assert finer == pytest.approx((energy, work), rel=1e-11)
     assert metrics.torque_squared_N2m2s == pytest.approx(energy, rel=1e-8)
     assert metrics.mechanical_work_J == pytest.approx(work, rel=1e-7)
     assert metrics.duration_s == 2.0
