@@ -14,6 +14,14 @@ from studies._trajectories import definition, load_definitions, write_trajectori
 from studies.tasks import load_task
 
 yaml = pytest.importorskip("yaml")
+#: libyaml's parser where PyYAML has it: the same SafeLoader constructors, 5× faster on the
+#: 1.3 MB messages below (14 s of CPU); test_libyaml_reads_what_safe_load_reads
+#: checks that both read the same message.
+_SAFE = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+
+def _read_yaml(text: str):
+    return yaml.load(text, Loader=_SAFE)
 
 
 @pytest.fixture(scope="module")
@@ -119,7 +127,7 @@ def test_ros2_yaml_is_a_joint_trajectory_of_the_spline(study, tmp_path):
                         "--trajectory", "stop_and_go", "--out", str(tmp_path)]) == 0  # fmt: skip
     assert sorted(p.name for p in tmp_path.iterdir()) == ["hybrid.yaml", "stop_and_go.yaml"]
     for name in ("hybrid", "stop_and_go"):
-        message = yaml.safe_load((tmp_path / f"{name}.yaml").read_text())
+        message = _read_yaml((tmp_path / f"{name}.yaml").read_text())
         _check_joint_trajectory(message, 6)
         original = originals[name]
         t = _times(original.duration, period)
@@ -132,6 +140,18 @@ def test_ros2_yaml_is_a_joint_trajectory_of_the_spline(study, tmp_path):
             got = np.array([p[field] for p in points])
             want = original.evaluate(t, k)
             np.testing.assert_allclose(got, want, rtol=0, atol=1e-12 * max(1, abs(want).max()))
+
+
+def test_libyaml_reads_what_safe_load_reads(study):
+    """``ros2 topic pub`` reads a message with ``yaml.safe_load`` (pure Python); the tests
+    above read it with libyaml's parser: the same message, float for float."""
+    _, originals, _ = study
+    text = export.joint_trajectory_yaml(originals["hybrid"], ["a", 'b"', "c", "d", "e", "f"],
+                                        0.05, note="a note")  # fmt: skip
+    message = yaml.safe_load(text)
+    assert len(message["points"]) > 100
+    assert _read_yaml(text) == message
+    _check_joint_trajectory(message, 6)
 
 
 def test_unknown_trajectory_and_bad_schema_are_one_line_errors(study, tmp_path, capsys):
