@@ -3,6 +3,12 @@
 from __future__ import annotations
 
 import os
+from pathlib import Path
+
+try:
+    import fcntl
+except ImportError:  # pragma: no cover - Windows
+    fcntl = None
 
 import numpy as np
 import pytest
@@ -76,3 +82,30 @@ def rne_calls(monkeypatch) -> list[int]:
 
     monkeypatch.setattr(energy_module, "rne", counted)
     return sizes
+
+
+#: The main job on paper_joints123 with 3 points (both methods): the folder the tests of
+#: ``studies.pareto``'s outputs and of the README's export command read.
+SMALL_PARETO_ARGV = ["--task", "paper_joints123", "--points", "3"]
+
+
+@pytest.fixture(scope="session")
+def small_pareto_study(tmp_path_factory) -> Path:
+    """``python -m studies.pareto --task paper_joints123 --points 3``'s folder, computed once
+    per test run: the pytest-xdist workers share it through a lock file (pytest-xdist's
+    recipe for a session fixture run once), so its 6 solves, figures and trajectory files
+    are paid once, not by every worker that reads them. Read it, never write into it (copy
+    it first). Without ``fcntl`` (Windows) every worker computes its own."""
+    from studies import pareto
+
+    root = tmp_path_factory.getbasetemp()
+    if os.environ.get("PYTEST_XDIST_WORKER") and fcntl is not None:
+        root = root.parent  # this run's folder, above every worker's own
+    out, done = root / "small_pareto_study", root / "small_pareto_study.done"
+    with open(root / "small_pareto_study.lock", "w") as lock:
+        if fcntl is not None:
+            fcntl.flock(lock, fcntl.LOCK_EX)  # released when the file is closed
+        if not done.is_file():
+            assert pareto.main([*SMALL_PARETO_ARGV, "--out", str(out)]) == 0
+            done.touch()
+    return out

@@ -11,6 +11,7 @@ from __future__ import annotations
 import importlib
 import re
 import shlex
+import shutil
 import sys
 from pathlib import Path
 
@@ -115,8 +116,10 @@ def test_every_study_command_in_the_readme_uses_real_options(capsys):
             assert option in help_text, f"{module}: {option}"
 
 
-@pytest.mark.slow  # two small studies and an export, as pasted (about 1 min, VM)
-def test_the_guide_s_robot_and_export_commands_run_as_pasted(tmp_path, monkeypatch, capsys):
+@pytest.mark.slow  # a small study and an export, as pasted (about 30 s, VM)
+def test_the_guide_s_robot_and_export_commands_run_as_pasted(
+    tmp_path, monkeypatch, capsys, small_pareto_study
+):
     from studies import export, pareto
 
     monkeypatch.chdir(tmp_path)
@@ -128,8 +131,9 @@ def test_the_guide_s_robot_and_export_commands_run_as_pasted(tmp_path, monkeypat
     assert "note: task pick_and_place_fast was written for rb08a3; running it on" in said
     summary = (tmp_path / "results/pareto/pick_and_place_fast@irb2400/summary.md").read_text()
     assert "limits ×2 (the limit_scale of a task written for rb08a3)" in summary
-    # the export reads a main-job folder: make a small one where the command expects it
+    # the export reads a main-job folder: put a small one (paper_joints123, 3 points, the
+    # one conftest.py shares with tests/test_studies_smoke.py) where the command expects it
     folder = "results/pareto/pick_and_place"
-    assert pareto.main(["--task", "pick_and_place", "--points", "2", "--out", folder]) == 0
+    shutil.copytree(small_pareto_study, tmp_path / folder)
     assert export.main(commands["studies.export"]) == 0
     assert (tmp_path / folder / "export" / "knee.yaml").is_file()

@@ -19,10 +19,10 @@ TASK = "paper_joints123"
 
 
 @pytest.fixture(scope="module")
-def pareto_out(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("pareto")
-    assert pareto_study.main(["--task", TASK, "--points", "3", "--out", str(out)]) == 0
-    return out
+def pareto_out(small_pareto_study) -> Path:
+    """``python -m studies.pareto --task paper_joints123 --points 3``'s folder (conftest.py,
+    shared with the README's export command)."""
+    return small_pareto_study
 
 
 def test_pareto_study_writes_table_figures_summary(pareto_out):
