@@ -7,6 +7,7 @@ it. Compared bit for bit (every column except the wall-clock timings).
 
 from __future__ import annotations
 
+import json
 import shutil
 import signal
 import subprocess
@@ -90,21 +91,32 @@ def test_sweep_rows_identical_serial_parallel_methods_and_killed(tmp_path):
             alone = solve_point(problem, method, c.parameters[1])
             assert alone["energy_N2m2s"] == rows.loc[c.parameters[1], "energy_N2m2s"]
 
-    # a killed ε sweep, resumed, gives the same rows
+    # a real `python -m studies.sweep` SIGKILLed after its first points and rerun: it
+    # loses nothing, recomputes no finished point, and gives the same rows (this also
+    # holds what tests/test_sweep.py checked with a second pair of subprocesses)
     out = tmp_path / "killed"
     cmd = [sys.executable, "-m", "studies.sweep", "--tasks", TASK, "--points", "4",
            "--method", "epsilon", "--workers", "1", "--out", str(out)]  # fmt: skip
     process = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.monotonic() + 90
     while process.poll() is None and time.monotonic() < deadline:
-        if len(list(Path(out).rglob("epsilon_*.json"))) >= 1:
+        if len(list(Path(out).rglob("epsilon_*.json"))) >= 2:
             break
         time.sleep(0.02)
     process.send_signal(signal.SIGKILL)
     process.wait()
+    before = {p: p.stat().st_mtime_ns for p in Path(out).rglob("epsilon_*.json")}
+    assert 2 <= len(before) <= 4
+    for path in before:
+        assert json.loads(path.read_text())["task"] == TASK
     result = subprocess.run(cmd, capture_output=True, text=True, timeout=180)
     assert result.returncode == 0, result.stderr
+    after = {p: p.stat().st_mtime_ns for p in Path(out).rglob("epsilon_*.json")}
+    assert len(after) == 4
+    assert all(after[p] == t for p, t in before.items())  # finished points not recomputed
+    assert not list(out.rglob("*.tmp"))
     resumed = pd.read_csv(out / TASK / "front.csv")
+    assert len(resumed) == 4 and resumed["success"].all()
     stored = pd.read_csv(tmp_path / "e" / TASK / "front.csv")
     _same_rows(stored, resumed)
 

@@ -4,10 +4,6 @@ from __future__ import annotations
 
 import json
 import os
-import signal
-import subprocess
-import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -199,29 +195,9 @@ def test_dask_in_process_cluster_equals_serial_with_the_real_optimiser(tmp_path)
     pd.testing.assert_frame_equal(serial[columns], dask[columns])
 
 
-def test_killed_cli_sweep_resumes_without_losing_or_recomputing(tmp_path):
-    """SIGKILL a real `python -m studies.sweep` after its first points, then rerun it."""
-    out = tmp_path / "out"
-    cmd = [sys.executable, "-m", "studies.sweep", "--tasks", TASK, "--points", "6",
-           "--method", "weighted", "--workers", "1", "--out", str(out)]  # fmt: skip
-    process = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    deadline = time.monotonic() + 60
-    while len(point_files(out)) < 2 and time.monotonic() < deadline and process.poll() is None:
-        time.sleep(0.02)
-    process.send_signal(signal.SIGKILL)
-    process.wait()
-    before = {p: p.stat().st_mtime_ns for p in point_files(out)}
-    assert 2 <= len(before) <= 6
-    for path in before:
-        assert json.loads(path.read_text())["task"] == TASK
-    result = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
-    assert result.returncode == 0, result.stderr
-    after = {p: p.stat().st_mtime_ns for p in point_files(out)}
-    assert len(after) == 6
-    assert all(after[p] == t for p, t in before.items())  # finished points not recomputed
-    front = pd.read_csv(out / TASK / "front.csv")
-    assert len(front) == 6 and front["success"].all()
-    assert not list(out.rglob("*.tmp"))
+# A real `python -m studies.sweep` SIGKILLed after its first points and rerun (loses
+# nothing, recomputes no finished point, the same rows): one pair of subprocesses in
+# tests/test_determinism.py::test_sweep_rows_identical_serial_parallel_methods_and_killed.
 
 
 def test_editing_the_task_file_recomputes_and_results_follow_the_current_plan(tmp_path):
