@@ -16,8 +16,11 @@ from studies.tasks import load_task
 
 @pytest.fixture(scope="module")
 def small_task():
+    """The last 5 of paper_joints123's 7 waypoints: 4 segments, so the 5-3-5 has two
+    middle cubics (the jerk jump below). Its solves take 14 s of CPU, the first 5
+    waypoints' 35 s."""
     task = load_task("paper_joints123")
-    return dataclasses.replace(task, name="small", waypoints_rad=task.waypoints_rad[:5])
+    return dataclasses.replace(task, name="small", waypoints_rad=task.waypoints_rad[2:7])
 
 
 @pytest.fixture(scope="module")
