@@ -116,7 +116,7 @@ def test_every_study_command_in_the_readme_uses_real_options(capsys):
             assert option in help_text, f"{module}: {option}"
 
 
-@pytest.mark.slow  # a small study and an export, as pasted (about 30 s, VM)
+@pytest.mark.slow  # a small study and an export, as pasted (16 s of CPU, VM)
 def test_the_guide_s_robot_and_export_commands_run_as_pasted(
     tmp_path, monkeypatch, capsys, small_pareto_study
 ):
