@@ -3,6 +3,8 @@
 from .constraints import DerivativeLimit as DerivativeLimit
 from .constraints import PositionLimit as PositionLimit
 from .constraints import TorqueLimit as TorqueLimit
+from .corner_blends import BlendChoice as BlendChoice
+from .corner_blends import choose_corner_blends as choose_corner_blends
 from .families import Hybrid535 as Hybrid535
 from .families import Quintic as Quintic
 from .families import Septic as Septic

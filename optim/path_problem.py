@@ -398,13 +398,14 @@ class PathProblem:
 
     # --- solves --------------------------------------------------------------------
 
-    def solve_min_time(self, *, warm_start=None, lexicographic: bool = True) -> Solution:
+    def solve_min_time(self, *, warm_start=None, lexicographic: bool = True,
+                       exact: bool = True) -> Solution:  # fmt: skip
         """The least-energy motion among the fastest: min T, then min E with
         T ≤ T_min (1 + :data:`optim._lexicographic.TIME_SLACK`) from the first stage's optimum
         (``lexicographic=False``: the first stage alone, whichever fastest motion IPOPT
-        ends at)."""
+        ends at, with exact energies unless ``exact=False``: NaN, a cheaper T_min)."""
         if not lexicographic:
-            return self._solve(1.0, 1.0, 1.0, _T_CAP_NONE, warm_start, weight=1.0)
+            return self._solve(1.0, 1.0, 1.0, _T_CAP_NONE, warm_start, weight=1.0, exact=exact)
         fastest = self._solve(1.0, 1.0, 1.0, _T_CAP_NONE, warm_start, weight=1.0, exact=False)
         if not fastest.success:
             return fastest

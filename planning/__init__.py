@@ -13,6 +13,7 @@ from .bspline import interpolate_cubic_bspline as interpolate_cubic_bspline
 from .cartesian import CartesianToJointError as CartesianToJointError
 from .cartesian import JointTrajectory as JointTrajectory
 from .cartesian import pose_path_to_joints as pose_path_to_joints
+from .corners import BLEND_SHAPES as BLEND_SHAPES
 from .corners import CornerSmoothingError as CornerSmoothingError
 from .corners import SmoothPath as SmoothPath
 from .corners import smooth_corners as smooth_corners

@@ -32,10 +32,12 @@ tests check it against the dense point-to-polyline distance.
   of the issue's reference.
 * ``shape="septic"`` (:math:`n = 7`): :math:`t = (0, \\alpha, 2\\alpha, \\beta)`,
   parametrised as :math:`\\beta` (``reach``) and :math:`2\\alpha / \\beta` (``spread``),
-  both in (0, 1]; error :math:`(64 - 49\\alpha - 35\\beta)/128 \\cdot d\\sin\\theta`. The
-  default ``reach = spread = 1`` (:math:`P_2 = \\dots = P_5 = P`) is the most
-  concentrated curvature of the family: error :math:`\\tfrac{9}{256} d \\sin\\theta`, so a
-  blend 3.1 times as long as the quintic's at the same tolerance.
+  both in (0, 1]; error :math:`(64 - 49\\alpha - 35\\beta)/128 \\cdot d\\sin\\theta`.
+  ``reach = spread = 1`` (:math:`P_2 = \\dots = P_5 = P`) is the most concentrated
+  curvature of the family (error :math:`\\tfrac{9}{256} d \\sin\\theta`: a blend 3.1
+  times as long as the quintic's at the same tolerance); the default ``reach = 1``,
+  ``spread = 0.8`` (:data:`BLEND_SHAPES`) has the error :math:`0.0734\\, d\\sin\\theta`,
+  a blend 1.5 times as long as the quintic's (3.2 times the clothoid pair's at 90°).
 
 The members are of the family of G2 polynomial corner blends (PH quintics in Walton &
 Meek, Int. J. Comput. Math. 86(9), 2009; local corner rounding in CNC, e.g. Beudaert,
@@ -61,11 +63,14 @@ import numpy as np
 #: Tangent length of the default quintic blend, λ = QUINTIC_TANGENT · d: puts the inner
 #: two Bézier control points on the corner point (module docstring).
 QUINTIC_TANGENT = 2.5
-#: Names of each shape's parameters (all in (0, 1]) and their defaults.
-SHAPE_PARAMETERS = {
+#: Each shape's parameters (all in (0, 1]) and their defaults. The septic's ``spread``
+#: 0.8 (t = 0, 0.4, 0.8, 1): on the 5-corner seam at 5 mm its jerk-limited T_min was
+#: 2.721 s against 2.833 s for the quintic and 2.909 s for spread 1 (PathProblem, 60
+#: knots; benchmarks/bench_cartesian.py).
+BLEND_SHAPES = {
     "clothoid": {},
     "quintic": {"tangent": 1.0},
-    "septic": {"reach": 1.0, "spread": 1.0},
+    "septic": {"reach": 1.0, "spread": 0.8},
 }
 
 
@@ -94,8 +99,13 @@ def _bernstein_to_power(n: int) -> np.ndarray:
 
 @dataclass(frozen=True)
 class _Polynomial:
-    """p(u) = Σ c_k u^k, u = s_local / λ; d^k p/ds^k = p^{(k)}(u) / λ^k."""
+    """p(u) = origin + Σ c_k u^k, u = s_local / λ; d^k p/ds^k = p^{(k)}(u) / λ^k.
 
+    The coefficients are relative to the blend's start (``origin``), so that the
+    derivatives do not cancel digits of the absolute position.
+    """
+
+    origin: np.ndarray  # (3,)
     coefficients: np.ndarray  # (n + 1, 3)
     length: float  # parameter length λ
 
@@ -107,7 +117,8 @@ class _Polynomial:
         out = np.zeros((u.size, 3)) + c[-1]
         for row in c[-2::-1]:
             out = out * x + row
-        return out / self.length**order
+        out /= self.length**order
+        return out + self.origin if order == 0 else out
 
 
 @dataclass(frozen=True)
@@ -137,8 +148,8 @@ class _BezierCorner:
         return self.degree * self.offsets[1] * size
 
     def pieces(self, size: float, A, E, u_in, u_out) -> list:
-        first = A + np.outer(self.offsets * size, u_in)
-        last = E - np.outer(self.offsets * size, u_out)
+        first = np.outer(self.offsets * size, u_in)  # relative to A
+        last = (E - A) - np.outer(self.offsets * size, u_out)
         control = np.concatenate([first, last[::-1]])
         coefficients = _bernstein_to_power(self.degree) @ control
-        return [_Polynomial(coefficients, self.blend_length(size))]
+        return [_Polynomial(np.asarray(A, float), coefficients, self.blend_length(size))]

@@ -3,13 +3,15 @@
 :func:`smooth_corners` replaces every corner of the polyline by a symmetric G2 blend
 and returns a :class:`~planning.smooth_path.SmoothPath`. The blend shapes:
 
+* ``"septic"`` (default) and ``"quintic"``: symmetric Bézier blends with their inner
+  control points on the segments (:mod:`planning._polynomial_blend`), shape parameters
+  in ``shape_params``. At the same tolerance they are long (arc length at 90°: 3.2×
+  and 2.1× the clothoid pair's) and concentrate the curvature at the corner, so the
+  jerk-limited motion is slow only briefly: on the 5-corner seam at 5 mm (RB08A3,
+  jerk limits on) the minimum time along the septic default is below that along the
+  quintic, which is below that along the clothoid pairs (``benchmarks/bench_cartesian.py``).
 * ``"clothoid"``: a pair of clothoids (:mod:`planning._clothoid_blend`); ``s`` is the
-  exact arc length everywhere; for a given tolerance the shortest blend with the
-  smallest peak curvature rate.
-* ``"quintic"`` and ``"septic"``: symmetric Bézier blends with their inner control
-  points on the segments (:mod:`planning._polynomial_blend`), shape parameters in
-  ``shape_params``; for the same tolerance they are longer (2.1× and 6.5× the
-  clothoid pair's at 90°) and concentrate the curvature at the corner.
+  exact arc length everywhere; short blends of low peak curvature rate.
 
 Corner error
 ------------
@@ -33,11 +35,12 @@ from typing import Literal
 import numpy as np
 
 from ._clothoid_blend import _ClothoidCorner
-from ._polynomial_blend import SHAPE_PARAMETERS, _BezierCorner, control_offsets
+from ._polynomial_blend import BLEND_SHAPES, _BezierCorner, control_offsets
 from .geometry import COLLINEAR_RTOL, quat_from_matrix
 from .smooth_path import SmoothPath, _Line, _orientation_intervals
 
 __all__ = [
+    "BLEND_SHAPES",
     "CornerSmoothingError",
     "SmoothPath",
     "smooth_corners",
@@ -134,7 +137,7 @@ def _per_point(value, n: int, name: str) -> np.ndarray:
 
 def _check_shape_params(shape: str, shape_params, n: int) -> dict[str, np.ndarray]:
     """Each of the shape's parameters per point (defaults filled in), in (0, 1]."""
-    known = SHAPE_PARAMETERS[shape]
+    known = BLEND_SHAPES[shape]
     given = {} if shape_params is None else dict(shape_params)
     unknown = sorted(set(given) - set(known))
     if unknown:
@@ -159,7 +162,7 @@ def smooth_corners(
     measure: Literal["polyline", "corner"] = "polyline",
     fit: Literal["shrink", "full"] = "shrink",
     blend_fraction=1.0,
-    shape: Literal["clothoid", "quintic", "septic"] = "clothoid",
+    shape: Literal["clothoid", "quintic", "septic"] = "septic",
     shape_params=None,
 ) -> SmoothPath:
     """G2 path through the first and last point within ``tolerance_m`` of the polyline.
@@ -191,15 +194,14 @@ def smooth_corners(
         one (the tolerance- or segment-limited ℓ above); one value for all corners or
         one per point (the end points' values are ignored). Lets a caller (e.g. an
         optimiser) choose each blend's size inside the tolerance.
-    shape : {"clothoid", "quintic", "septic"}
-        The blend: a clothoid pair (``s`` is the arc length everywhere), or a quintic or
-        septic G2 Bézier blend (:mod:`planning._polynomial_blend`; ``s`` is the arc
-        length on the lines, a parameter of unit speed at both ends of each blend
-        inside it).
+    shape : {"septic", "quintic", "clothoid"}
+        The blend: a septic or quintic G2 Bézier blend (:mod:`planning._polynomial_blend`;
+        ``s`` is the arc length on the lines, a parameter of unit speed at both ends of
+        each blend inside it), or a clothoid pair (``s`` is the arc length everywhere).
     shape_params : mapping, optional
         The shape's parameters, each a number or N numbers (one per point) in (0, 1]:
-        ``quintic``: ``tangent`` (λ = 2.5·tangent·d; default 1); ``septic``: ``reach``
-        and ``spread`` (default 1, 1); the clothoid pair has none.
+        ``septic``: ``reach`` and ``spread`` (default 1, 0.8); ``quintic``: ``tangent``
+        (λ = 2.5·tangent·d; default 1); the clothoid pair has none (:data:`BLEND_SHAPES`).
 
     Returns
     -------
@@ -220,10 +222,8 @@ def smooth_corners(
         raise CornerSmoothingError(f"tolerance_m must be finite and > 0 m, got {tolerance_m!r}")
     if measure not in ("polyline", "corner"):
         raise CornerSmoothingError(f"measure must be 'polyline' or 'corner', got {measure!r}")
-    if shape not in SHAPE_PARAMETERS:
-        raise CornerSmoothingError(
-            f"shape must be one of {sorted(SHAPE_PARAMETERS)}, got {shape!r}"
-        )
+    if shape not in BLEND_SHAPES:
+        raise CornerSmoothingError(f"shape must be one of {sorted(BLEND_SHAPES)}, got {shape!r}")
     if fit not in ("shrink", "full"):
         raise CornerSmoothingError(f"fit must be 'shrink' or 'full', got {fit!r}")
     n = P.shape[0]

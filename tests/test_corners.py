@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from planning import CornerSmoothingError, SmoothPath, smooth_corners
+from planning import BLEND_SHAPES, CornerSmoothingError, SmoothPath, smooth_corners
 from studies.cartesian_blend import POINTS_MM
 
 MM = 1e-3
@@ -62,14 +62,29 @@ def _away_from(path: SmoothPath, s: np.ndarray, knots: np.ndarray, h: float) -> 
     return s[np.min(np.abs(s[:, None] - knots[None]), axis=1) > 2 * h]
 
 
-SHAPES = ["clothoid", "quintic"]
+#: Every blend shape, the Bézier ones also with non-default shape parameters.
+VARIANTS = {
+    "clothoid": ("clothoid", None),
+    "quintic": ("quintic", None),
+    "quintic-short": ("quintic", {"tangent": 0.6}),
+    "septic": ("septic", None),
+    "septic-mixed": ("septic", {"reach": 0.6, "spread": 0.4}),
+}
+SHAPES = list(VARIANTS)
+
+
+def _smooth(points, tolerance, orientations=None, *, variant: str, **kwargs) -> SmoothPath:
+    shape, params = VARIANTS[variant]
+    return smooth_corners(
+        points, tolerance, orientations, shape=shape, shape_params=params, **kwargs
+    )
 
 
 @pytest.fixture(scope="module", params=SHAPES)
 def any_seam(request) -> SmoothPath:
     """The seam with either blend shape (tests that hold for both)."""
     R = Rotation.from_euler("xyz", ORIENT_EULER_DEG, degrees=True).as_matrix()
-    return smooth_corners(SEAM_M, 5 * MM, R, shape=request.param)
+    return _smooth(SEAM_M, 5 * MM, R, variant=request.param)
 
 
 @pytest.fixture(scope="module")
@@ -84,7 +99,7 @@ def seam() -> SmoothPath:
 @pytest.mark.parametrize("shape", SHAPES)
 @pytest.mark.parametrize("tol_mm", [0.5, 5.0, 20.0])
 def test_path_stays_within_tolerance_and_corner_error_is_exact(tol_mm, shape):
-    path = smooth_corners(SEAM_M, tol_mm * MM, shape=shape)
+    path = _smooth(SEAM_M, tol_mm * MM, variant=shape)
     s = _dense_s(path)
     distance = _distance_to_polyline(path.position(s), SEAM_M)
     assert distance.max() <= tol_mm * MM * (1 + 1e-12)
@@ -100,14 +115,14 @@ def test_path_stays_within_tolerance_and_corner_error_is_exact(tol_mm, shape):
 
 @pytest.mark.parametrize("shape", SHAPES)
 def test_small_tolerance_uses_it_fully_at_every_corner(shape):
-    path = smooth_corners(SEAM_M, 0.5 * MM, fit="full", shape=shape)
+    path = _smooth(SEAM_M, 0.5 * MM, fit="full", variant=shape)
     corners = np.flatnonzero(path.corner_angle_rad)
     np.testing.assert_allclose(path.corner_error_m[corners], 0.5 * MM, rtol=1e-12)
 
 
 @pytest.mark.parametrize("shape", SHAPES)
 def test_corner_measure_bounds_the_distance_from_the_corner_point(shape):
-    path = smooth_corners(SEAM_M, 2 * MM, measure="corner", fit="full", shape=shape)
+    path = _smooth(SEAM_M, 2 * MM, measure="corner", fit="full", variant=shape)
     p = path.position(_dense_s(path))
     for i in np.flatnonzero(path.corner_angle_rad):
         assert np.linalg.norm(p - SEAM_M[i], axis=1).min() == pytest.approx(2 * MM, rel=1e-9)
@@ -115,7 +130,7 @@ def test_corner_measure_bounds_the_distance_from_the_corner_point(shape):
 
 @pytest.mark.parametrize("shape", SHAPES)
 def test_large_tolerance_shrinks_blends_to_half_segments_without_overlap(shape):
-    path = smooth_corners(SEAM_M, 0.2, shape=shape)  # far more than any segment allows
+    path = _smooth(SEAM_M, 0.2, variant=shape)  # far more than any segment allows
     seg = np.linalg.norm(np.diff(SEAM_M, axis=0), axis=1)
     for i in np.flatnonzero(path.corner_angle_rad):
         # the blend's ends A, E lie on the segments, at most half of each away
@@ -128,22 +143,28 @@ def test_large_tolerance_shrinks_blends_to_half_segments_without_overlap(shape):
     assert _distance_to_polyline(path.position(_dense_s(path)), SEAM_M).max() <= 0.2
 
 
-def test_paper_contour_at_5_mm():
+@pytest.mark.parametrize(
+    ("shape", "too_short"),
+    [("clothoid", 10), ("septic", 1)],  # the 23 mm last segment; the septic needs 68 mm
+)
+def test_paper_contour_at_5_mm(shape, too_short):
     points = POINTS_MM * MM
-    path = smooth_corners(points, 5 * MM)
+    path = smooth_corners(points, 5 * MM, shape=shape)
     s = _dense_s(path)
-    assert _distance_to_polyline(path.position(s), points).max() <= 5 * MM * (1 + 1e-12)
+    p = path.position(s)
+    assert _distance_to_polyline(p, points).max() <= 5 * MM * (1 + 1e-12)
     np.testing.assert_allclose(path.position([0.0, path.length_m]), points[[0, -1]], atol=1e-15)
-    assert path.length_m < np.linalg.norm(np.diff(points, axis=0), axis=1).sum()
-    with pytest.raises(CornerSmoothingError, match=r"corner at points_m\[10\]"):
-        smooth_corners(points, 5 * MM, fit="full")  # the 23 mm last segment is too short
+    arc = np.linalg.norm(np.diff(p, axis=0), axis=1).sum()
+    assert arc < np.linalg.norm(np.diff(points, axis=0), axis=1).sum()
+    with pytest.raises(CornerSmoothingError, match=rf"corner at points_m\[{too_short}\]"):
+        smooth_corners(points, 5 * MM, fit="full", shape=shape)
 
 
 @pytest.mark.parametrize("shape", SHAPES)
 def test_blend_fraction_scales_each_corner(shape):
-    full = smooth_corners(SEAM_M, 5 * MM, shape=shape)
+    full = _smooth(SEAM_M, 5 * MM, variant=shape)
     fraction = np.linspace(0.2, 1.0, len(SEAM_M))
-    part = smooth_corners(SEAM_M, 5 * MM, blend_fraction=fraction, shape=shape)
+    part = _smooth(SEAM_M, 5 * MM, blend_fraction=fraction, variant=shape)
     corners = np.flatnonzero(full.corner_angle_rad)
     # the clothoid pair is self-similar: length and error scale with the fraction
     np.testing.assert_allclose(
@@ -197,13 +218,22 @@ def test_quintic_parameter_has_unit_speed_on_lines_and_continuous_speed(any_seam
     np.testing.assert_allclose(
         np.linalg.norm(seam.derivative(joins, 1, "left"), axis=1), 1, atol=1e-12
     )
-    assert speed.min() > 0.3 and speed.max() <= 1 + 1e-12
+    # continuous and bounded away from zero (midpoint speed: quintic 5/8 cos(θ/2), septic
+    # 7/32 cos(θ/2), θ ≤ 115° here); at most the largest hodograph control vector (the
+    # septic-mixed inner step (β − 2α)/α = 3 end steps), and at most 1 where every inner
+    # control-point step is at most the end step λ/n, as for both defaults
+    assert speed.min() > 0.1 and speed.max() < 3.0 + 1e-12
+    defaults = BLEND_SHAPES[seam.shape]
+    if defaults and all(np.all(v == defaults[k]) for k, v in seam.shape_params.items()):
+        assert speed.max() <= 1 + 1e-12
     assert seam.is_arc_length == (seam.shape == "clothoid")
-    if seam.shape == "quintic":
-        assert speed.min() < 0.9  # truly not an arc-length parameter inside the blends
+    if seam.shape != "clothoid":
+        assert np.abs(speed - 1).max() > 0.1  # truly not an arc-length parameter in blends
 
 
-def test_arc_length_parameter(seam):
+def test_arc_length_parameter():
+    R = Rotation.from_euler("xyz", ORIENT_EULER_DEG, degrees=True).as_matrix()
+    seam = smooth_corners(SEAM_M, 5 * MM, R, shape="clothoid")
     s = _dense_s(seam, 400_001)
     np.testing.assert_allclose(np.linalg.norm(seam.derivative(s, 1), axis=1), 1.0, atol=1e-15)
     chords = np.linalg.norm(np.diff(seam.position(s), axis=0), axis=1).sum()
@@ -213,7 +243,7 @@ def test_arc_length_parameter(seam):
 @pytest.mark.parametrize("order", [1, 2, 3])
 def test_position_derivatives_match_finite_differences(any_seam, order):
     seam = any_seam
-    h = 1e-5
+    h = 1e-6  # the tight septic blend has |p'''| ~ 1e5 /m²: truncation h² |p'''| / 6 < 1e-7
     s = _away_from(seam, np.linspace(0, seam.length_m, 3001)[1:-1], seam.boundaries_m, h)
     fd = (seam.derivative(s + h, order - 1) - seam.derivative(s - h, order - 1)) / (2 * h)
     exact = seam.derivative(s, order)
@@ -353,11 +383,11 @@ def _random_polyline(rng, count):
 
 @pytest.mark.parametrize("seed", range(12))
 def test_random_polylines_hold_tolerance_and_g2(seed):
-    shape = SHAPES[seed % 2]
+    shape = SHAPES[seed % len(SHAPES)]
     rng = np.random.default_rng(seed)
     points = _random_polyline(rng, int(rng.integers(2, 9)))
     tol = float(rng.uniform(1e-4, 2e-2))
-    path = smooth_corners(points, tol, shape=shape)
+    path = _smooth(points, tol, variant=shape)
     s = _dense_s(path, 50_001)
     assert _distance_to_polyline(path.position(s), points).max() <= tol * (1 + 1e-12)
     np.testing.assert_allclose(path.position([0, path.length_m]), points[[0, -1]], atol=1e-14)
@@ -374,7 +404,7 @@ def test_random_polylines_hold_tolerance_and_g2(seed):
 def test_extreme_turning_angles(turn_deg, shape):
     a = np.radians(turn_deg)
     points = np.array([[0.0, 0, 0], [1, 0, 0], [1 + np.cos(a), np.sin(a), 0]])
-    path = smooth_corners(points, 1e-3, shape=shape)
+    path = _smooth(points, 1e-3, variant=shape)
     assert path.corner_angle_rad[1] == pytest.approx(a, rel=1e-9)
     s = _dense_s(path, 100_001)
     distance = _distance_to_polyline(path.position(s), points)
