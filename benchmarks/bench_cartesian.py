@@ -4,10 +4,15 @@ Run: ``python benchmarks/bench_cartesian.py [--grid N] [--front POINTS] [--cases
 
 Per case (the RB08A3; a seam with five corners, and the paper's 12-point contour of
 :mod:`studies.cartesian_blend`, each G2-smoothed by :func:`planning.smooth_corners`
-within a 5 mm tolerance, tool pointing down or tilting along the seam):
+within a 5 mm tolerance, tool pointing down):
 
-* ``PathProblem`` minimum time with jerk limits (v, a, j, τ) and without (v, a, τ),
+* ``PathProblem`` minimum time with jerk limits (v, a, j, τ) along the default septic
+  blends and along clothoid pairs, and without jerk limits (v, a, τ) along the septic,
   its solve time and worst dense limit ratio (0.5 ms, every enforced limit);
+* the optimiser-chosen blends (:func:`optim.choose_corner_blends`: a compass search
+  over each corner's septic ``reach``, ``spread`` and size, from the default, coarse
+  PathProblems inside, ``--search-evaluations`` of them), re-solved at ``--grid``,
+  and their gain over the default blends they started from;
 * TOPP-RA 0.6 (``toppra``, a benchmark dependency only) with v, a, τ on the *same*
   joint path (``--toppra-grid`` grid points, torque without friction: TOPP-RA's torque
   model is τ = a(s)s̈ + b(s)ṡ² + c(s)), timed densely by the chain rule every 0.5 ms:
@@ -39,7 +44,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import kinematics
 import planning
 from benchmarks._common import uptime
-from optim import PathProblem, pareto_front
+from optim import PathProblem, choose_corner_blends, pareto_front
 from studies.cartesian_blend import POINTS_MM, RADIUS, V_MAX
 from studies.cartesian_line import A_MAX, J_MAX, PERIOD_S, joint_samples
 
@@ -57,17 +62,26 @@ def _log(message: str) -> None:
     print(message, file=sys.stderr, flush=True)
 
 
-def case_paths(name: str, shape: str = "clothoid"):
-    """(pose path, rotation for joint_path or None) of a case."""
-    if name == "seam":
-        return planning.smooth_corners(SEAM_M, TOLERANCE_M, shape=shape), DOWN
-    return planning.smooth_corners(POINTS_MM * MM, TOLERANCE_M, shape=shape), DOWN
+def case_points(name: str) -> np.ndarray:
+    """The polyline of a case, m."""
+    return SEAM_M if name == "seam" else POINTS_MM * MM
+
+
+def case_paths(name: str, shape: str = "septic"):
+    """(pose path, rotation for joint_path) of a case."""
+    return planning.smooth_corners(case_points(name), TOLERANCE_M, shape=shape), DOWN
+
+
+def start_configuration(robot, point, rotation) -> np.ndarray:
+    """The IK solution nearest READY at ``point`` with the tool ``rotation``, rad."""
+    T0 = np.eye(4)
+    T0[:3, :3], T0[:3, 3] = rotation, point
+    return robot.ik_nearest(T0, READY)
 
 
 def joints_of(robot, path, rotation):
-    T0 = np.eye(4)
-    T0[:3, :3], T0[:3, 3] = rotation, path.derivative(0.0, 0)[0]
-    return planning.joint_path(robot, path, robot.ik_nearest(T0, READY), rotation=rotation)
+    q0 = start_configuration(robot, path.derivative(0.0, 0)[0], rotation)
+    return planning.joint_path(robot, path, q0, rotation=rotation)
 
 
 class _ToppraPath:
@@ -188,6 +202,42 @@ def blended_baseline(robot) -> dict:
     }
 
 
+def blend_search_rows(robot, case: str, args, reference_s: float) -> list[tuple]:
+    """Rows of the optimiser-chosen blends: time, tolerance (dense), gain."""
+    points = case_points(case)
+    q0 = start_configuration(robot, points[0], DOWN)
+    choice = choose_corner_blends(robot, points, TOLERANCE_M, q0, rotation=DOWN,
+                                  max_evaluations=args.search_evaluations,
+                                  coarse_grid=args.search_grid, fine_grid=args.grid)  # fmt: skip
+    sol, path = choice.solution, choice.path
+    _log(f"  chosen blends: T = {sol.total_time_s:.4f} s ({choice.evaluations} solves)")
+    s = np.linspace(0.0, path.length_m, 20_001)
+    worst_error = _distance_to_polyline(path.position(s), points).max()
+    values = "; ".join(f"{k} {np.round(v[path.blend_length_m > 0], 2).tolist()}"
+                       for k, v in choice.values.items())  # fmt: skip
+    return [
+        (case, "optimiser-chosen septic blends, v,a,j,τ", sol.total_time_s,
+         choice.search_time_s, sol.worst_limit_ratio,
+         f"{choice.evaluations} coarse solves (grid {args.search_grid}); improved="
+         f"{choice.improved}; dense corner error {worst_error * 1e3:.4f} mm; {values}; "
+         f"success={sol.success}"),
+        (case, "gain of the chosen blends (default − chosen; chosen / quintic)", choice.gain_s,
+         np.nan, np.nan, f"{choice.gain_s / choice.start_solution.total_time_s:.2%} of the "
+         f"default's {choice.start_solution.total_time_s:.4f} s; "
+         f"{sol.total_time_s / reference_s:.4f}"),
+    ]  # fmt: skip
+
+
+def _distance_to_polyline(p: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Distance of each row of p to the polyline (union of its closed segments), m."""
+    best = np.full(len(p), np.inf)
+    for a, b in itertools.pairwise(points):
+        ab = b - a
+        u = np.clip((p - a) @ ab / (ab @ ab), 0.0, 1.0)
+        best = np.minimum(best, np.linalg.norm(p - (a + u[:, None] * ab), axis=1))
+    return best
+
+
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(
         prog="python benchmarks/bench_cartesian.py",
@@ -200,6 +250,10 @@ def main(argv=None) -> None:
     parser.add_argument("--toppra-grid", type=int, default=1000, help="TOPP-RA grid points")
     parser.add_argument("--front", type=int, default=21, help="ε front points (seam; 0: none)")
     parser.add_argument("--cases", default="seam,contour12", help="comma-separated cases")
+    parser.add_argument("--search-evaluations", type=int, default=30,
+                        help="coarse solves of the blend search (0: no search)")  # fmt: skip
+    parser.add_argument("--search-grid", type=int, default=60,
+                        help="grid_points of the blend search's coarse solves")  # fmt: skip
     args = parser.parse_args(argv)
     print(f"load before: {uptime()}")
     robot = kinematics.load_robot("rb08a3")
@@ -211,10 +265,15 @@ def main(argv=None) -> None:
         _log(f"{case}: length {path.length_m:.3f} m, {len(path.boundaries_m) - 1} pieces")
         problem, jerk_on, built, t_on = path_problem(robot, joints, args.grid, True)
         _log(f"  jerk on: {jerk_on.message} T = {jerk_on.total_time_s:.4f} s in {t_on:.1f} s")
-        rows.append((case, "PathProblem v,a,j,τ (clothoid G2)", jerk_on.total_time_s, t_on,
+        rows.append((case, "PathProblem v,a,j,τ (septic G2, default)", jerk_on.total_time_s, t_on,
                      jerk_on.worst_limit_ratio,
                      f"{problem.n_segments} pieces, built {built:.1f} s; "
                      f"success={jerk_on.success}"))  # fmt: skip
+        clothoid, Rc = case_paths(case, "clothoid")
+        _, cl, _, t_cl = path_problem(robot, joints_of(robot, clothoid, Rc), args.grid, True)
+        _log(f"  clothoid: T = {cl.total_time_s:.4f} s")
+        rows.append((case, "PathProblem v,a,j,τ (clothoid G2)", cl.total_time_s, t_cl,
+                     cl.worst_limit_ratio, f"success={cl.success}"))  # fmt: skip
         _, jerk_off, _, t_off = path_problem(robot, joints, args.grid, False)
         _log(f"  jerk off: {jerk_off.message} T = {jerk_off.total_time_s:.4f} s in {t_off:.1f} s")
         off_ratio = max(float(np.max(jerk_off.peak_velocity_ratio)),
@@ -242,8 +301,9 @@ def main(argv=None) -> None:
                      f"{jerk_on.total_time_s / tp['T']:.4f}; "
                      f"{jerk_off.total_time_s / tp['T']:.4f}; "
                      f"{jerk_on.total_time_s / ref.total_time_s:.4f}"))  # fmt: skip
-        corners = SEAM_M if case == "seam" else POINTS_MM * MM
-        sg = stop_and_go(robot, corners, R, max(16, args.grid // 4))
+        if args.search_evaluations > 0:
+            rows += blend_search_rows(robot, case, args, ref.total_time_s)
+        sg = stop_and_go(robot, case_points(case), R, max(16, args.grid // 4))
         rows.append((case, "stop-and-go at every corner (lines, v,a,j,τ)", sg["T"], sg["solve_s"],
                      sg["worst"], sg["message"]))  # fmt: skip
         if case == "contour12":

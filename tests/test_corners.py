@@ -420,3 +420,66 @@ def test_extreme_turning_angles(turn_deg, shape):
     # the tangent turns by exactly the corner angle
     t0, t1 = path.derivative([0.0, path.length_m], 1)
     assert np.arctan2(np.linalg.norm(np.cross(t0, t1)), t0 @ t1) == pytest.approx(a, rel=1e-9)
+
+
+# --- optimiser-chosen blends (optim.choose_corner_blends) ----------------------------------
+
+ONE_CORNER_M = np.array([[0.85, -0.20, 1.0], [1.0, -0.20, 1.0], [1.0, 0.0, 1.02]])
+DOWN = np.diag([-1.0, 1.0, -1.0])
+
+
+@pytest.fixture(scope="module")
+def rb08a3():
+    import kinematics
+
+    return kinematics.load_robot("rb08a3")
+
+
+def _q_start(robot, point):
+    T0 = np.eye(4)
+    T0[:3, :3], T0[:3, 3] = DOWN, point
+    return robot.ik_nearest(T0, np.radians([0.0, -90.0, 0.0, 0.0, -90.0, 0.0]))
+
+
+def test_chosen_blend_stays_in_tolerance_and_is_no_slower_than_its_start(rb08a3):
+    from optim import PathProblem, choose_corner_blends
+    from planning import joint_path
+
+    q0 = _q_start(rb08a3, ONE_CORNER_M[0])
+    choice = choose_corner_blends(rb08a3, ONE_CORNER_M, 5 * MM, q0, rotation=DOWN,
+                                  vary=("spread", "fraction"), max_evaluations=3,
+                                  step=0.3, coarse_grid=16, fine_grid=24)  # fmt: skip
+    assert 1 <= choice.evaluations == len(choice.history_s) <= 3
+    assert choice.solution.success and choice.start_solution.success
+    # the tolerance, densely, against the polyline itself
+    path = choice.path
+    distance = _distance_to_polyline(path.position(_dense_s(path, 50_001)), ONE_CORNER_M)
+    assert distance.max() <= 5 * MM * (1 + 1e-12)
+    assert set(choice.values) == {"spread", "fraction"}
+    for value in choice.values.values():
+        assert np.all((value >= 0.2) & (value <= 1.0))
+    np.testing.assert_array_equal(path.shape_params["spread"], choice.values["spread"])
+    # no slower than the default blend it started from, re-solved here independently
+    start = smooth_corners(ONE_CORNER_M, 5 * MM)
+    reference = PathProblem(rb08a3, joint_path(rb08a3, start, q0, rotation=DOWN),
+                            grid_points=24).solve_min_time()  # fmt: skip
+    assert reference.success
+    assert choice.solution.total_time_s <= reference.total_time_s * (1 + 1e-9)
+    assert choice.gain_s >= 0.0 and choice.improved == (choice.gain_s > 0)
+
+
+def test_blend_search_rejects_bad_options(rb08a3):
+    from optim import choose_corner_blends
+
+    q0 = _q_start(rb08a3, ONE_CORNER_M[0])
+    for kwargs, match in (
+        ({"vary": ("tangent",)}, r"vary must be distinct names among"),
+        ({"vary": ()}, r"vary must be"),
+        ({"start": {"bend": 0.5}}, r"start has \['bend'\]"),
+        ({"lower": 1.0}, r"lower must be a number in \(0, 1\)"),
+        ({"max_evaluations": 0}, r"max_evaluations must be an int >= 1"),
+        ({"shape": "spline"}, r"shape must be one of"),
+        ({"start": {"spread": 0.1}}, r"start values must be in \[lower, 1\]"),
+    ):
+        with pytest.raises(ValueError, match=match):
+            choose_corner_blends(rb08a3, ONE_CORNER_M, 5 * MM, q0, rotation=DOWN, **kwargs)
