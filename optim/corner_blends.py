@@ -197,6 +197,9 @@ def choose_corner_blends(
         or max_evaluations < 1
     ):
         raise ValueError(f"max_evaluations must be an int >= 1, got {max_evaluations!r}")
+    if "grid_points" in problem_kwargs:
+        raise ValueError("pass coarse_grid and fine_grid, not grid_points")
+    coarse = {**problem_kwargs, "grid_points": coarse_grid, "check_period_s": coarse_check_s}
     clock = time.perf_counter()
 
     def build(values: dict) -> SmoothPath:
@@ -235,8 +238,7 @@ def choose_corner_blends(
         if key not in cache:
             try:
                 joints = joint_path(robot, build(values_of(vector)), q_start, rotation=rotation)
-                problem = PathProblem(robot, joints, grid_points=coarse_grid,
-                                      check_period_s=coarse_check_s, **problem_kwargs)  # fmt: skip
+                problem = PathProblem(robot, joints, **coarse)
                 sol = problem.solve_min_time(lexicographic=False, exact=False)
                 cache[key] = sol.total_time_s if sol.success else np.inf
             except (CornerSmoothingError, JointPathError):

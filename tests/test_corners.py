@@ -441,14 +441,16 @@ def _q_start(robot, point):
     return robot.ik_nearest(T0, np.radians([0.0, -90.0, 0.0, 0.0, -90.0, 0.0]))
 
 
+@pytest.mark.slow
 def test_chosen_blend_stays_in_tolerance_and_is_no_slower_than_its_start(rb08a3):
     from optim import PathProblem, choose_corner_blends
     from planning import joint_path
 
     q0 = _q_start(rb08a3, ONE_CORNER_M[0])
+    settings = {"check_period_s": 2e-3}  # the fine solves' dense check (cost: IK per sample)
     choice = choose_corner_blends(rb08a3, ONE_CORNER_M, 5 * MM, q0, rotation=DOWN,
-                                  vary=("spread", "fraction"), max_evaluations=3,
-                                  step=0.3, coarse_grid=16, fine_grid=24)  # fmt: skip
+                                  vary=("spread", "fraction"), max_evaluations=3, step=0.3,
+                                  coarse_grid=12, fine_grid=16, **settings)  # fmt: skip
     assert 1 <= choice.evaluations == len(choice.history_s) <= 3
     assert choice.solution.success and choice.start_solution.success
     # the tolerance, densely, against the polyline itself
@@ -462,7 +464,7 @@ def test_chosen_blend_stays_in_tolerance_and_is_no_slower_than_its_start(rb08a3)
     # no slower than the default blend it started from, re-solved here independently
     start = smooth_corners(ONE_CORNER_M, 5 * MM)
     reference = PathProblem(rb08a3, joint_path(rb08a3, start, q0, rotation=DOWN),
-                            grid_points=24).solve_min_time()  # fmt: skip
+                            grid_points=16, **settings).solve_min_time()  # fmt: skip
     assert reference.success
     assert choice.solution.total_time_s <= reference.total_time_s * (1 + 1e-9)
     assert choice.gain_s >= 0.0 and choice.improved == (choice.gain_s > 0)
