@@ -36,8 +36,8 @@ tests check it against the dense point-to-polyline distance.
   ``reach = spread = 1`` (:math:`P_2 = \\dots = P_5 = P`) is the most concentrated
   curvature of the family (error :math:`\\tfrac{9}{256} d \\sin\\theta`: a blend 3.1
   times as long as the quintic's at the same tolerance); the default ``reach = 1``,
-  ``spread = 0.8`` (:data:`BLEND_SHAPES`) has the error :math:`0.0734\\, d\\sin\\theta`,
-  a blend 1.5 times as long as the quintic's (3.2 times the clothoid pair's at 90°).
+  ``spread = 0.7`` (:data:`BLEND_SHAPES`) has the error :math:`0.0926\\, d\\sin\\theta`
+  (the quintic: 0.1094), its curvature more concentrated at the corner.
 
 The members are of the family of G2 polynomial corner blends (PH quintics in Walton &
 Meek, Int. J. Comput. Math. 86(9), 2009; local corner rounding in CNC, e.g. Beudaert,
@@ -64,13 +64,13 @@ import numpy as np
 #: two Bézier control points on the corner point (module docstring).
 QUINTIC_TANGENT = 2.5
 #: Each shape's parameters (all in (0, 1]) and their defaults. The septic's ``spread``
-#: 0.8 (t = 0, 0.4, 0.8, 1): on the 5-corner seam at 5 mm its jerk-limited T_min was
-#: 2.721 s against 2.833 s for the quintic and 2.909 s for spread 1 (PathProblem, 60
-#: knots; benchmarks/bench_cartesian.py).
+#: 0.7 (t = 0, 0.35, 0.7, 1): on the 5-corner seam at 5 mm the jerk-limited T_min
+#: (PathProblem, 60 knots) was 2.652 s with it, 2.721 s with 0.8, 2.909 s with 1 and
+#: 2.833 s along the quintic (a shared-spread search of optim.choose_corner_blends).
 BLEND_SHAPES = {
     "clothoid": {},
     "quintic": {"tangent": 1.0},
-    "septic": {"reach": 1.0, "spread": 0.8},
+    "septic": {"reach": 1.0, "spread": 0.7},
 }
 
 

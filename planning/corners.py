@@ -5,7 +5,7 @@ and returns a :class:`~planning.smooth_path.SmoothPath`. The blend shapes:
 
 * ``"septic"`` (default) and ``"quintic"``: symmetric Bézier blends with their inner
   control points on the segments (:mod:`planning._polynomial_blend`), shape parameters
-  in ``shape_params``. At the same tolerance they are long (arc length at 90°: 3.2×
+  in ``shape_params``. At the same tolerance they are long (arc length at 90°: 2.5×
   and 2.1× the clothoid pair's) and concentrate the curvature at the corner, so the
   jerk-limited motion is slow only briefly: on the 5-corner seam at 5 mm (RB08A3,
   jerk limits on) the minimum time along the septic default is below that along the
@@ -200,7 +200,7 @@ def smooth_corners(
         each blend inside it), or a clothoid pair (``s`` is the arc length everywhere).
     shape_params : mapping, optional
         The shape's parameters, each a number or N numbers (one per point) in (0, 1]:
-        ``septic``: ``reach`` and ``spread`` (default 1, 0.8); ``quintic``: ``tangent``
+        ``septic``: ``reach`` and ``spread`` (default 1, 0.7); ``quintic``: ``tangent``
         (λ = 2.5·tangent·d; default 1); the clothoid pair has none (:data:`BLEND_SHAPES`).
 
     Returns

@@ -145,7 +145,7 @@ def test_large_tolerance_shrinks_blends_to_half_segments_without_overlap(shape):
 
 @pytest.mark.parametrize(
     ("shape", "too_short"),
-    [("clothoid", 10), ("septic", 1)],  # the 23 mm last segment; the septic needs 68 mm
+    [("clothoid", 10), ("septic", 7)],  # the 23 mm last segment; the septic: 56 mm > 48 mm
 )
 def test_paper_contour_at_5_mm(shape, too_short):
     points = POINTS_MM * MM
@@ -219,9 +219,10 @@ def test_quintic_parameter_has_unit_speed_on_lines_and_continuous_speed(any_seam
         np.linalg.norm(seam.derivative(joins, 1, "left"), axis=1), 1, atol=1e-12
     )
     # continuous and bounded away from zero (midpoint speed: quintic 5/8 cos(θ/2), septic
-    # 7/32 cos(θ/2), θ ≤ 115° here); at most the largest hodograph control vector (the
-    # septic-mixed inner step (β − 2α)/α = 3 end steps), and at most 1 where every inner
-    # control-point step is at most the end step λ/n, as for both defaults
+    # (15 − 23α)/(32α) cos(θ/2) = 0.62 cos(θ/2), θ ≤ 115° here); at most the largest
+    # hodograph control vector (the septic-mixed inner step (β − 2α)/α = 3 end steps),
+    # and at most 1 where every inner control-point step is at most the end step λ/n,
+    # as for both defaults
     assert speed.min() > 0.1 and speed.max() < 3.0 + 1e-12
     defaults = BLEND_SHAPES[seam.shape]
     if defaults and all(np.all(v == defaults[k]) for k, v in seam.shape_params.items()):
