@@ -136,6 +136,7 @@ def choose_corner_blends(
     step: float = 0.4,
     min_step: float = 0.05,
     max_evaluations: int = 60,
+    shared: bool = True,
     coarse_grid: int = 60,
     coarse_check_s: float = 2e-3,
     fine_grid: int = 120,
@@ -168,6 +169,9 @@ def choose_corner_blends(
         First and smallest step of the compass search.
     max_evaluations : int
         Budget of coarse-grid solves (the start's included).
+    shared : bool
+        Search first with each parameter moved at every corner together (False: each
+        corner's own from the start).
     coarse_grid, fine_grid : int
         ``grid_points`` of the search's PathProblems and of the final verification.
     coarse_check_s : float
@@ -251,7 +255,9 @@ def choose_corner_blends(
         raise ValueError(f"the start blends give no successful coarse solve (grid {coarse_grid})")
     # stage 1 moves one parameter at every corner together, stage 2 one at one corner
     groups = [np.arange(p, x.size, len(names)) for p in range(len(names))]
-    stages = [groups, [np.array([k]) for k in range(x.size)]] if corners.size > 1 else [groups]
+    stages = [groups] if shared else []
+    if corners.size > 1 or not shared:
+        stages.append([np.array([k]) for k in range(x.size)])
     for stage in stages:
         h = step
         while h >= min_step and len(history) < max_evaluations:
