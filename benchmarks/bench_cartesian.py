@@ -9,10 +9,11 @@ within a 5 mm tolerance, tool pointing down):
 * ``PathProblem`` minimum time with jerk limits (v, a, j, τ) along the default septic
   blends and along clothoid pairs, and without jerk limits (v, a, τ) along the septic,
   its solve time and worst dense limit ratio (0.5 ms, every enforced limit);
-* the optimiser-chosen blends (:func:`optim.choose_corner_blends`: a compass search
-  over each corner's septic ``reach``, ``spread`` and size, from the default, coarse
-  PathProblems inside, ``--search-evaluations`` of them), re-solved at ``--grid``,
-  and their gain over the default blends they started from;
+* the optimiser-chosen blends (:func:`optim.choose_corner_blends`: a compass search,
+  step 0.1, over the septic ``spread`` and the size of every corner together, then of
+  each corner, from the default, ``--search-evaluations`` coarse PathProblems of
+  ``--search-grid`` knots inside), re-solved at ``--grid``, and their gain over the
+  default blends they started from;
 * TOPP-RA 0.6 (``toppra``, a benchmark dependency only) with v, a, τ on the *same*
   joint path (``--toppra-grid`` grid points, torque without friction: TOPP-RA's torque
   model is τ = a(s)s̈ + b(s)ṡ² + c(s)), timed densely by the chain rule every 0.5 ms:
@@ -207,6 +208,7 @@ def blend_search_rows(robot, case: str, args, reference_s: float) -> list[tuple]
     points = case_points(case)
     q0 = start_configuration(robot, points[0], DOWN)
     choice = choose_corner_blends(robot, points, TOLERANCE_M, q0, rotation=DOWN,
+                                  vary=("spread", "fraction"), step=0.1, min_step=0.05,
                                   max_evaluations=args.search_evaluations,
                                   coarse_grid=args.search_grid, fine_grid=args.grid)  # fmt: skip
     sol, path = choice.solution, choice.path
@@ -302,7 +304,12 @@ def main(argv=None) -> None:
                      f"{jerk_off.total_time_s / tp['T']:.4f}; "
                      f"{jerk_on.total_time_s / ref.total_time_s:.4f}"))  # fmt: skip
         if args.search_evaluations > 0:
-            rows += blend_search_rows(robot, case, args, ref.total_time_s)
+            try:
+                rows += blend_search_rows(robot, case, args, ref.total_time_s)
+            except ValueError as exc:
+                _log(f"  blend search failed: {exc}")
+                rows.append((case, "optimiser-chosen septic blends (search failed)", np.nan,
+                             np.nan, np.nan, str(exc)[:200]))  # fmt: skip
         sg = stop_and_go(robot, case_points(case), R, max(16, args.grid // 4))
         rows.append((case, "stop-and-go at every corner (lines, v,a,j,τ)", sg["T"], sg["solve_s"],
                      sg["worst"], sg["message"]))  # fmt: skip

@@ -138,7 +138,7 @@ def choose_corner_blends(
     max_evaluations: int = 60,
     shared: bool = True,
     coarse_grid: int = 60,
-    coarse_check_s: float = 2e-3,
+    coarse_check_s: float = 5e-4,
     fine_grid: int = 120,
     measure: str = "polyline",
     **problem_kwargs,
@@ -236,6 +236,7 @@ def choose_corner_blends(
 
     history: list[float] = []
     cache: dict[tuple, float] = {}
+    failures: dict[tuple, str] = {}
 
     def cost(vector: np.ndarray) -> float:
         key = tuple(np.round(vector, 12))
@@ -245,14 +246,18 @@ def choose_corner_blends(
                 problem = PathProblem(robot, joints, **coarse)
                 sol = problem.solve_min_time(lexicographic=False, exact=False)
                 cache[key] = sol.total_time_s if sol.success else np.inf
-            except (CornerSmoothingError, JointPathError):
-                cache[key] = np.inf
+                failures[key] = sol.message
+            except (CornerSmoothingError, JointPathError) as exc:
+                cache[key], failures[key] = np.inf, str(exc)
             history.append(cache[key])
         return cache[key]
 
     best = cost(x)
     if not np.isfinite(best):
-        raise ValueError(f"the start blends give no successful coarse solve (grid {coarse_grid})")
+        raise ValueError(
+            f"the start blends give no successful coarse solve (grid {coarse_grid}, "
+            f"check {coarse_check_s:g} s): {failures[tuple(np.round(x, 12))]}"
+        )
     # stage 1 moves one parameter at every corner together, stage 2 one at one corner
     groups = [np.arange(p, x.size, len(names)) for p in range(len(names))]
     stages = [groups] if shared else []
