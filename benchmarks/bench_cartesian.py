@@ -256,12 +256,17 @@ def main(argv=None) -> None:
                         help="coarse solves of the blend search (0: no search)")  # fmt: skip
     parser.add_argument("--search-grid", type=int, default=60,
                         help="grid_points of the blend search's coarse solves")  # fmt: skip
+    parser.add_argument("--search-only", action="store_true",
+                        help="only the blend search rows (no reference ratio)")  # fmt: skip
     args = parser.parse_args(argv)
     print(f"load before: {uptime()}")
     robot = kinematics.load_robot("rb08a3")
     rows = []
     wall = time.perf_counter()
     for case in args.cases.split(","):
+        if args.search_only:
+            rows += blend_search_rows(robot, case, args, np.nan)
+            continue
         path, R = case_paths(case)
         joints = joints_of(robot, path, R)
         _log(f"{case}: length {path.length_m:.3f} m, {len(path.boundaries_m) - 1} pieces")

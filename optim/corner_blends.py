@@ -161,8 +161,8 @@ def choose_corner_blends(
         The parameters chosen per corner: the shape's (``shape_params``) and
         ``"fraction"`` (``blend_fraction``); default all of them.
     start : mapping, optional
-        Start value of each parameter (a number or N numbers in (0, 1]); default 1
-        (the shape's default at full size).
+        Start value of each parameter (a number or N numbers in (0, 1]); default the
+        shape's defaults (:data:`planning.BLEND_SHAPES`) at full size.
     lower : float
         Lower bound of every varied parameter, in (0, 1).
     step, min_step : float
@@ -222,7 +222,8 @@ def choose_corner_blends(
         raise ValueError(f"the start blends cannot be built: {exc}") from None
     corners = np.flatnonzero(start_path.blend_length_m > 0)
     n = start_path.points_m.shape[0]
-    base = {key: np.broadcast_to(np.asarray(start.get(key, 1.0), float), (n,)).copy()
+    defaults = {**BLEND_SHAPES[shape], SIZE: 1.0}
+    base = {key: np.broadcast_to(np.asarray(start.get(key, defaults[key]), float), (n,)).copy()
             for key in names}  # fmt: skip
     x = x0 = np.array([base[key][c] for c in corners for key in names])
     if np.any((x < lower) | (x > 1.0)):

@@ -451,7 +451,8 @@ def test_chosen_blend_stays_in_tolerance_and_is_no_slower_than_its_start(rb08a3)
     settings = {"check_period_s": 2e-3}  # the fine solves' dense check (cost: IK per sample)
     choice = choose_corner_blends(rb08a3, ONE_CORNER_M, 5 * MM, q0, rotation=DOWN,
                                   vary=("spread", "fraction"), max_evaluations=3, step=0.3,
-                                  coarse_grid=12, fine_grid=16, **settings)  # fmt: skip
+                                  coarse_grid=12, coarse_check_s=2e-3, fine_grid=16,
+                                  **settings)  # fmt: skip
     assert 1 <= choice.evaluations == len(choice.history_s) <= 3
     assert choice.solution.success and choice.start_solution.success
     # the tolerance, densely, against the polyline itself
