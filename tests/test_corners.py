@@ -462,7 +462,10 @@ def test_chosen_blend_stays_in_tolerance_and_is_no_slower_than_its_start(rb08a3)
     assert set(choice.values) == {"spread", "fraction"}
     for value in choice.values.values():
         assert np.all((value >= 0.2) & (value <= 1.0))
-    np.testing.assert_array_equal(path.shape_params["spread"], choice.values["spread"])
+    corner = path.blend_length_m > 0  # the ends' values are not used
+    np.testing.assert_array_equal(
+        path.shape_params["spread"][corner], choice.values["spread"][corner]
+    )
     # no slower than the default blend it started from, re-solved here independently
     start = smooth_corners(ONE_CORNER_M, 5 * MM)
     reference = PathProblem(rb08a3, joint_path(rb08a3, start, q0, rotation=DOWN),
