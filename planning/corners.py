@@ -8,8 +8,10 @@ and returns a :class:`~planning.smooth_path.SmoothPath`. The blend shapes:
   in ``shape_params``. At the same tolerance they are long (arc length at 90°: 2.5×
   and 2.1× the clothoid pair's) and concentrate the curvature at the corner, so the
   jerk-limited motion is slow only briefly: on the 5-corner seam at 5 mm (RB08A3,
-  jerk limits on) the minimum time along the septic default is below that along the
-  quintic, which is below that along the clothoid pairs (``benchmarks/bench_cartesian.py``).
+  jerk limits on) the minimum time along the septic default is 2.606 s, along the
+  quintic 2.630 s, along the clothoid pairs 3.440 s; on the paper's 12-point contour,
+  whose short segments shrink the blends, the quintic is faster (4.080 s against
+  4.143 s; clothoids 5.449 s) (``benchmarks/bench_cartesian.py``).
 * ``"clothoid"``: a pair of clothoids (:mod:`planning._clothoid_blend`); ``s`` is the
   exact arc length everywhere; short blends of low peak curvature rate.
 
