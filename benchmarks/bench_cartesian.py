@@ -28,7 +28,7 @@ within a 5 mm tolerance, tool pointing down):
 * seam only: a ``--front``-point ε front of the jerk-limited problem (wall time);
 * ``--front-tasks``: the ``--front``-point ε front of each study task file
   (``studies/tasks/cartesian/<name>.toml``, as ``python -m studies.cartesian`` builds
-  it: clothoid corners, the task's grid and tool speed), timed from the joint path:
+  it: the default septic corners, the task's grid and tool speed), timed from the joint path:
   the problem's build, its minimum time, minimum energy and the other points.
 
 Progress goes to stderr, the markdown table and ``uptime`` to stdout.
@@ -171,22 +171,16 @@ def path_problem(robot, joints, grid: int, jerk: bool):
 
 
 def stop_and_go(robot, points, rotation, grid: int) -> dict:
-    """Rest at every corner: each segment a straight line timed by PathProblem (v, a, j,
-    τ) from rest to rest; the times add up."""
-    total, solve, worst = 0.0, 0.0, 0.0
-    q = READY
-    for a, b in itertools.pairwise(points):
-        line = planning.smooth_corners(np.array([a, b]), TOLERANCE_M)
-        T0 = np.eye(4)
-        T0[:3, :3], T0[:3, 3] = rotation, a
-        joints = planning.joint_path(robot, line, robot.ik_nearest(T0, q), rotation=rotation)
-        q = joints.grid.q_rad[-1]
-        _, sol, _, elapsed = path_problem(robot, joints, grid, True)
-        if not sol.success:
-            return {"T": np.nan, "solve_s": np.nan, "worst": np.nan, "message": sol.message}
-        total, solve = total + sol.total_time_s, solve + elapsed
-        worst = max(worst, sol.worst_limit_ratio)
-    return {"T": total, "solve_s": solve, "worst": worst, "message": f"{len(points) - 1} lines"}
+    """Rest at every corner (:func:`studies.cartesian.stop_and_go`, v, a, j, τ): each
+    segment a straight line from rest to rest; the times add up."""
+    from studies.cartesian import stop_and_go as stops
+
+    q0 = start_configuration(robot, points[0], rotation)
+    result = stops(robot, points, np.repeat(rotation[None], len(points), axis=0), q0,
+                   grid_points=grid)  # fmt: skip
+    return {"T": result.total_time_s, "worst": result.worst_limit_ratio,
+            "solve_s": sum(s.solve_time_s for s in result.segments),
+            "message": result.message}  # fmt: skip
 
 
 def blended_baseline(robot) -> dict:
@@ -212,8 +206,7 @@ def task_front(robot, name: str, points: int) -> tuple:
     from studies.cartesian import TASKS, load_cartesian_task
 
     task = load_cartesian_task(TASKS / f"{name}.toml")
-    path = planning.smooth_corners(task.points_m, task.tolerance_m, task.rotations,
-                                   shape="clothoid")  # fmt: skip
+    path = planning.smooth_corners(task.points_m, task.tolerance_m, task.rotations)
     joints = planning.joint_path(robot, path, robot.ik_nearest(path.pose(0.0)[0], READY))
     start, cpu = time.perf_counter(), time.process_time()
     problem = PathProblem(robot, joints, tool_speed_m_s=task.tool_speed_m_s,

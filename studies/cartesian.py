@@ -5,7 +5,7 @@ the tool orientation (``orientation = "down"``, or ``tool_euler_deg``: one xyz E
 triple per point, SLERPed along the path), the corner tolerance (``tolerance_mm``), an
 optional tool speed limit (``tool_speed_mm_s``), and optionally ``robot`` (default
 ``"rb08a3"``), ``grid_points`` and ``front_points``. The path is
-:func:`planning.smooth_corners` (G2 clothoid pairs), followed on the IK branch nearest
+:func:`planning.smooth_corners` (its default G2 septic blends), followed on the IK branch nearest
 the robot's ``ready`` configuration, and timed by :class:`optim.PathProblem` with the
 robot's velocity, acceleration, jerk and torque limits.
 
@@ -120,10 +120,56 @@ def load_cartesian_task(path) -> CartesianTask:
     )
 
 
-def _joint_path(robot, task: CartesianTask, shape: str):
+def _joint_path(robot, task: CartesianTask, shape: str = "septic"):
     path = planning.smooth_corners(task.points_m, task.tolerance_m, task.rotations, shape=shape)
     q0 = robot.ik_nearest(path.pose(0.0)[0], robot.configurations["ready"])
     return path, planning.joint_path(robot, path, q0)
+
+
+@dataclass(frozen=True)
+class StopAndGo:
+    """Rest at every corner: one rest-to-rest :class:`optim.Solution` per segment."""
+
+    segments: tuple  # of optim.Solution, in path order (up to the first failed one)
+
+    @property
+    def success(self) -> bool:
+        return all(s.success for s in self.segments)
+
+    @property
+    def total_time_s(self) -> float:
+        """Sum of the segments' times, s (NaN if one failed)."""
+        return sum(s.total_time_s for s in self.segments) if self.success else float("nan")
+
+    @property
+    def worst_limit_ratio(self) -> float:
+        return max(s.worst_limit_ratio for s in self.segments)
+
+    @property
+    def peak_jerk_ratio(self) -> np.ndarray:
+        return np.max([s.peak_jerk_ratio for s in self.segments], axis=0)
+
+    @property
+    def message(self) -> str:
+        failed = [f"segment {i}: {s.message}" for i, s in enumerate(self.segments)
+                  if not s.success]  # fmt: skip
+        return failed[0] if failed else f"{len(self.segments)} lines, rest to rest"
+
+
+def stop_and_go(robot, points_m, rotations, q_start, **problem_kwargs) -> StopAndGo:
+    """Rest at every corner: each segment a straight line (SLERP between its end
+    orientations, rotation matrices (N, 3, 3)) timed by :class:`optim.PathProblem`
+    (``problem_kwargs``) from rest to rest, its joint path on the branch where the
+    previous line ended (the first from ``q_start``, rad). Stops at a failed segment."""
+    segments, q = [], np.asarray(q_start, float)
+    for i in range(len(points_m) - 1):
+        line = planning.smooth_corners(points_m[i : i + 2], 1.0, rotations[i : i + 2])
+        joints = planning.joint_path(robot, line, q)
+        segments.append(PathProblem(robot, joints, **problem_kwargs).solve_min_time())
+        if not segments[-1].success:
+            break
+        q = joints.grid.q_rad[-1]
+    return StopAndGo(tuple(segments))
 
 
 def _problem(robot, joints, task, **kwargs) -> PathProblem:
@@ -192,7 +238,7 @@ def run(task: CartesianTask, out: Path) -> dict:
     """Solve, write the files of the module docstring; returns a summary dict."""
     out.mkdir(parents=True, exist_ok=True)
     robot = kinematics.load_robot(task.robot)
-    path, joints = _joint_path(robot, task, "clothoid")
+    path, joints = _joint_path(robot, task)
     problem = _problem(robot, joints, task)
     fastest = problem.solve_min_time()
     front = pareto_front(problem, task.front_points, "epsilon")
@@ -204,14 +250,18 @@ def run(task: CartesianTask, out: Path) -> dict:
     free = _problem(robot, joints, task, jerk_limits=False).solve_min_time()
     _, quintic_joints = _joint_path(robot, task, "quintic")
     quintic = _problem(robot, quintic_joints, task).solve_min_time()
+    stops = stop_and_go(robot, task.points_m, task.rotations, joints.grid.q_rad[0],
+                        tool_speed_m_s=task.tool_speed_m_s,
+                        grid_points=task.grid_points)  # fmt: skip
     baselines = pd.DataFrame(
         [
             {"plan": name, "success": sol.success, "total_time_s": sol.total_time_s,
              "worst_limit_ratio": sol.worst_limit_ratio,
              "peak_jerk_ratio": float(np.max(sol.peak_jerk_ratio)), "message": sol.message}
-            for name, sol in (("clothoid G2, v/a/j/τ (PathProblem)", fastest),
-                              ("clothoid G2, jerk limits off", free),
-                              ("quintic Hermite blend, v/a/j/τ", quintic))
+            for name, sol in (("septic G2 blends, v/a/j/τ (PathProblem)", fastest),
+                              ("septic G2 blends, jerk limits off", free),
+                              ("quintic Hermite blend, v/a/j/τ", quintic),
+                              ("stop-and-go at every corner, v/a/j/τ", stops))
         ]
     )  # fmt: skip
     baselines.to_csv(out / "baselines.csv", index=False)

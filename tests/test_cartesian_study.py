@@ -14,7 +14,7 @@ points_mm = [[800, -250, 1000], [950, -250, 1000], [950, -120, 1020]]
 orientation = "down"
 tolerance_mm = 5.0
 tool_speed_mm_s = 300.0
-grid_points = 12
+grid_points = 16
 front_points = 3
 """
 
@@ -34,6 +34,9 @@ def test_study_runs_end_to_end(tmp_path, capsys):
     assert baselines["success"].all()
     fast, free = baselines["total_time_s"].iloc[0], baselines["total_time_s"].iloc[1]
     assert free <= fast  # dropping the jerk limits cannot make the motion slower
+    stops = baselines.set_index("plan").loc["stop-and-go at every corner, v/a/j/τ"]
+    assert stops["worst_limit_ratio"] <= 1 + 1e-6
+    assert stops["total_time_s"] > fast  # two stops at the corner cost time the blend saves
     assert "minimum time" in capsys.readouterr().out
 
 
@@ -42,7 +45,7 @@ def test_study_runs_end_to_end(tmp_path, capsys):
     [
         (("tolerance_mm = 5.0", "tolerance_mm = -1"), "tolerance_mm"),
         (("tool_speed_mm_s = 300.0", "tool_speed_mm_s = 'fast'"), "tool_speed_mm_s"),
-        (("grid_points = 12", "grid_points = 2"), "grid_points"),
+        (("grid_points = 16", "grid_points = 2"), "grid_points"),
         (('orientation = "down"', 'orientation = "up"'), "orientation"),
         (("[950, -120, 1020]]", "[950, -120]]"), "points_mm"),
     ],
