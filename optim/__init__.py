@@ -28,3 +28,4 @@ from .reference import ReferenceSolution as ReferenceSolution
 from .reference import reference_min_time as reference_min_time
 from .solution import Evaluation as Evaluation
 from .solution import Solution as Solution
+from .via_points import via_point_min_time as via_point_min_time

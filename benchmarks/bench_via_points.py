@@ -1,0 +1,95 @@
+"""Via points that converge: T_min of the quintic and septic with 0, 1, 2 via points per segment.
+
+Run: ``PYTHONPATH=. python benchmarks/bench_via_points.py [--tasks pick_and_place random_1
+random_2] [--families quintic septic] [--via 0 1 2] [--intervals 20]``
+
+For each task (``random_<seed>``: the held-out :func:`studies.families.random_task`) and
+family it prints, in one run: the lexicographic minimum time without via points (cold,
+:meth:`optim.TimeEnergyProblem.solve_min_time`) and with k via points per segment
+(:func:`optim.via_point_min_time` from that optimum: via times fixed, then free), each
+with the task's torque limits, against the kinematic reference
+:func:`optim.reference_min_time` (piecewise-constant jerk, torque *not* limited: where
+torque binds, a family's T may exceed it) and the proven lower bound
+:func:`optim.time_lower_bound`; its IPOPT iterations (k ≥ 1: both phases), its solve
+time (wall, and the CPU time of this process: the machine may be shared) and status.
+The solution's success means IPOPT converged and the dense independent check holds.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+from _common import uptime
+
+from optim import reference_min_time, time_lower_bound, via_point_min_time
+from studies._cli import make_parser
+from studies.families import random_task
+from studies.tasks import load_task
+
+
+def _task(name: str):
+    return random_task(int(name.split("_")[1])) if name.startswith("random_") else load_task(name)
+
+
+def _returned(solution) -> str:
+    """Which phase a via-point solve returned (its message says), for the table."""
+    message = solution.message
+    if "returned phase 2" in message:
+        return "free"
+    if "returned phase 1" in message:
+        return "fixed"
+    return "start" if "returned the start" in message else "-"
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = make_parser("python benchmarks/bench_via_points.py", __doc__)
+    parser.add_argument("--tasks", nargs="+", default=["pick_and_place", "random_1", "random_2"],
+                        help="task names; random_<seed>: studies.families.random_task")  # fmt: skip
+    parser.add_argument("--families", nargs="+", default=["quintic", "septic"],
+                        help="trajectory families with via points")  # fmt: skip
+    parser.add_argument("--via", nargs="+", type=int, default=[0, 1, 2],
+                        help="via points per segment (0: none; k ≥ 1 start from 0)")  # fmt: skip
+    parser.add_argument("--intervals", type=int, default=20, help="reference jerk intervals")
+    args = parser.parse_args(argv)
+    print(f"<!-- {uptime()} -->")
+    print("| task | family | via/seg | T_min [s] | reference [s] | bound [s] | T/ref | T/bound "
+          "| iterations | solve wall [s] | solve CPU [s] | status | returned |")  # fmt: skip
+    print("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---|")
+    for name in args.tasks:
+        task = _task(name)
+        bound = time_lower_bound(task.limits, task.waypoints_rad)
+        ref = reference_min_time(task.limits, task.waypoints_rad, args.intervals).total_time_s
+        for family in args.families:
+            start = None
+            for via in sorted(set(args.via) | {0}):
+                problem = task.problem(family=family, via_points_per_segment=via)
+                problem.build_solver()  # not part of the solve time
+                wall, cpu = time.perf_counter(), time.process_time()
+                if via == 0:
+                    solution = start = problem.solve_min_time()
+                elif start is not None and start.success:
+                    solution = via_point_min_time(problem, start)
+                else:
+                    print(f"| {name} | {family} | {via} | - | {ref:.4f} | {bound:.4f} | - | - "
+                          "| - | - | - | no start (k = 0 failed) | - |")  # fmt: skip
+                    continue
+                wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
+                if via not in args.via:
+                    continue
+                T = solution.total_time_s
+                print(
+                    f"| {name} | {family} | {via} | {T:.6f} | {ref:.4f} | {bound:.4f} "
+                    f"| {T / ref:.4f} | {T / bound:.4f} | {solution.iterations} | {wall:.1f} "
+                    f"| {cpu:.1f} | {solution.status}{'' if solution.success else ' (failed)'} "
+                    f"| {_returned(solution) if via else '-'} |",
+                    flush=True,
+                )
+    print(f"<!-- {uptime()} -->")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,91 @@
+"""What every family of :class:`optim.TimeEnergyProblem` builds (:mod:`optim.families`).
+
+:class:`BuiltNLP` (the solver factory and the maps between x and the NLP's z),
+:func:`compose` (objective and constraint blocks from an NLP's terms, in a fixed order)
+and the parameter vector of every family's NLP.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from ._blocks import Blocks
+
+
+@dataclass(frozen=True)
+class BuiltNLP:
+    """What a family builds: the solver and how to move between x and the NLP's z.
+
+    ``make_solver(extra=None)`` creates the IPOPT solver (``extra``: options over the
+    problem's; the NLP's exact derivatives, compiled): the problem calls it at its first solve.
+    """
+
+    make_solver: Callable[..., ca.Function]
+    blocks: Blocks
+    evaluate: ca.Function  # x -> (T s, E (N·m)²·s, worst bound ratio)
+    lift: ca.Function | None  # x -> z (None: z = x)
+    n_z: int
+    z_lower: np.ndarray
+    z_upper: np.ndarray
+    formulation: str
+
+
+def compose(terms, params, segment_sums=None, segment_bounds=None):
+    """(objective, blocks) of an NLP from its terms; the block order is fixed.
+
+    g = [continuity, hull, total_time, (segment_durations), torque, extra_torque]; the
+    hull rows lie in [-1, 1], T ≤ cap (set per solve), torque in [-1, 1], extra torque
+    rows free until a solve activates them.
+    """
+    weight, t_ref, e_ref = params[0], params[1], params[2]
+    objective = weight * terms.total_time / t_ref + (1 - weight) * terms.energy / e_ref
+    blocks = Blocks()
+    if terms.equalities.shape[0]:
+        blocks.add("continuity", terms.equalities, 0.0, 0.0)
+    blocks.add("hull", terms.kinematic, -1.0, 1.0)
+    blocks.add("total_time", terms.total_time, -np.inf, np.inf)
+    if segment_sums is not None:
+        blocks.add("segment_durations", segment_sums, *segment_bounds)
+    if terms.torque is not None:
+        blocks.add("torque", terms.torque, -1.0, 1.0)
+    if terms.extra_torque is not None:
+        blocks.add("extra_torque", terms.extra_torque, -np.inf, np.inf)
+    return objective, blocks
+
+
+def _params(problem, n_pieces: int):
+    """w, T_ref, E_ref, then the extra torque node fractions (piece-major)."""
+    return ca.MX.sym("p", 3 + n_pieces * problem._slots)
+
+
+def _no_extra(problem, n_pieces: int) -> ca.DM:
+    return ca.DM(np.concatenate([[1.0, 1.0, 1.0], np.zeros(n_pieces * problem._slots)]))
+
+
+@dataclass(frozen=True)
+class _Terms:
+    total_time: ca.MX
+    energy: ca.MX
+    equalities: ca.MX
+    kinematic: ca.MX
+    torque: ca.MX | None
+    extra_torque: ca.MX | None
+
+
+def _torque_segments(blocks: Blocks, problem, nodes_per_piece) -> None:
+    """Record the piece of every torque row (node-major, dof rows per node) in ``blocks``."""
+    dof, slots = problem.dof, problem._slots
+    pieces = len(nodes_per_piece)
+    segments = {
+        "torque": np.repeat(np.repeat(np.arange(pieces), nodes_per_piece), dof),
+        "extra_torque": np.repeat(np.repeat(np.arange(pieces), slots), dof),
+    }
+    for name, segment in segments.items():
+        if name in blocks:
+            block = blocks[name]
+            blocks._blocks[name] = type(block)(block.name, block.rows, block.lower,
+                                               block.upper, segment)  # fmt: skip

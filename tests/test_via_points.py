@@ -1,0 +1,121 @@
+"""Via points (optim.via_point_min_time): they converge, are never slower, and are feasible.
+
+Oracles: the optimum without via points, which the via family contains (so the via
+minimum time can only be faster or equal); a 2 ms grid of the trajectory's own
+derivatives against the velocity, acceleration and jerk limits, and the robot's numeric
+inverse dynamics (:meth:`kinematics.Robot.rne`) on that grid against the torque limits,
+independent of the NLP's Bernstein rows and torque nodes; the waypoints at the segment
+ends; equal pieces in every segment when the via times are fixed.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+import optim.via_points as via_points
+from optim import Quintic, TimeEnergyProblem, via_point_min_time
+from studies.tasks import load_task
+
+TOL = 1e-6
+PERIOD_S = 2e-3
+
+
+@pytest.fixture(scope="module")
+def task():
+    return load_task("pick_and_place")
+
+
+@pytest.fixture(scope="module")
+def waypoints(task):
+    """The first 4 waypoints of pick_and_place (3 segments), torque limits on."""
+    return task.waypoints_rad[:4]
+
+
+@pytest.fixture(scope="module")
+def no_via(task, waypoints):
+    problem = TimeEnergyProblem(task.robot, waypoints, task.limits, family="quintic")
+    return problem.solve_min_time()
+
+
+@pytest.fixture(scope="module")
+def via_problem(task, waypoints):
+    return TimeEnergyProblem(task.robot, waypoints, task.limits, family=Quintic(1))
+
+
+@pytest.fixture(scope="module")
+def with_via(via_problem, no_via):
+    return via_point_min_time(via_problem, no_via)
+
+
+def _dense_worst(solution, robot, limits) -> float:
+    """Worst |q⁽ⁱ⁾| / limit (i = 1, 2, 3) and |τ| / τ_max on a 2 ms grid and the knots."""
+    traj = solution.trajectory
+    t = np.union1d(np.arange(0.0, traj.duration, PERIOD_S), traj.breakpoints)
+    q, qd, qdd = (traj.evaluate(t, k) for k in range(3))
+    rates = ((1, limits.velocity), (2, limits.acceleration), (3, limits.jerk))
+    ratios = [float(np.max(np.abs(traj.evaluate(t, k)) / lim)) for k, lim in rates]
+    tau = robot.rne(q, qd, qdd)  # the problem's friction default: on
+    ratios.append(float(np.max(np.abs(tau) / limits.torque)))
+    return max(ratios)
+
+
+def test_via_solve_converges_and_is_never_slower(no_via, with_via):
+    assert no_via.success, no_via.message
+    assert with_via.success, with_via.message
+    assert with_via.status in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+    # the via family contains the start: its minimum time can only be faster or equal
+    assert with_via.total_time_s <= no_via.total_time_s * (1.0 + 1e-12)
+    assert with_via.iterations > 0
+
+
+def test_via_result_is_feasible_by_the_dense_check(task, waypoints, with_via):
+    assert _dense_worst(with_via, task.robot, task.limits) <= 1.0 + TOL
+    traj = with_via.trajectory
+    knots = np.concatenate([[0.0], np.cumsum(with_via.durations_s)])
+    np.testing.assert_allclose(traj.evaluate(np.clip(knots, 0, traj.duration)), waypoints,
+                               atol=1e-9)  # fmt: skip
+    assert traj.n_pieces == 2 * (len(waypoints) - 1)  # one via knot in every segment
+
+
+def test_fixed_via_timing_gives_equal_pieces(via_problem, no_via):
+    from optim._solve import solve_rounds
+
+    via_problem.family.set_via_timing(True)
+    try:
+        fixed = solve_rounds(via_problem, 1.0, 1.0, 1.0, np.inf, no_via, weight=1.0)
+    finally:
+        via_problem.family.set_via_timing(False)
+    assert fixed.success, fixed.message
+    pieces = np.diff(fixed.trajectory.breakpoints).reshape(-1, 2)
+    np.testing.assert_allclose(pieces[:, 0], pieces[:, 1], rtol=1e-7)
+    assert fixed.total_time_s <= no_via.total_time_s * (1.0 + 1e-9)
+
+
+def test_a_worse_via_solve_returns_the_start(monkeypatch, via_problem, no_via):
+    """The guard: when the via phases end slower than the start, the start is returned."""
+
+    def slower(problem, *args, **kwargs):  # a "converged" phase 1 that ended 10 % slower
+        return dataclasses.replace(no_via, total_time_s=1.1 * no_via.total_time_s,
+                                   iterations=7, message="stub")  # fmt: skip
+
+    monkeypatch.setattr(via_points, "solve_rounds", slower)
+    monkeypatch.setattr(type(via_problem), "solve_min_time",
+                        lambda self, warm_start=None: slower(self))  # fmt: skip
+    kept = via_point_min_time(via_problem, no_via)
+    assert kept.success
+    assert kept.total_time_s == pytest.approx(no_via.total_time_s, rel=1e-12)
+    assert "returned the start" in kept.message
+    assert kept.trajectory.n_pieces == 2 * via_problem.n_segments  # in the via family
+
+
+def test_bad_input_is_refused(task, waypoints, no_via):
+    plain = TimeEnergyProblem(task.robot, waypoints, task.limits, family="quintic")
+    with pytest.raises(ValueError, match="needs a quintic or septic problem with via points"):
+        via_point_min_time(plain, no_via)
+    via = TimeEnergyProblem(task.robot, waypoints, task.limits, family=Quintic(1))
+    failed = dataclasses.replace(no_via, success=False)
+    with pytest.raises(ValueError, match="start must be a successful Solution"):
+        via_point_min_time(via, failed)
