@@ -40,9 +40,13 @@ TIME_SLACK = 1e-9  # δ: stage 2 caps T at T₁·(1 + δ)
 ENERGY_AGREEMENT = 1e-6
 
 
-def min_time(problem, warm_start) -> Solution:
-    """The least-energy trajectory among the minimum-time ones (two stages, see above)."""
-    first = solve_rounds(problem, 1.0, 1.0, 1.0, np.inf, warm_start, weight=1.0)
+def min_time(problem, warm_start, refinement=None) -> Solution:
+    """The least-energy trajectory among the minimum-time ones (two stages, see above).
+
+    ``refinement``: the torque nodes to start stage 1 with (:func:`optim._solve.solve_rounds`).
+    """
+    first = solve_rounds(problem, 1.0, 1.0, 1.0, np.inf, warm_start, weight=1.0,
+                         refinement=refinement)  # fmt: skip
     if not first.success:
         return first
     t1, e1 = first.total_time_s, first.objective_energy

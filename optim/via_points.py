@@ -23,9 +23,10 @@ adds the energy's curvature did not either.
 What converges: phase 1 fixes the via times (the rows ``via_timing``: equal pieces in
 every segment, :meth:`set_via_timing`), which removes that freedom — the via knot
 states and the segment durations stay free, so phase 1 still contains the start; phase
-2 frees the times and solves the lexicographic minimum time
-(:meth:`optim.TimeEnergyProblem.solve_min_time`) warm from phase 1's primal-dual point
-(the NLP is the same, only the bounds of ``via_timing`` change). The via family contains
+2 frees the times and solves the lexicographic minimum time (that of
+:meth:`optim.TimeEnergyProblem.solve_min_time`) warm from phase 1's primal-dual point
+and with its extra torque nodes (the NLP is the same, only the bounds of
+``via_timing`` change). The via family contains
 the start, so its minimum time can never be slower: the result is the fastest of the
 two phases and the start itself (checked as a solution of this problem), and its
 message says which.
@@ -38,6 +39,7 @@ import time
 
 import numpy as np
 
+from ._lexicographic import min_time
 from ._solve import solve_rounds
 from ._verify import verified
 from .solution import Solution
@@ -71,7 +73,9 @@ def via_point_min_time(problem, start: Solution) -> Solution:
         family.set_via_timing(False)
     phases = [(fixed, "phase 1 (via times fixed)")]
     if fixed.success:
-        free = problem.solve_min_time(warm_start=fixed)
+        # phase 1's torque nodes too: without them its point violates torque between the
+        # nodes again and the refinement rounds start over
+        free = min_time(problem, fixed, problem.__dict__.get("_refinement"))
         phases.insert(0, (free, "phase 2 (via times free, lexicographic)"))
     iterations = sum(s.iterations for s, _ in phases)
     kept, _ = verified(problem, np.clip(x_start, *problem.bounds), True, start.status, 0, 1.0,

@@ -102,8 +102,7 @@ def test_a_worse_via_solve_returns_the_start(monkeypatch, via_problem, no_via):
                                    iterations=7, message="stub")  # fmt: skip
 
     monkeypatch.setattr(via_points, "solve_rounds", slower)
-    monkeypatch.setattr(type(via_problem), "solve_min_time",
-                        lambda self, warm_start=None: slower(self))  # fmt: skip
+    monkeypatch.setattr(via_points, "min_time", slower)
     kept = via_point_min_time(via_problem, no_via)
     assert kept.success
     assert kept.total_time_s == pytest.approx(no_via.total_time_s, rel=1e-12)
