@@ -22,11 +22,10 @@ inside every segment) it solves the minimum time T_min, the minimum energy and a
 
 The 5-3-5 minimum-time solve starts cold; the quintic and septic start from the 5-3-5
 optimum (the quintic contains it, so it cannot end slower); a via-point problem starts
-from its own family's optimum without via points, its via knots placed on that
-trajectory at equal time fractions of each segment (a feasible start). Via points are
-experimental (off by default; solved without IPOPT's gradient scaling, which lets
-``pick_and_place`` k=1 converge but not ``pick_and_place_fast``: docs/benchmarks.md,
-"Via points").
+from its own family's optimum without via points by :func:`optim.via_point_min_time`
+(the via times fixed at equal fractions of each segment, then free; never slower than
+that start: docs/benchmarks.md, "Via points that converge"). Via points are off by
+default (``--via-points k``); with k = 1 and 2 they take minutes, not seconds.
 
 Writes to ``DIR`` (default ``results/families/<task>/``): ``front.csv`` (every front
 point, a ``family`` column), ``families.csv`` (one row per family and reference),
@@ -45,7 +44,7 @@ import numpy as np
 import pandas as pd
 
 import kinematics
-from optim import reference_min_time, time_lower_bound
+from optim import reference_min_time, time_lower_bound, via_point_min_time
 from optim.families import FAMILIES
 from optim.pareto import flag_dominated, solve_point, sweep_parameters
 from studies import _figures
@@ -136,18 +135,15 @@ def jerk_jump_ratio(trajectory, jerk_limit) -> float:
     return float(np.max(np.abs(right - left) / np.asarray(jerk_limit, float)))
 
 
-def _via_options(via: int) -> dict:
-    """IPOPT options of a via-point problem: no gradient scaling (docs/benchmarks.md,
-    "Via points")."""
-    return {"ipopt_options": {"nlp_scaling_method": "none"}} if via else {}
-
-
 def solve_family(task, family, via, points, torque_limits, seed, tick=lambda: None):
     """Build one family's problem, solve its anchors from ``seed`` and its ε front."""
     start = time.perf_counter()
     problem = build_problem(task, family=family, via_points_per_segment=via,
-                            torque_limits=torque_limits, **_via_options(via))  # fmt: skip
-    fastest = problem.solve_min_time(warm_start=seed if seed is not None else False)
+                            torque_limits=torque_limits)  # fmt: skip
+    if via and seed is not None and seed.success:
+        fastest = via_point_min_time(problem, seed)  # via times fixed, then free
+    else:
+        fastest = problem.solve_min_time(warm_start=seed if seed is not None else False)
     tick()
     cheapest = problem.solve_min_energy(None, warm_start=fastest)
     tick()
@@ -395,7 +391,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--points", type=int_at_least(2), default=7,
                         help="ε-front points per family")  # fmt: skip
     parser.add_argument("--via-points", type=int_at_least(0), default=0,
-                        help="quintic, septic also with k via knots per segment (experimental)",
+                        help="quintic, septic also with k via knots per segment (slow: minutes)",
     )  # fmt: skip
     parser.add_argument("--torque-limits", action="store_true", default=None,
                         help="enforce the torque limits (default: the task's setting)")  # fmt: skip
