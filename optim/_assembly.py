@@ -13,6 +13,8 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from kinematics.energy import gauss_legendre
+
 from ._blocks import Blocks
 
 
@@ -60,6 +62,17 @@ def compose(terms, params, segment_sums=None, segment_bounds=None):
 def _params(problem, n_pieces: int):
     """w, T_ref, E_ref, then the extra torque node fractions (piece-major)."""
     return ca.MX.sym("p", 3 + n_pieces * problem._slots)
+
+
+def _node_inputs(problem, n_pieces: int):
+    """What every lifted build starts from: the Gauss–Legendre nodes and weights of the
+    energy quadrature, the torque node fractions (None without torque limits), the
+    robot's CasADi RNE and the NLP parameters (:func:`_params`)."""
+    gl_nodes, gl_weights = gauss_legendre(problem.quadrature_nodes)
+    torque_fractions = (np.linspace(0.0, 1.0, problem.torque_nodes)
+                        if problem.torque_limits else None)  # fmt: skip
+    rne = problem.robot.rne_casadi(friction=problem.friction)
+    return gl_nodes, gl_weights, torque_fractions, rne, _params(problem, n_pieces)
 
 
 def _no_extra(problem, n_pieces: int) -> ca.DM:

@@ -11,10 +11,9 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from kinematics.energy import gauss_legendre
 from planning import HermiteSpline, HybridSpline535, PiecewisePolynomial
 
-from ._assembly import BuiltNLP, _no_extra, _params, _torque_segments, compose
+from ._assembly import BuiltNLP, _no_extra, _node_inputs, _torque_segments, compose
 from ._nlp import HermiteNLP
 
 
@@ -167,10 +166,7 @@ class _Hermite:
 
     def build(self, options: dict, lower, upper) -> BuiltNLP:
         p, P = self.p, self.n_pieces
-        gl_nodes, gl_weights = gauss_legendre(p.quadrature_nodes)
-        torque_fractions = np.linspace(0.0, 1.0, p.torque_nodes) if p.torque_limits else None
-        rne = p.robot.rne_casadi(friction=p.friction)
-        params = _params(p, P)
+        gl_nodes, gl_weights, torque_fractions, rne, params = _node_inputs(p, P)
         nlp_parts = HermiteNLP(self, p, rne, gl_nodes, gl_weights, torque_fractions,
                                params[3:] if p._slots else None)  # fmt: skip
         z = nlp_parts.z

@@ -49,7 +49,15 @@ import numpy as np
 from kinematics.energy import gauss_legendre
 from planning import HybridSpline535, PiecewisePolynomial, hybrid535_coefficients
 
-from ._assembly import BuiltNLP, _no_extra, _params, _Terms, _torque_segments, compose
+from ._assembly import (
+    BuiltNLP,
+    _no_extra,
+    _node_inputs,
+    _params,
+    _Terms,
+    _torque_segments,
+    compose,
+)
 from ._hermite_family import _Hermite
 from ._hermite_family import _one_sided as _one_sided  # tests use it from here
 from ._nlp import LiftedNLP, piece_states
@@ -204,10 +212,7 @@ class _Hybrid535:
     def _build_lifted(self, options: dict, lower, upper) -> BuiltNLP:
         """The lifted NLP (optim._nlp): sparse derivatives, cheap Hessian on long paths."""
         p, n = self.p, self.n_pieces
-        gl_nodes, gl_weights = gauss_legendre(p.quadrature_nodes)
-        torque_fractions = np.linspace(0.0, 1.0, p.torque_nodes) if p.torque_limits else None
-        rne = p.robot.rne_casadi(friction=p.friction)
-        params = _params(p, n)
+        gl_nodes, gl_weights, torque_fractions, rne, params = _node_inputs(p, n)
         lifted = LiftedNLP(p, rne, gl_nodes, gl_weights, torque_fractions,
                            params[3:] if p._slots else None)  # fmt: skip
         terms = lifted.terms
