@@ -1,5 +1,8 @@
 """Time-energy optimisation of joint trajectories (5-3-5, quintic, septic) with CasADi/IPOPT."""
 
+from ._hv_bound import HypervolumeBound as HypervolumeBound
+from ._hv_bound import best_subset_hypervolume as best_subset_hypervolume
+from ._hv_bound import front_hypervolume_bound as front_hypervolume_bound
 from .constraints import DerivativeLimit as DerivativeLimit
 from .constraints import PositionLimit as PositionLimit
 from .constraints import TorqueLimit as TorqueLimit
