@@ -2,7 +2,8 @@
 
 Run: ``python benchmarks/bench_study.py [--quick] [--points 21] [--tasks ...]
 [--sweep-tasks ...] [--generations 1000] [--population 100]
-[--nsga-tasks pick_and_place random_1 random_2] [--skip-nsga2] [--only-nsga2]``
+[--nsga-tasks pick_and_place random_1 random_2] [--skip-nsga2] [--only-nsga2]
+[--cover [--dense 301] [--most 60]] [--nsga-cache DIR]``
 
 How long it takes on the 2-core machine: the full run 193 s at load average 1.0–1.2
 with compiled derivatives (fronts 69 s, the sweeps 58 s, NSGA-II and six framework
@@ -27,7 +28,17 @@ at the end.
   (``pick_and_place`` and the held-out ``random_1``, ``random_2``), NSGA-II once, the
   framework at ``points`` and twice that, with the adaptive (default), even and
   bisection ε caps (``pareto_front(spacing=...)``); NSGA-II's final population is put
-  through the framework's own dense check of every limit.
+  through the framework's own dense check of every limit. ``--nsga-cache DIR`` keeps
+  NSGA-II's final population and wall time there and reuses them (it is the slow part).
+* Coverage (``--cover``, alone): per ``--nsga-tasks`` task, a ``--dense``-point even ε
+  front (each point verified), the bound of :func:`optim.front_hypervolume_bound` on the
+  hypervolume any k points of that front reach (upper) and the best k of its points
+  (lower), as fractions of NSGA-II's; then the default front (adaptive ε caps) from a
+  fresh problem, cold start included, at the first k the bound allows and upward, until
+  its hypervolume passes NSGA-II's: the fewest default points that do, and in what
+  fraction of NSGA-II's time. On ``pick_and_place_fast`` (load 5-8): NSGA-II 329 s wall,
+  126 s CPU; the 301-point dense front 140 s wall, 58 s CPU; each default front 13-28 s
+  wall, 7-11 s CPU.
 
 Prints markdown tables (wall-clock on this machine; other jobs may share it, so the
 ``uptime`` load average is printed with every table).
@@ -41,9 +52,11 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 from tqdm.auto import tqdm
 
+from optim import front_hypervolume_bound, hypervolume_2d, non_dominated_mask, pareto_front
 from optim.pareto import SPACINGS, epsilon_anchors, solve_point, sweep_parameters
 from studies import compare_nsga2
 from studies._cli import int_at_least, make_parser, positive_int, task_spec
@@ -158,7 +171,26 @@ def _task(name: str):
     return random_task(int(name.split("_")[1])) if name.startswith("random_") else load_task(name)
 
 
-def bench_nsga2(tasks, generations: int, population: int, points: int) -> None:
+def _nsga2_run(task, generations: int, population: int, cache: Path | None):
+    """:func:`studies.compare_nsga2.run_nsga2` on ``task``: (F, X, wall s), from
+    ``cache``/nsga2_<task>_<generations>x<population>.npz when there (written after a run)."""
+    path = cache / f"nsga2_{task.name}_{generations}x{population}.npz" if cache else None
+    if path is not None and path.exists():
+        saved = np.load(path)
+        print(f"<!-- {task.name}: NSGA-II from {path} (its wall time then: "
+              f"{float(saved['wall']):.1f} s at {saved['load']}) -->", flush=True)  # fmt: skip
+        return saved["F"], saved["X"], float(saved["wall"])
+    print(f"<!-- {task.name}: NSGA-II start, {_load()} -->", flush=True)
+    F, X, wall = compare_nsga2.run_nsga2(compare_nsga2.nsga2_problem(task), generations,
+                                         population)  # fmt: skip
+    if path is not None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        np.savez(path, F=F, X=X, wall=wall, load=np.array(os.getloadavg()))
+    return F, X, wall
+
+
+def bench_nsga2(tasks, generations: int, population: int, points: int,
+                cache: Path | None = None) -> None:  # fmt: skip
     """Per task, NSGA-II once; the framework at ``points`` and twice that, with each ε
     placement (adaptive, the default, even and bisection), each from a fresh problem
     (build and the cold anchors included in its wall time). NSGA-II's points are put
@@ -171,9 +203,7 @@ def bench_nsga2(tasks, generations: int, population: int, points: int) -> None:
     print("|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|")
     for name in tasks:
         task = _task(name)
-        print(f"<!-- {name}: NSGA-II start, {_load()} -->", flush=True)
-        nsga2 = compare_nsga2.run_nsga2(compare_nsga2.nsga2_problem(task), generations,
-                                        population)  # fmt: skip
+        nsga2 = _nsga2_run(task, generations, population, cache)
         for n_points in sorted({points, 2 * points}):
             for spacing in SPACINGS:
                 with tempfile.TemporaryDirectory() as out:
@@ -186,6 +216,95 @@ def bench_nsga2(tasks, generations: int, population: int, points: int) -> None:
                       f"| {n['wall_ratio']:.3f} "
                       f"| {n['nsga2_feasible_at_nodes']}/{n['nsga2_feasible_dense']} "
                       f"| {n['nsga2_energy_excess_median_pct']:.3f} % |", flush=True)  # fmt: skip
+        print(f"<!-- {name}: done, {_load()} -->", flush=True)
+
+
+def _bound_table(problem, name: str, nd_nsga: np.ndarray, dense: int, points: int, most: int,
+                 cache: Path | None):  # fmt: skip
+    """The dense ε front's bounds on k points against NSGA-II's hypervolume: the smallest
+    k whose (monotone, rigorous) upper bound passes it, or None. The dense front is kept
+    in ``cache`` (a CSV, reused when there) when given."""
+    path = cache / f"dense_{name}_{dense}.csv" if cache else None
+    t0, c0 = time.perf_counter(), time.process_time()
+    if path is not None and path.exists():
+        good, made = pd.read_csv(path), f"read from {path}"
+    else:
+        frame = pareto_front(problem, dense, "epsilon", spacing="hypervolume")
+        good = frame[frame["success"].astype(bool)][["total_time_s", "energy_N2m2s"]]
+        if path is not None:
+            good.to_csv(path, index=False)
+        made = f"{time.perf_counter() - t0:.1f} s wall, {time.process_time() - c0:.1f} s CPU"
+    T, E = good["total_time_s"].to_numpy(), good["energy_N2m2s"].to_numpy()
+    nd = np.column_stack([T, E])[non_dominated_mask(T, E)]
+    reference = compare_nsga2.reference_point(nd, nd_nsga)
+    hv_nsga = hypervolume_2d(nd_nsga, reference)
+    print(f"dense front (bisection of the largest gaps): {len(good)}/{dense} verified points, "
+          f"{made}; "
+          f"all of them reach {hypervolume_2d(nd, reference) / hv_nsga:.5f} of NSGA-II's "
+          f"hypervolume {hv_nsga:.6g} ({_load()})\n")  # fmt: skip
+    print("| k | best k of the dense points (lower) | any k front points (upper bound) "
+          "| upper bound if the front is convex (8 steps a bracket) |")  # fmt: skip
+    print("|---:|---:|---:|---:|")
+    first = None
+    for k in range(points, most + 1):
+        bound = front_hypervolume_bound(T, E, reference, k)
+        try:
+            tight = front_hypervolume_bound(T, E, reference, k, convex=True, subdivisions=8)
+            convex = f"{tight.upper / hv_nsga:.5f}"
+        except ValueError as exc:
+            convex = f"sample not convex: {exc}"
+        print(f"| {k} | {bound.lower / hv_nsga:.5f} | {bound.upper / hv_nsga:.5f} | {convex} |",
+              flush=True)  # fmt: skip
+        if first is None and bound.upper > hv_nsga:
+            first = k
+        if bound.lower > hv_nsga * 1.002:
+            break
+    return first
+
+
+def _default_front_hv(task, points: int, nd_nsga: np.ndarray) -> tuple[float, float, float]:
+    """(hypervolume / NSGA-II's, wall s, CPU s) of the default ε front from a fresh
+    problem, build and cold anchors included (what :func:`studies.compare_nsga2.compare`
+    times; the reference point as there, of the union of both fronts)."""
+    t0, c0 = time.perf_counter(), time.process_time()
+    front = pareto_front(build_problem(task), points, "epsilon")
+    seconds, cpu = time.perf_counter() - t0, time.process_time() - c0
+    good = front[front["on_front"].astype(bool)]
+    ours = good[["total_time_s", "energy_N2m2s"]].to_numpy()
+    reference = compare_nsga2.reference_point(ours, nd_nsga)
+    return hypervolume_2d(ours, reference) / hypervolume_2d(nd_nsga, reference), seconds, cpu
+
+
+def bench_cover(tasks, generations: int, population: int, points: int, dense: int,
+                most: int, cache: Path | None) -> None:  # fmt: skip
+    """Per task: how many front points can beat NSGA-II's hypervolume (the bound of
+    :func:`optim._hv_bound.front_hypervolume_bound` on a ``dense``-point even ε front,
+    hypervolumes as fractions of NSGA-II's), then the default front (adaptive ε caps)
+    from the first k the bound allows upward, each from a fresh problem with the cold
+    start (:func:`studies.compare_nsga2.compare`), until one beats NSGA-II's hypervolume
+    in at most a tenth of its time."""
+    print(f"\n### How many points cover the front: bound and default fronts vs NSGA-II "
+          f"({generations} × {population}), torque limits on\n")  # fmt: skip
+    for name in tasks:
+        task = _task(name)
+        F, X, wall = _nsga2_run(task, generations, population, cache)
+        problem = build_problem(task)
+        F = F[compare_nsga2.dense_feasible(problem, X)] if len(F) else F
+        nd_nsga = F[non_dominated_mask(F[:, 0], F[:, 1])]
+        print(f"\n#### {name}\n")
+        first = _bound_table(problem, name, nd_nsga, dense, points, most, cache)
+        if first is None:
+            print(f"\nno k ≤ {most} can beat NSGA-II's hypervolume on this front")
+            continue
+        print("\n| points | HV ratio | wall framework [s] | CPU framework [s] "
+              f"| wall ratio (NSGA-II {wall:.1f} s) |")  # fmt: skip
+        print("|---:|---:|---:|---:|---:|")
+        for n_points in range(first, most + 1):
+            hv, seconds, cpu = _default_front_hv(task, n_points, nd_nsga)
+            print(f"| {n_points} | {hv:.5f} | {seconds:.2f} | {cpu:.2f} | {seconds / wall:.3f} |",
+                  flush=True)  # fmt: skip
+            if hv > 1.0:
+                break
         print(f"<!-- {name}: done, {_load()} -->", flush=True)
 
 
@@ -217,6 +336,19 @@ def main(argv: list[str] | None = None) -> None:
     )  # fmt: skip
     parser.add_argument("--skip-nsga2", action="store_true", help="skip the NSGA-II comparison")
     parser.add_argument("--only-nsga2", action="store_true", help="only the NSGA-II comparison")
+    parser.add_argument(
+        "--cover", action="store_true",
+        help="only the coverage section: the hypervolume bound of k points on a dense ε "
+        "front and the fewest default-front points that beat NSGA-II (--nsga-tasks)",
+    )  # fmt: skip
+    parser.add_argument("--dense", type=int_at_least(3), default=301,
+                        help="points of the dense even ε front of --cover")  # fmt: skip
+    parser.add_argument("--most", type=int_at_least(2), default=60,
+                        help="the most front points --cover tries")  # fmt: skip
+    parser.add_argument(
+        "--nsga-cache", type=Path, default=None,
+        help="folder for NSGA-II's results (reused when there, written otherwise)",
+    )  # fmt: skip
     args = parser.parse_args(argv)
     if args.quick:
         args.points, args.tasks = 7, ["pick_and_place"]
@@ -229,11 +361,16 @@ def main(argv: list[str] | None = None) -> None:
         ("one-task sweep", lambda: bench_sweep(args.tasks[:1], args.points)),
         ("multi-task sweep", lambda: bench_sweep(args.sweep_tasks, args.points)),
     ]
-    if args.only_nsga2:
+    if args.only_nsga2 or args.cover:
         sections = []
-    if not args.skip_nsga2:
+    if not (args.skip_nsga2 or args.cover):
         sections.append(("NSGA-II", lambda: bench_nsga2(args.nsga_tasks, args.generations,
-                                                        args.population, args.points)))  # fmt: skip
+                                                        args.population, args.points,
+                                                        args.nsga_cache)))  # fmt: skip
+    if args.cover:
+        sections.append(("cover", lambda: bench_cover(args.nsga_tasks, args.generations,
+                                                      args.population, args.points, args.dense,
+                                                      args.most, args.nsga_cache)))  # fmt: skip
     mode = "quick" if args.quick else "full"
     print(f"bench_study ({mode}): {len(sections)} sections; {_load()}", flush=True)
     for name, run in sections:
