@@ -1,6 +1,7 @@
 """Fatrop against IPOPT on the same NLP, and where a warm solve's time goes.
 
-Run: ``PYTHONPATH=. python benchmarks/bench_fatrop.py [--task pick_and_place] [--caps 5]``
+Run: ``PYTHONPATH=. python benchmarks/bench_fatrop.py [--task pick_and_place] [--caps 5]
+[--options]``
 
 1. **Profile of a warm ε solve** (``solve_min_energy`` at ``--caps`` caps evenly inside
    (T_min, T(E_min)), each warm from the minimum-time optimum, as the fronts do): the
@@ -14,6 +15,13 @@ Run: ``PYTHONPATH=. python benchmarks/bench_fatrop.py [--task pick_and_place] [-
    torque rounds and checks apply; the same optimum (energy to 1e-6 relative) and the
    time per solve against IPOPT's in the same run. Where CasADi cannot make the Fatrop
    solver the error (the stage structure it detected) is printed instead.
+3. **IPOPT's options for warm solves** (``--options``, lifted formulation): each variant
+   of :data:`OPTION_VARIANTS` is made as a second solver of the same problem
+   (``problem._nlp.make_solver(extra)``) and put in place of ``problem._solver``, so the
+   anchors, caps and checks are the same; per variant the wall and CPU seconds per warm
+   solve, IPOPT iterations, and the largest relative energy difference to the default
+   options at the same caps (the same optimum means ≤ 1e-9). Variants are solved in
+   turn, twice, so load drifts hit all of them.
 """
 
 from __future__ import annotations
@@ -130,13 +138,71 @@ def fatrop_against_ipopt(problem, caps, anchor, label: str) -> None:
     )
 
 
+#: IPOPT options tried for warm solves (over the problem's own, optim.options)
+OPTION_VARIANTS = {
+    "default (optim.options)": {},
+    "mu_init 1e-6": {"ipopt.mu_init": 1e-6},
+    "mu_init 1e-6, monotone μ": {"ipopt.mu_init": 1e-6, "ipopt.mu_strategy": "monotone"},
+    "mu_init 1e-6, Mehrotra": {"ipopt.mu_init": 1e-6, "ipopt.mehrotra_algorithm": "yes"},
+    "warm-start pushes 1e-9": {f"ipopt.warm_start_{name}": 1e-9 for name in (
+        "bound_push", "mult_bound_push", "slack_bound_push", "bound_frac",
+        "slack_bound_frac")},
+    "no NLP scaling": {"ipopt.nlp_scaling_method": "none"},
+    "limited-memory Hessian": {"ipopt.hessian_approximation": "limited-memory"},
+    "linear solver SPRAL": {"ipopt.linear_solver": "spral"},
+    "MUMPS without scaling": {"ipopt.mumps_permuting_scaling": 0, "ipopt.mumps_scaling": 0},
+}  # fmt: skip
+
+
+def ipopt_options(problem, caps, anchor, rounds: int = 2) -> None:
+    """The table of section 3 (see the module)."""
+    default = problem.__dict__["_solver"]
+    solvers = {label: default if not extra else problem._nlp.make_solver(extra)
+               for label, extra in OPTION_VARIANTS.items()}  # fmt: skip
+    seconds = {label: [] for label in solvers}
+    results = {}
+    try:
+        for _ in range(rounds):
+            for label, solver in solvers.items():
+                problem.__dict__["_solver"] = solver
+                wall, cpu = time.perf_counter(), time.process_time()
+                runs, _, _ = _warm_solves(problem, caps, anchor)
+                seconds[label].append(((time.perf_counter() - wall) / len(caps),
+                                       (time.process_time() - cpu) / len(caps)))  # fmt: skip
+                results[label] = [solution for _, solution in runs]
+    finally:
+        problem.__dict__["_solver"] = default
+    base = np.array([s.energy_N2m2s for s in results["default (optim.options)"]])
+    print("| IPOPT options | s/solve (best round) | CPU s/solve | iterations | max rel ΔE "
+          "| failed |")  # fmt: skip
+    print("|---|---:|---:|---:|---:|---:|")
+    for label, solutions in results.items():
+        energy = np.array([s.energy_N2m2s for s in solutions])
+        wall, cpu = min(seconds[label])
+        print(f"| {label} | {wall:.4f} | {cpu:.4f} "
+              f"| {np.mean([s.iterations for s in solutions]):.1f} "
+              f"| {np.nanmax(np.abs(energy / base - 1)):.1e} "
+              f"| {sum(not s.success for s in solutions)} |", flush=True)  # fmt: skip
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = make_parser("python benchmarks/bench_fatrop.py", __doc__)
     parser.add_argument("--task", type=task_spec, default="pick_and_place", help="task")
     parser.add_argument("--caps", type=int, default=5, help="warm ε solves per measurement")
+    parser.add_argument("--options", action="store_true",
+                        help="only section 3: IPOPT option variants for warm solves")  # fmt: skip
     args = parser.parse_args(argv)
     print(f"<!-- {uptime()} -->")
     task = load_task(args.task)
+    if args.options:
+        problem = build_problem(task)
+        fastest, cheapest = problem.single_objective_optima()
+        span = cheapest.total_time_s - fastest.total_time_s
+        caps = fastest.total_time_s + span * (np.arange(args.caps) + 0.5) / args.caps
+        print(f"\n### {task.name}: IPOPT options for a warm ε solve\n")
+        ipopt_options(problem, caps, fastest)
+        print(f"\n<!-- {uptime()} -->")
+        return
     for formulation in ("lifted", "dense"):
         problem = build_problem(task, formulation=formulation)
         fastest, cheapest = problem.single_objective_optima()
