@@ -1,7 +1,7 @@
 """Fatrop against IPOPT on the same NLP, and where a warm solve's time goes.
 
 Run: ``PYTHONPATH=. python benchmarks/bench_fatrop.py [--task pick_and_place] [--caps 5]
-[--options]``
+[--options] [--screen [--margin 0.3]]``
 
 1. **Profile of a warm ε solve** (``solve_min_energy`` at ``--caps`` caps evenly inside
    (T_min, T(E_min)), each warm from the minimum-time optimum, as the fronts do): the
@@ -22,6 +22,14 @@ Run: ``PYTHONPATH=. python benchmarks/bench_fatrop.py [--task pick_and_place] [-
    solve, IPOPT iterations, and the largest relative energy difference to the default
    options at the same caps (the same optimum means ≤ 1e-9). Variants are solved in
    turn, twice, so load drifts hit all of them.
+4. **Row screening** (``--screen``, a prototype, not what the problem solves): each IPOPT
+   call of the warm ε solves above is repeated on the NLP reduced to the rows within
+   ``--margin`` (fraction of the row's range) of a bound at the warm start, the
+   equalities kept (the lifted family's pieces still give every row's derivatives, and
+   the reduced Jacobian and Hessian take the rows from them); the full rows are then
+   evaluated at the result, the violated ones added and the reduced NLP re-solved from
+   that result, until none is violated. Per call: rows kept, rounds, iterations, and the
+   objective's relative difference to the full solve from the same start.
 """
 
 from __future__ import annotations
@@ -185,22 +193,133 @@ def ipopt_options(problem, caps, anchor, rounds: int = 2) -> None:
               f"| {sum(not s.success for s in solutions)} |", flush=True)  # fmt: skip
 
 
+def _lifted_parts(problem) -> tuple[dict, dict, dict]:
+    """(NLP dict, its options, IPOPT's derivative functions) of the lifted 5-3-5 NLP."""
+    make = problem._nlp.make_solver
+    cells = {
+        name: cell.cell_contents
+        for name, cell in zip(make.__code__.co_freevars, make.__closure__, strict=True)
+    }
+    compose = make.__globals__["compose"]
+    full = cells["lifted"].derivative_functions(
+        lambda t, q: (lambda f, b: (f, b.g))(*compose(t, q)), cells["params"])  # fmt: skip
+    return cells["nlp"], cells["options"], full
+
+
+def _reduced_solver(parts, rows: np.ndarray):
+    """IPOPT on the lifted NLP with only ``rows`` of g, its derivatives taken from the
+    full ones (``jac_g`` rows, ``hess_lag`` with the multipliers scattered back)."""
+    nlp, options, full = parts
+    keep, m = rows.tolist(), nlp["g"].shape[0]
+    x, p = ca.MX.sym("x", nlp["x"].shape[0]), ca.MX.sym("p", nlp["p"].shape[0])
+    g, jac = full["jac_g"](x, p)
+    pick = ca.DM(ca.Sparsity.triplet(len(keep), m, list(range(len(keep))), keep), 1.0)
+    sigma, lam = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", len(keep))
+    derivatives = {
+        "grad_f": full["grad_f"],
+        "jac_g": ca.Function("jac_g", [x, p], [g[keep], jac[keep, :]], ["x", "p"],
+                             ["g", "jac_g_x"]),
+        "hess_lag": ca.Function("hess_lag", [x, p, sigma, lam],
+                                [full["hess_lag"](x, p, sigma, ca.mtimes(pick.T, lam))],
+                                ["x", "p", "lam_f", "lam_g"], ["triu_hess"]),
+    }  # fmt: skip
+    reduced = {"x": nlp["x"], "p": nlp["p"], "f": nlp["f"], "g": nlp["g"][keep]}
+    return ca.nlpsol("reduced", "ipopt", reduced, {**options, **derivatives})
+
+
+def _screened(parts, call: dict, g_of, margin: float):
+    """(result, rows kept, rounds, iterations) of one IPOPT call on screened rows."""
+    lbg, ubg = (np.asarray(call[k], dtype=float) for k in ("lbg", "ubg"))
+    g0 = np.asarray(g_of(call["x0"], call["p"])).ravel()
+    span = np.where(np.isfinite(ubg - lbg) & (ubg > lbg), ubg - lbg, 1.0)
+    slack = np.minimum(np.where(np.isfinite(lbg), g0 - lbg, np.inf),
+                       np.where(np.isfinite(ubg), ubg - g0, np.inf)) / span  # fmt: skip
+    rows = np.flatnonzero((lbg == ubg) | (slack < margin))
+    start = {"x0": call["x0"], "lam_x0": call["lam_x0"],
+             "lam_g0": np.asarray(call["lam_g0"], dtype=float).ravel()}  # fmt: skip
+    rounds = iterations = 0
+    while True:
+        rounds += 1
+        solver = _reduced_solver(parts, rows)
+        result = solver(p=call["p"], lbx=call["lbx"], ubx=call["ubx"], lbg=lbg[rows],
+                        ubg=ubg[rows], x0=start["x0"], lam_x0=start["lam_x0"],
+                        lam_g0=start["lam_g0"][rows])  # fmt: skip
+        iterations += int(solver.stats()["iter_count"])
+        g = np.asarray(g_of(result["x"], call["p"])).ravel()
+        slack_tol = 1e-8 * np.maximum(1.0, np.abs(ubg))
+        new = np.setdiff1d(np.flatnonzero((g > ubg + slack_tol) | (g < lbg - slack_tol)), rows)
+        if new.size == 0 or rounds == 6:
+            return result, rows.size, rounds, iterations
+        lam_g = np.zeros(lbg.size)
+        lam_g[rows] = np.asarray(result["lam_g"]).ravel()
+        start = {"x0": result["x"], "lam_x0": result["lam_x"], "lam_g0": lam_g}
+        rows = np.union1d(rows, new)
+
+
+def screening(problem, caps, anchor, margin: float) -> None:
+    """The table of section 4 (see the module)."""
+    full, calls = problem.__dict__["_solver"], []
+
+    def spy(**kwargs):
+        calls.append(kwargs)
+        return full(**kwargs)
+
+    spying = type("Spy", (), {"__call__": staticmethod(spy), "stats": staticmethod(full.stats)})
+    problem.__dict__["_solver"] = spying()
+    try:
+        for cap in caps:
+            problem.solve_min_energy(cap, warm_start=anchor)
+    finally:
+        problem.__dict__["_solver"] = full
+    parts = _lifted_parts(problem)  # made once, like the problem's own solver
+    nlp = parts[0]
+    g_of = ca.Function("g", [nlp["x"], nlp["p"]], [nlp["g"]])
+    print(f"| call | rows kept of {nlp['g'].shape[0]} | rounds | iterations screened / full "
+          "| rel Δ objective |")  # fmt: skip
+    print("|---:|---:|---:|---:|---:|")
+    clocks = {"full": [0.0, 0.0], "screened": [0.0, 0.0]}
+    for i, call in enumerate(calls):
+        args = {k: call[k] for k in ("p", "lbx", "ubx", "lbg", "ubg", "x0", "lam_x0", "lam_g0")}
+        wall, cpu = time.perf_counter(), time.process_time()
+        reference = full(**args)
+        full_iterations = int(full.stats()["iter_count"])
+        clocks["full"][0] += time.perf_counter() - wall
+        clocks["full"][1] += time.process_time() - cpu
+        wall, cpu = time.perf_counter(), time.process_time()
+        result, kept, rounds, iterations = _screened(parts, args, g_of, margin)
+        clocks["screened"][0] += time.perf_counter() - wall
+        clocks["screened"][1] += time.process_time() - cpu
+        change = abs(float(result["f"]) / float(reference["f"]) - 1.0)
+        print(f"| {i} | {kept} | {rounds} | {iterations} / {full_iterations} | {change:.1e} |")
+    for label, (wall, cpu) in clocks.items():
+        print(f"\n{label}: {wall / len(calls):.4f} s wall, {cpu / len(calls):.4f} s CPU per "
+              "IPOPT call (screened: the reduced solvers' making included)")  # fmt: skip
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = make_parser("python benchmarks/bench_fatrop.py", __doc__)
     parser.add_argument("--task", type=task_spec, default="pick_and_place", help="task")
     parser.add_argument("--caps", type=int, default=5, help="warm ε solves per measurement")
     parser.add_argument("--options", action="store_true",
                         help="only section 3: IPOPT option variants for warm solves")  # fmt: skip
+    parser.add_argument("--screen", action="store_true",
+                        help="only section 4: the row-screening prototype")  # fmt: skip
+    parser.add_argument("--margin", type=float, default=0.3,
+                        help="--screen: keep rows within this fraction of a bound")  # fmt: skip
     args = parser.parse_args(argv)
     print(f"<!-- {uptime()} -->")
     task = load_task(args.task)
-    if args.options:
+    if args.options or args.screen:
         problem = build_problem(task)
         fastest, cheapest = problem.single_objective_optima()
         span = cheapest.total_time_s - fastest.total_time_s
         caps = fastest.total_time_s + span * (np.arange(args.caps) + 0.5) / args.caps
-        print(f"\n### {task.name}: IPOPT options for a warm ε solve\n")
-        ipopt_options(problem, caps, fastest)
+        if args.options:
+            print(f"\n### {task.name}: IPOPT options for a warm ε solve\n")
+            ipopt_options(problem, caps, fastest)
+        if args.screen:
+            print(f"\n### {task.name}: row screening, margin {args.margin}\n")
+            screening(problem, caps, fastest, args.margin)
         print(f"\n<!-- {uptime()} -->")
         return
     for formulation in ("lifted", "dense"):
