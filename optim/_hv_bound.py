@@ -18,8 +18,9 @@ hypervolume, so any k front points reach at most the best hypervolume of k corne
 of the front outside [T_0, T_{n−1}] do not exist (T_0 is the minimum time) or are
 dominated by p_{n−1} (E is at its minimum there). The best k of the dense points
 themselves are k points of the front, so their hypervolume is a lower bound of the best
-k-point hypervolume; the two close as the sample gets denser (the gap is at most the
-sum of the k−1 chosen brackets' boxes, O(1/n)).
+k-point hypervolume; the two close as the sample gets denser (each corner lies within
+its bracket's box of the front). A sample denser where the front bends (bisecting the
+largest boxes, ``pareto_front(spacing="hypervolume")``) narrows the gap most.
 
 A convex front (``convex=True``) gives a tighter bound: between p_i and p_{i+1} it lies
 on or above the lines through (p_{i−1}, p_i) and through (p_{i+1}, p_{i+2}) (a convex
