@@ -63,13 +63,27 @@ def random_walk(first: np.ndarray, position_limits: np.ndarray, n: int, seed: in
     return np.array(out)
 
 
-def _ipopt_shares(problem) -> dict:
-    stats = problem._solver.stats()
-    total = sum(v for k, v in stats.items() if k.startswith("t_wall_nlp"))
+def _ipopt_shares(problem, keys=("_solver",)) -> dict:
+    """Function-evaluation time (s) and the Hessian's and Jacobian's shares of it, from
+    the last call of each of the problem's solvers named in ``keys`` that has run (a
+    cold solve now runs the cold and the lexicographic stage-2 solvers, not
+    ``_solver``); {} when none has."""
+    totals: dict[str, float] = {}
+    for key in keys:
+        try:
+            stats = problem.__dict__[key].stats()
+        except (KeyError, RuntimeError):  # not made, or not called yet
+            continue
+        for name, value in stats.items():
+            if name.startswith("t_wall_nlp"):
+                totals[name] = totals.get(name, 0.0) + float(value)
+    total = sum(totals.values())
+    if total <= 0:
+        return {}
     return {  # shares of the function-evaluation time (CasADi reports no IPOPT total)
         "functions_s": total,
-        "hess_share": stats.get("t_wall_nlp_hess_l", 0.0) / total,
-        "jac_share": stats.get("t_wall_nlp_jac_g", 0.0) / total,
+        "hess_share": totals.get("t_wall_nlp_hess_l", 0.0) / total,
+        "jac_share": totals.get("t_wall_nlp_jac_g", 0.0) / total,
     }
 
 
@@ -118,7 +132,8 @@ def _worker(counts: list[int], seed: int, max_solve_s: float, compiled: bool | N
         row["t_min_iterations"] = fastest.iterations
         row["t_min_status"] = fastest.status
         row["T_min_s"] = fastest.total_time_s
-        row["t_min_ipopt"] = _ipopt_shares(problem)
+        row["t_min_ipopt"] = _ipopt_shares(problem, ("_cold_solver", "_solver",
+                                                     "_second_stage_solver"))  # fmt: skip
         if fastest.success:
             cap = 1.02 * fastest.total_time_s
             warm, row["warm_s"], row["warm_cpu_s"] = _timed(
