@@ -28,6 +28,56 @@ if os.environ.get("CI"):
 
 import kinematics  # noqa: E402 - after the backend and profile are set
 
+#: Test files by their CPU time, longest first (``--durations=0`` of the whole suite,
+#: 2026-12-17): the workers take the groups below in this order, so the long files start
+#: at once and the short ones fill the end, instead of one long file running alone on one
+#: core at the end. A file not listed keeps its place after these; a stale entry costs
+#: balance, never a result.
+_LONGEST_FILES = (
+    "test_robot_sources_end_to_end.py", "test_guide.py", "test_determinism.py",
+    "test_optim.py", "test_torque_and_golden.py", "test_figures.py", "test_optim_lifted.py",
+    "test_energy_objective.py", "test_studies_smoke.py", "test_compiled.py",
+    "test_via_points.py", "test_first_run.py", "test_families.py", "test_lower_bound.py",
+    "test_families_study.py", "test_custom_limit.py", "test_corners.py", "test_sweep.py",
+    "test_docs.py", "test_path_problem.py", "test_readme.py", "test_notebook.py",
+)  # fmt: skip
+
+
+def _group(item: pytest.Item) -> str | None:
+    """The pytest-xdist group (``--dist loadgroup``, pyproject.toml) of a test, or None.
+
+    A test of one shipped task through ``shipped_problem`` (parametrised by ``task`` or
+    ``name``) goes with every other such test of that task, so the task's problem and its
+    single-objective optima are solved once per run, not once per worker that meets one
+    (tests/test_optim.py and tests/test_torque_and_golden.py both read long_path's). A
+    test that uses a module- or class-scoped fixture of its own file goes with its file,
+    so that fixture is computed once, not by both workers (so does one that takes
+    ``request``: it may ask for such a fixture by name). Every other test is sent alone.
+    """
+    params = getattr(getattr(item, "callspec", None), "params", {})
+    task = params.get("task", params.get("name"))
+    if "shipped_problem" in item.fixturenames and isinstance(task, str):
+        return f"shipped_{task}"
+    if "request" in item._fixtureinfo.argnames:
+        return item.path.name
+    module = item.nodeid.split("::", 1)[0]
+    for definitions in item._fixtureinfo.name2fixturedefs.values():
+        for definition in definitions:
+            if definition.scope in ("module", "class") and definition.baseid.startswith(module):
+                return item.path.name
+    return None
+
+
+def pytest_collection_modifyitems(config, items) -> None:
+    """Group the tests (:func:`_group`, unless marked ``xdist_group`` already) and put the
+    longest files first (a stable sort: the order within a file is kept)."""
+    rank = {name: i for i, name in enumerate(_LONGEST_FILES)}
+    for item in items:
+        group = None if any(item.iter_markers("xdist_group")) else _group(item)
+        if group is not None:
+            item.add_marker(pytest.mark.xdist_group(group))
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))
+
 
 @pytest.fixture(scope="session")
 def rb08a3() -> kinematics.Robot:

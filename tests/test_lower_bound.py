@@ -210,6 +210,7 @@ def test_bad_input_raises_early():
         time_lower_bound({}, np.zeros((2, 2)))
 
 
+@pytest.mark.xdist_group("shipped_pick_and_place")  # tests/conftest.py
 def test_every_solution_carries_the_bound_and_its_gap(shipped_problem):
     from optim.pareto import solve_point
 

@@ -130,6 +130,7 @@ def test_a_robot_without_dynamics_fails_in_the_constructor_in_one_line(rb08a3):
     assert "\n" not in str(caught.value)
 
 
+@pytest.mark.xdist_group("shipped_pick_and_place")  # tests/conftest.py
 def test_the_time_cap_is_part_of_success(shipped_problem):
     """T ≤ cap is held by IPOPT to ~1e-8 only: reported as met to 1e-6 (the tolerance of
     every limit) with T/cap; beyond that tolerance the solution is not a success."""
