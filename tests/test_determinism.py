@@ -20,10 +20,14 @@ import pandas as pd
 import pytest
 
 from optim.pareto import front_chains, pareto_front, solve_point
+from studies import sweep
 from studies.sweep import run_sweep
 from studies.tasks import load_task
 
-TASK = "paper_joints123"
+#: 4 of paper_joints123's waypoints (tests/data): bit-for-bit identity holds or fails
+#: whatever the task's size, and its solves cost about half the 7 waypoints'.
+TASK = str(Path(__file__).resolve().parent / "data" / "paper_joints123_first4.toml")
+NAME = "paper_joints123_first4"  # the task's name, which names its output folder
 CLOCKS = ["wall_time_s", "solve_time_s"]
 
 
@@ -108,16 +112,17 @@ def test_sweep_rows_identical_serial_parallel_methods_and_killed(tmp_path):
     before = {p: p.stat().st_mtime_ns for p in Path(out).rglob("epsilon_*.json")}
     assert 2 <= len(before) <= 4
     for path in before:
-        assert json.loads(path.read_text())["task"] == TASK
-    result = subprocess.run(cmd, capture_output=True, text=True, timeout=180)
-    assert result.returncode == 0, result.stderr
+        assert json.loads(path.read_text())["task"] == NAME
+    # the rerun: the same command line through its entry point, in this process (which has
+    # solved other things before: its rows must still be the stored ones, bit for bit)
+    assert sweep.main(cmd[3:]) == 0
     after = {p: p.stat().st_mtime_ns for p in Path(out).rglob("epsilon_*.json")}
     assert len(after) == 4
     assert all(after[p] == t for p, t in before.items())  # finished points not recomputed
     assert not list(out.rglob("*.tmp"))
-    resumed = pd.read_csv(out / TASK / "front.csv")
+    resumed = pd.read_csv(out / NAME / "front.csv")
     assert len(resumed) == 4 and resumed["success"].all()
-    stored = pd.read_csv(tmp_path / "e" / TASK / "front.csv")
+    stored = pd.read_csv(tmp_path / "e" / NAME / "front.csv")
     _same_rows(stored, resumed)
 
     # and optim.pareto_front, in this process, computes the very same rows
