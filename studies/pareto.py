@@ -4,6 +4,7 @@ Run::
 
     python -m studies.pareto --task pick_and_place [--points 21]
         [--method weighted|epsilon|both] [--out DIR] [--trajectory-format parquet|csv]
+        [--no-figures]
 
 Builds the task's :class:`optim.TimeEnergyProblem` once, sweeps the weighting
 (w = 1 … 0) and/or the ε-constraint (T_max from T_min to the min-energy time), and
@@ -186,12 +187,14 @@ def run_study(
     trajectory_format: str = "parquet",
     progress: bool = True,
     animate: bool = False,
+    figures: bool = True,
 ) -> dict:
     """Run the study and write every output; returns the headline numbers.
 
     ``trajectory_format`` is ``"parquet"`` (one ``trajectories.parquet``) or ``"csv"``
     (``trajectories/<name>.csv``); ``trajectories.json`` is written in both cases.
-    ``animate`` also writes ``robot.gif`` (skipped with a message without Pillow).
+    ``animate`` also writes ``robot.gif`` (skipped with a message without Pillow);
+    ``figures=False`` draws no figure (the numbers and trajectory files only).
     """
     timings = {}
     start = time.perf_counter()
@@ -244,6 +247,17 @@ def run_study(
     step(f"writing trajectories.json and the 2 ms samples ({len(named)} trajectories)")
     write_trajectories(out, named, task.robot, trajectory_format, definitions, task.limits)
 
+    if figures:
+        _draw(task, problem, front, picks, bases, solutions, out, step, animate)
+    timings["total_s"] = time.perf_counter() - start
+    step(f"done: wall time {timings['total_s']:.1f} s (build {timings['build_s']:.1f} s)")
+    headline = _summary(task, problem, front, picks, bases, timings, points, methods)
+    write_atomic(out / "summary.md", headline["markdown"])
+    return headline
+
+
+def _draw(task, problem, front, picks, bases, solutions, out: Path, step, animate: bool) -> None:
+    """The figures of :func:`run_study`: the front, the profiles and the robot."""
     title = _figure_title(task, problem, front)
     step("drawing pareto_front.png")
     _figures.plot_front(front, picks, bases, title, out / "pareto_front.png",
@@ -265,11 +279,6 @@ def run_study(
         out / "robot.png",
         animation_path=out / "robot.gif" if animate else None,
     )
-    timings["total_s"] = time.perf_counter() - start
-    step(f"done: wall time {timings['total_s']:.1f} s (build {timings['build_s']:.1f} s)")
-    headline = _summary(task, problem, front, picks, bases, timings, points, methods)
-    write_atomic(out / "summary.md", headline["markdown"])
-    return headline
 
 
 def _write_front(front: pd.DataFrame, out: Path) -> None:
@@ -428,6 +437,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--animate", action="store_true", help="also write robot.gif (needs Pillow)"
     )
+    parser.add_argument(
+        "--no-figures", action="store_true", help="write the numbers and trajectories only"
+    )
     add_robot_option(parser)
     parser.add_argument(
         "--energy",
@@ -453,17 +465,18 @@ def main(argv: list[str] | None = None) -> int:
         out,
         trajectory_format=args.trajectory_format,
         animate=args.animate,
+        figures=not args.no_figures,
     )
     print(numbers["markdown"])
     if not numbers.get("success", True):
         print(f"wrote {out}/front.csv and summary.md (no successful point: no figures)")
         return 1
     samples = "trajectories/" if args.trajectory_format == "csv" else SAMPLES_FILE
-    print(
-        f"wrote {out}/: front.csv, {samples}, trajectories.json, pareto_front.png, "
-        f"profiles.png, profiles_normalised.png, robot.png{', robot.gif' if args.animate else ''}, "
-        "summary.md"
-    )
+    drawn = "" if args.no_figures else (
+        "pareto_front.png, profiles.png, profiles_normalised.png, robot.png, "
+        + ("robot.gif, " if args.animate else "")
+    )  # fmt: skip
+    print(f"wrote {out}/: front.csv, {samples}, trajectories.json, {drawn}summary.md")
     print(f"wall time {time.perf_counter() - _STARTED:.1f} s, from start to the last file")
     return 0
 

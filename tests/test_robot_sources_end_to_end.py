@@ -227,14 +227,17 @@ def kr16_task(folder) -> Path:
 
 
 def test_pareto_cli_on_the_kr16_2_urdf(kr16_task, folder):
-    """The ROS-Industrial arm as a URDF + sidecar through the main job."""
+    """The ROS-Industrial arm as a URDF + sidecar through the main job, without its
+    figures (two thirds of its time; the URDF run above draws them)."""
     for name in ("kr16_2.urdf", "kr16_2.limits.toml"):
         shutil.copy(DATA / name, kr16_task.parent / name)
     out = folder / "pareto_kr16"
     argv = ["--task", str(kr16_task), "--robot", str(kr16_task.parent / "kr16_2.urdf")]
-    argv += ["--points", "2", "--method", "epsilon", "--out", str(out)]
+    argv += ["--points", "2", "--method", "epsilon", "--no-figures", "--out", str(out)]
     assert _run(pareto.main, argv) == 0
     assert "Robot kuka_kr16_2," in (out / "summary.md").read_text(encoding="utf-8")
+    assert (out / "front.csv").is_file() and (out / "trajectories.json").is_file()
+    assert not list(out.glob("*.png"))  # --no-figures
 
 
 def test_a_sweep_fingerprint_follows_the_urdf_sidecar(task, folder, toml_robot):
