@@ -12,6 +12,7 @@ NLP and the limit's own ``ratio``: the trajectory sampled densely.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -68,7 +69,9 @@ def _dense_speed_sum(trajectory) -> float:
 
 @pytest.fixture(scope="module")
 def pick():
-    task = load_task("paper_joints123")  # 18 IPOPT iterations with the limit (1.3 s)
+    # 4 of paper_joints123's waypoints (3 segments; the 7 cost twice the time): the limit
+    # is a row per piece, imposed, binding and verified alike on 3 segments or 6
+    task = load_task(Path(__file__).resolve().parent / "data" / "paper_joints123_first4.toml")
     free = task.problem().solve_min_time()
     assert free.success, free.message
     return task, free
