@@ -14,6 +14,9 @@ from optim import _compiled
 from studies import pareto
 
 ROOT = Path(__file__).resolve().parents[1]
+#: 4 of paper_joints123's waypoints: the same robot and energy model, so the same
+#: derivatives to compile and announce, at about half the solves of the 7 waypoints
+SMALL = str(ROOT / "tests" / "data" / "paper_joints123_first4.toml")
 
 
 def test_the_main_job_says_something_within_a_second(tmp_path):
@@ -56,7 +59,7 @@ def instant_compile(monkeypatch, tmp_path):
 def test_a_first_compile_is_announced_before_it_starts_and_then_timed(
     instant_compile, tmp_path, capsys
 ):
-    argv = ["--task", "paper_joints123", "--points", "2", "--out", str(tmp_path / "a")]
+    argv = ["--task", SMALL, "--points", "2", "--out", str(tmp_path / "a")]
     assert pareto.main(argv) == 0
     lines = capsys.readouterr().out.splitlines()
     announce = [i for i, line in enumerate(lines) if line.startswith("compiling derivatives")]
@@ -81,6 +84,5 @@ def test_a_first_compile_is_announced_before_it_starts_and_then_timed(
     )
 
     # a second run finds everything cached and says nothing about compiling
-    assert pareto.main(["--task", "paper_joints123", "--points", "2", "--out",
-                        str(tmp_path / "b")]) == 0  # fmt: skip
+    assert pareto.main(["--task", SMALL, "--points", "2", "--out", str(tmp_path / "b")]) == 0
     assert "compiling derivatives" not in capsys.readouterr().out
