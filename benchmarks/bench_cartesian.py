@@ -22,6 +22,8 @@ within a 5 mm tolerance, tool pointing down):
 * the quintic Hermite blend per corner using the full tolerance
   (``smooth_corners(..., shape="quintic")``), re-timed by PathProblem with the same
   limits on a finer grid (``--reference-grid``): the time a better corner must beat;
+  and, since a finer grid is itself faster (less tightening between the knots), both
+  shapes on both grids (``--grid`` and ``--reference-grid``), compared grid by grid;
 * contour only: the paper's blended S-curve (``planning.blended_path``, its own tool
   speeds) with its joint-limit ratios by finite differences at the 2 ms controller
   period (the jerk violation at the G1 line/arc joins is shown, not hidden);
@@ -331,10 +333,24 @@ def main(argv=None) -> None:
         rows.append((case, "quintic Hermite blend, re-timed v,a,j,τ", ref.total_time_s, t_ref,
                      ref.worst_limit_ratio,
                      f"grid {args.reference_grid}; success={ref.success}"))  # fmt: skip
-        rows.append((case, "jerk on / TOPP-RA; jerk off / TOPP-RA; jerk on / quintic",
-                     np.nan, np.nan, np.nan,
+        # the same grids for both shapes: a finer grid is less conservative (its knot
+        # rows are tightened less between the knots), so a comparison across grids is not
+        # one of the corner shapes
+        _, ref_coarse, _, t_rc = path_problem(robot, ref_joints, args.grid, True)
+        rows.append((case, "quintic Hermite blend, re-timed v,a,j,τ", ref_coarse.total_time_s,
+                     t_rc, ref_coarse.worst_limit_ratio,
+                     f"grid {args.grid}; success={ref_coarse.success}"))  # fmt: skip
+        _, fine, _, t_fine = path_problem(robot, joints, args.reference_grid, True)
+        rows.append((case, "PathProblem v,a,j,τ (septic G2, default)", fine.total_time_s,
+                     t_fine, fine.worst_limit_ratio,
+                     f"grid {args.reference_grid}; success={fine.success}"))  # fmt: skip
+        rows.append((case, "jerk on / TOPP-RA; jerk off / TOPP-RA; septic / quintic at grid "
+                     f"{args.grid}, at {args.reference_grid}; septic {args.grid} / quintic "
+                     f"{args.reference_grid}", np.nan, np.nan, np.nan,
                      f"{jerk_on.total_time_s / tp['T']:.4f}; "
                      f"{jerk_off.total_time_s / tp['T']:.4f}; "
+                     f"{jerk_on.total_time_s / ref_coarse.total_time_s:.4f}, "
+                     f"{fine.total_time_s / ref.total_time_s:.4f}; "
                      f"{jerk_on.total_time_s / ref.total_time_s:.4f}"))  # fmt: skip
         if args.search_evaluations > 0:
             try:
@@ -353,10 +369,11 @@ def main(argv=None) -> None:
                          f"v {bl['velocity']:.3f}, a {bl['acceleration']:.3f}, jerk "
                          f"{bl['jerk']:.2f}× (2 ms finite differences)"))  # fmt: skip
         if case == "seam" and args.front > 0:
-            start = time.perf_counter()
+            start, cpu = time.perf_counter(), time.process_time()
             front = pareto_front(problem, args.front, "epsilon")
-            elapsed = time.perf_counter() - start
+            elapsed, cpu = time.perf_counter() - start, time.process_time() - cpu
             rows.append((case, f"{args.front}-point ε front (jerk on)", np.nan, elapsed, np.nan,
+                         f"CPU {cpu:.2f} s after the minimum time; "
                          f"{int(front['success'].sum())} succeeded, "
                          f"{int(front['on_front'].sum())} on the front; E "
                          f"{front['energy_N2m2s'].min():.4g}–"

@@ -36,18 +36,27 @@ def finite_positive(value, name: str) -> float:
     return value
 
 
-def knot_grid(joints: JointPath, limits, points: int) -> np.ndarray:
+def knot_grid(joints: JointPath, limits, points: int, jerk: bool = True) -> np.ndarray:
     """Knots: the path's piece boundaries plus ``points`` knots equidistributed in the time
-    the joint limits allow locally (∫ ds / v_cap(s), v_cap = min over joints of
-    v_max/|q'| and √(a_max/|q''|)), refined geometrically towards both ends (start-up)."""
+    the joint limits allow locally, refined geometrically towards both ends (start-up).
+
+    The density is 1/v_cap(s), v_cap = min over joints of v_max/|q'| and √(a_max/|q''|),
+    plus (``jerk``) 1/j_cap(s), j_cap = min over joints of ∛(j_max/|q⁽³⁾|): the path
+    speed at which q⁽³⁾ṡ³ alone reaches the jerk limit. The rows bound the joint jerk
+    only at the knots, and inside a corner blend q⁽³⁾ changes fast: with the v/a density
+    alone the 12-point contour task's jerk between the knots was 2.25× its limit, its
+    rows tightened to 0.45 (T_min 4.1645 s; its 21-point ε front: 4 of 21 points
+    solved); with the jerk term 4.1077 s, 21 of 21 (``benchmarks/bench_cartesian.py``).
+    """
     g = joints.grid
-    dq, d2q = np.abs(g.dq_rad_m), np.abs(g.d2q_rad_m2)
+    dq, d2q, d3q = np.abs(g.dq_rad_m), np.abs(g.d2q_rad_m2), np.abs(g.d3q_rad_m3)
     with np.errstate(divide="ignore"):
         cap = np.minimum(
             np.min(limits.velocity / np.maximum(dq, 1e-12), axis=1),
             np.min(np.sqrt(limits.acceleration / np.maximum(d2q, 1e-12)), axis=1),
         )
-    density = 1.0 / cap
+        jerk_cap = np.min(np.cbrt(limits.jerk / np.maximum(d3q, 1e-12)), axis=1)
+    density = 1.0 / cap + (1.0 / jerk_cap if jerk else 0.0)
     density = np.maximum(density, 0.25 * np.mean(density))
     cum = np.concatenate([[0.0], np.cumsum(0.5 * (density[1:] + density[:-1]) * np.diff(g.s_m))])
     base = np.interp(np.linspace(0.0, cum[-1], points), cum, g.s_m)

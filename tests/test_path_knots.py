@@ -1,0 +1,66 @@
+"""optim.PathProblem's knot grid: the jerk term of its density (optim._path_check.knot_grid).
+
+The knot rows bound the joint jerk at the knots only; inside a corner blend q''' changes
+fast, so between the knots the jerk can exceed what the rows allow, and the refinement
+then tightens the rows of those pieces. The reference here is that refinement itself:
+with the jerk term the minimum time on the same path needs milder tightening.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from test_path_problem import DOWN, GRID, POINTS, READY, SLACK, TOL
+
+import kinematics
+import optim.path_problem as path_problem
+from optim import PathProblem
+from optim._path_check import knot_grid
+from planning import joint_path, smooth_corners
+
+
+@pytest.fixture(scope="module")
+def rb():
+    return kinematics.load_robot("rb08a3")
+
+
+@pytest.fixture(scope="module")
+def joints(rb):
+    path = smooth_corners(POINTS, TOL, [DOWN] * len(POINTS))
+    return joint_path(rb, path, rb.ik_nearest(path.pose(0.0)[0], READY))
+
+
+def _in_blend(joints, knots):
+    b = joints.path.boundaries_m  # line, blend, line
+    return int(np.sum((knots > b[1]) & (knots < b[2])))
+
+
+def test_jerk_term_puts_more_knots_into_the_corner_blend(rb, joints):
+    with_jerk = knot_grid(joints, rb.limits, GRID, True)
+    without = knot_grid(joints, rb.limits, GRID, False)
+    assert with_jerk[0] == 0.0 and with_jerk[-1] == pytest.approx(joints.length_m, abs=1e-12)
+    assert np.all(np.diff(with_jerk) > 0)
+    assert _in_blend(joints, with_jerk) > _in_blend(joints, without)
+
+
+def test_jerk_limits_off_place_knots_by_velocity_and_acceleration_only(rb, joints):
+    problem = PathProblem(rb, joints, jerk_limits=False, grid_points=GRID)
+    np.testing.assert_array_equal(problem.knots_m, knot_grid(joints, rb.limits, GRID, False))
+
+
+def test_jerk_term_needs_milder_row_tightening(rb, joints, monkeypatch):
+    factors = {}
+    for jerk in (True, False):
+
+        def grid(j, lim, n, _flag, jerk=jerk):
+            return knot_grid(j, lim, n, jerk)
+
+        monkeypatch.setattr(path_problem, "knot_grid", grid)
+        solution = PathProblem(rb, joints, grid_points=GRID).solve_min_time(
+            lexicographic=False, exact=False
+        )
+        assert solution.success, solution.message
+        assert solution.worst_limit_ratio <= SLACK
+        factors[jerk] = float(np.min(solution.warm_start["tighten_jerk"]))
+    # measured: 0.957 with the jerk term, 0.831 without (16 knots)
+    assert factors[True] > factors[False]
