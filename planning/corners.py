@@ -7,11 +7,13 @@ and returns a :class:`~planning.smooth_path.SmoothPath`. The blend shapes:
   control points on the segments (:mod:`planning._polynomial_blend`), shape parameters
   in ``shape_params``. At the same tolerance they are long (arc length at 90°: 2.5×
   and 2.1× the clothoid pair's) and concentrate the curvature at the corner, so the
-  jerk-limited motion is slow only briefly: on the 5-corner seam at 5 mm (RB08A3,
-  jerk limits on) the minimum time along the septic default is 2.606 s, along the
-  quintic 2.630 s, along the clothoid pairs 3.440 s; on the paper's 12-point contour,
-  whose short segments shrink the blends, the quintic is faster (4.080 s against
-  4.143 s; clothoids 5.449 s) (``benchmarks/bench_cartesian.py``).
+  jerk-limited motion is slow only briefly: the minimum time (RB08A3, jerk limits on,
+  5 mm) along the septic default / the quintic / the clothoid pairs on the 5-corner
+  seam is 2.612 / 2.658 / 3.455 s with 120 knots (2.591 / 2.618 s with 200), on the
+  paper's 12-point contour, whose short segments shrink some blends, 4.074 / 4.125 /
+  5.583 s (4.037 / 4.048 s with 200) (``benchmarks/bench_cartesian.py``). Compare
+  shapes on the same grid: a finer grid is itself faster (less row tightening between
+  the knots), by more than the shapes differ.
 * ``"clothoid"``: a pair of clothoids (:mod:`planning._clothoid_blend`); ``s`` is the
   exact arc length everywhere; short blends of low peak curvature rate.
 
