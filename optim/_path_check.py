@@ -36,11 +36,15 @@ def finite_positive(value, name: str) -> float:
     return value
 
 
-def knot_grid(joints: JointPath, limits, points: int, jerk: bool = True) -> np.ndarray:
+def knot_grid(
+    joints: JointPath, limits, points: int, jerk: bool = True, tool_speed_m_s=None
+) -> np.ndarray:
     """Knots: the path's piece boundaries plus ``points`` knots equidistributed in the time
     the joint limits allow locally, refined geometrically towards both ends (start-up).
 
-    The density is 1/v_cap(s), v_cap = min over joints of v_max/|q'| and √(a_max/|q''|),
+    The density is 1/v_cap(s), v_cap = min over joints of v_max/|q'| and √(a_max/|q''|)
+    and, with a tool speed limit, v_tool/|p'| (the tiny study task at 0.3 m/s: solved
+    with 12 knots, 1.1852 s, where without it the jerk term alone gave 1.3013 s),
     plus (``jerk``) 1/j_cap(s), j_cap = min over joints of ∛(j_max/|q⁽³⁾|): the path
     speed at which q⁽³⁾ṡ³ alone reaches the jerk limit. The rows bound the joint jerk
     only at the knots, and inside a corner blend q⁽³⁾ changes fast: with the v/a density
@@ -56,6 +60,9 @@ def knot_grid(joints: JointPath, limits, points: int, jerk: bool = True) -> np.n
             np.min(np.sqrt(limits.acceleration / np.maximum(d2q, 1e-12)), axis=1),
         )
         jerk_cap = np.min(np.cbrt(limits.jerk / np.maximum(d3q, 1e-12)), axis=1)
+    if tool_speed_m_s is not None:
+        speed = np.linalg.norm(joints.path.derivative(g.s_m, 1), axis=1)
+        cap = np.minimum(cap, tool_speed_m_s / np.maximum(speed, 1e-12))
     density = 1.0 / cap + (1.0 / jerk_cap if jerk else 0.0)
     density = np.maximum(density, 0.25 * np.mean(density))
     cum = np.concatenate([[0.0], np.cumsum(0.5 * (density[1:] + density[:-1]) * np.diff(g.s_m))])

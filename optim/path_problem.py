@@ -201,7 +201,8 @@ class PathProblem:
         self.energy_models = tuple(dict.fromkeys(("torque_squared", self.energy_model)))
         self.refinement_rounds = int(refinement_rounds)
         self.dof = robot.n_joints
-        self.knots_m = knot_grid(joints, limits, int(grid_points), self.jerk_limits)
+        self.knots_m = knot_grid(joints, limits, int(grid_points), self.jerk_limits,
+                                 self.tool_speed_m_s)  # fmt: skip
         self.n_segments = self.knots_m.size - 1
         self.family_name = "path_time_law"
         self.lower_bound_s = float("nan")

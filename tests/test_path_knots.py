@@ -52,8 +52,8 @@ def test_jerk_term_needs_milder_row_tightening(rb, joints, monkeypatch):
     factors = {}
     for jerk in (True, False):
 
-        def grid(j, lim, n, _flag, jerk=jerk):
-            return knot_grid(j, lim, n, jerk)
+        def grid(j, lim, n, _flag, tool, jerk=jerk):
+            return knot_grid(j, lim, n, jerk, tool)
 
         monkeypatch.setattr(path_problem, "knot_grid", grid)
         solution = PathProblem(rb, joints, grid_points=GRID).solve_min_time(
@@ -64,3 +64,14 @@ def test_jerk_term_needs_milder_row_tightening(rb, joints, monkeypatch):
         factors[jerk] = float(np.min(solution.warm_start["tighten_jerk"]))
     # measured: 0.957 with the jerk term, 0.831 without (16 knots)
     assert factors[True] > factors[False]
+
+
+def test_coarse_grid_with_a_tool_speed_limit_is_solved(rb, joints):
+    # 12 knots, 0.3 m/s: with the v/a density alone the refinement ended at jerk 1.007×
+    # its limit after 8 rounds (a failed Solution); the jerk and tool-speed terms put
+    # the knots where those limits bind
+    problem = PathProblem(rb, joints, grid_points=12, tool_speed_m_s=0.3)
+    solution = problem.solve_min_time(lexicographic=False, exact=False)
+    assert solution.success, solution.message
+    assert solution.worst_limit_ratio <= SLACK
+    assert np.max(solution.limit_ratios["tool_speed"]) <= SLACK
