@@ -9,12 +9,20 @@ family it prints, in one run: the cold lexicographic minimum time
 proven lower bound (:func:`optim.time_lower_bound`) and the kinematic reference
 (:func:`optim.reference_min_time`, torque not limited: where torque binds the family's T
 may exceed it), the energy its second stage saved over stage 1, the energy an ε solve
-capped at T_min·(1 + 1e-9) saves over it (target ≤ 0.01 %), the IPOPT iterations of the
+capped at T_min·(1 + 1e-9) saves over it (target ≤ 0.01 %; T_min is the returned time
+T₂ ≤ T₁·(1 + 1e-9), so this cap is T₁·(1 + 2e-9)), the same at stage 2's own cap
+T₁·(1 + 1e-9) (whether stage 2 stopped short of the optimum at its cap; the first
+column adds the front's slope over one more 1e-9 of time), the IPOPT iterations of the
 cold solve (stage 1 / stage 2 / total; target total ≤ 40) and its seconds with torque
 limits on and off, and the minimum energy from each of its starts (``energy_starts``:
 min time, initial guess, stretched min time, stop-and-go): the spread of their exact
 energies, which start won, and the seconds and iterations of each start. The last lines
 give the worst ε saving and the worst cold total.
+
+``--curve TASK FAMILY`` prints instead the least energy at caps T₁·(1 + d) near the
+minimum time (torque limits on), each an ε solve warm from stage 1's point (independent
+of the path stage 2 took), against solve_min_time's energy: the front's slope at T_min,
+which the ε(1e-9) column measures when it exceeds what stage 2 missed at its own cap.
 """
 
 from __future__ import annotations
@@ -30,6 +38,7 @@ from _common import uptime
 
 from optim import reference_min_time, time_lower_bound
 from optim._lexicographic import _energy_starts
+from optim._solve import solve_rounds
 from optim.options import ENERGY_STARTS
 from studies._cli import make_parser
 from studies.families import random_task
@@ -38,6 +47,13 @@ from studies.tasks import load_task
 
 def _task(name: str):
     return random_task(int(name.split("_")[1])) if name.startswith("random_") else load_task(name)
+
+
+def _saving(problem, fastest, time_s: float) -> float:
+    """The energy an ε solve capped at ``time_s``·(1 + 1e-9), warm from ``fastest``, saves
+    over it (relative; NaN when it fails)."""
+    capped = problem.solve_min_energy(time_s * (1 + 1e-9), warm_start=fastest)
+    return 1 - capped.energy_N2m2s / fastest.energy_N2m2s if capped.success else float("nan")
 
 
 def _starts(problem, fastest) -> tuple[str, str]:
@@ -61,6 +77,27 @@ def _starts(problem, fastest) -> tuple[str, str]:
     return f"{(high - low) / low:.1e} ({best})", " / ".join(cells)
 
 
+CURVE_SLACKS = (1e-10, 5e-10, 1e-9, 1.2e-9, 1.4e-9, 1.6e-9, 1.8e-9, 2e-9, 4e-9, 1e-8, 1e-7)
+
+
+def _curve(name: str, family: str) -> None:
+    """E at T ≤ T₁·(1 + d) for d in ``CURVE_SLACKS``, each from stage 1's point."""
+    problem = _task(name).problem(family=family, torque_limits=True)
+    fastest = problem.solve_min_time()
+    t1 = fastest.first_stage_time_s
+    first = solve_rounds(problem, 1.0, 1.0, 1.0, np.inf, False, weight=1.0)  # stage 1 again
+    print(f"{name} {family}: T₁ = {t1:.12g} s (again: {first.total_time_s:.12g} s), "
+          f"solve_min_time E = {fastest.energy_N2m2s:.9g} at T/T₁ − 1 = "
+          f"{fastest.total_time_s / t1 - 1:.2e}\n")  # fmt: skip
+    print("| d | T/T₁ − 1 | E [(N·m)²·s] | E / E(solve_min_time) − 1 | iterations |")
+    print("|---:|---:|---:|---:|---:|")
+    for d in CURVE_SLACKS:
+        capped = problem.solve_min_energy(t1 * (1 + d), warm_start=first)
+        print(f"| {d:.1e} | {capped.total_time_s / t1 - 1:.3e} | {capped.energy_N2m2s:.9g} "
+              f"| {capped.energy_N2m2s / fastest.energy_N2m2s - 1:+.3e} | {capped.iterations}"
+              f"{'' if capped.success else ' ' + capped.status} |", flush=True)  # fmt: skip
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = make_parser("python benchmarks/bench_optimum.py", __doc__)
     parser.add_argument("--tasks", nargs="+", default=["pick_and_place", "random_1", "random_2"],
@@ -68,15 +105,23 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--families", nargs="+", default=["hybrid535", "quintic", "septic"],
                         help="trajectory families")  # fmt: skip
     parser.add_argument("--intervals", type=int, default=20, help="reference jerk intervals")
+    parser.add_argument("--curve", nargs=2, metavar=("TASK", "FAMILY"),
+                        help="print the energy near T_min instead of the table "
+                             "(default: %(default)s, the table)")  # fmt: skip
     args = parser.parse_args(argv)
     print(f"<!-- {uptime()} -->")
+    if args.curve:
+        _curve(*args.curve)
+        print(f"<!-- {uptime()} -->")
+        return
     print(
         "| task | family | bound [s] | reference [s] | T_min [s] | T/ref | T/bound "
-        "| T/T₁ − 1 | stage 2 saved | ε(1e-9) saves | cold iter τ on (T₁/T₂/all) "
+        "| T/T₁ − 1 | stage 2 saved | ε(1e-9) saves | ε at T₁(1+1e-9) saves "
+        "| cold iter τ on (T₁/T₂/all) "
         "| cold iter τ off (T₁/T₂/all) | cold s τ on/off | E_min spread (winner) "
         "| E_min starts s (iter): " + " / ".join(ENERGY_STARTS) + " |"
     )
-    print("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    print("|---|---|" + "---:|" * 14)
     worst_saving, worst_total = (-np.inf, ""), (0, "")
     for name in args.tasks:
         task = _task(name)
@@ -97,10 +142,8 @@ def main(argv: list[str] | None = None) -> None:
                 if fastest.iterations > worst_total[0]:
                     worst_total = (fastest.iterations, f"{name} {family} τ {torque}")
             fastest, seconds, _, problem = cells[True]
-            capped = problem.solve_min_energy(fastest.total_time_s * (1 + 1e-9), warm_start=fastest)
-            saves = (
-                1 - capped.energy_N2m2s / fastest.energy_N2m2s if capped.success else float("nan")
-            )
+            saves = _saving(problem, fastest, fastest.total_time_s)
+            own = _saving(problem, fastest, fastest.first_stage_time_s)
             if not saves <= worst_saving[0]:
                 worst_saving = (saves, f"{name} {family}")
             spread, starts = _starts(problem, fastest)
@@ -109,7 +152,7 @@ def main(argv: list[str] | None = None) -> None:
                 f"| {name} | {family} | {bound:.4f} | {ref:.4f} | {T:.6f}"
                 f"{'' if fastest.success else ' (' + fastest.status + ')'} | {T / ref:.4f} "
                 f"| {T / bound:.4f} | {T / fastest.first_stage_time_s - 1:.1e} "
-                f"| {fastest.second_stage_energy_saving:.3%} | {saves:.4%} "
+                f"| {fastest.second_stage_energy_saving:.3%} | {saves:.4%} | {own:.4%} "
                 f"| {cells[True][2]} | {cells[False][2]} | {seconds:.1f}/{cells[False][1]:.1f} "
                 f"| {spread} | {starts} |",
                 flush=True,

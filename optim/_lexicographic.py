@@ -19,6 +19,21 @@ Minimum time (:func:`min_time`)
     it succeeds and its exact energy is not above stage 1's; the Solution records
     T₁, stage 1's energy and δ (:attr:`optim.Solution.first_stage_time_s`, …).
 
+    What δ = 1e-9 can promise (``python benchmarks/bench_optimum.py --curve random_1
+    septic``): near T₁ the least energy may fall *linearly* and steeply in the extra time.
+    On random_1's septic (torque limits on) ε solves from stage 1's point at caps
+    T₁·(1 + d) fall by about 1.3e-4 of E per 1e-9 of d from d = 1e-10 to 1.8e-9 and
+    flatten beyond (2e-5 per 1e-9 up to 1e-8), so an ε solve at T₂·(1 + 1e-9) =
+    T₁·(1 + 2e-9) saves 0.011 % even over the best point found at T₁·(1 + 1e-9): that
+    is the front's slope, which no stage 2 with this δ can remove. T₁ itself is
+    reproducible only to about 2e-9 relative (IPOPT's tol 1e-9: 5.556648302 s, and
+    5.556648289 s with torque limits off or ``mu_oracle="probing"``). Stage 2 is a local
+    optimum: there its start reaches 1.13022e6 (so does an ε solve from stage 1 at
+    d = 5e-10 and 1e-9) and an ε solve from it at its own cap gains < 1e-6, but other
+    starts (stage 1's multipliers scaled by 100, ``bound_relax_factor`` 1e-10, a cap of
+    T₁·(1 + 1e-6) first) reach 1.12923e6 (−0.088 %); the scaled multipliers, measured
+    on four more cases, lost 5.4e-4 of energy on random_2's quintic, so none is adopted.
+
 Minimum energy (:func:`optima`)
     The energy optimum is where dE = 0 with T free: a local minimum of E alone, which
     is isolated where its reduced Hessian is positive definite, so "the fastest of the
