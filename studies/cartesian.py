@@ -10,10 +10,14 @@ the robot's ``ready`` configuration, and timed by :class:`optim.PathProblem` wit
 robot's velocity, acceleration, jerk and torque limits.
 
 Written to ``--out`` (default ``results/cartesian/<task name>``): ``front.parquet``
-and ``front.csv`` (an ε front), ``knee.csv``, ``baselines.csv`` (the same path with
-jerk limits off; the quintic Hermite blend per corner re-timed with the same limits:
-time and worst limit ratio each), and the figures ``path3d.png`` (tool path, polyline
-and the tolerance tube at every corner), ``speed.png`` (ṡ along s against the speed
+and ``front.csv`` (an ε front), ``knee.csv`` (the knee, with how far the front spans:
+``front_time_span_rel``, ``front_energy_span_rel`` of the exact ∫Στ² dt, and
+``energy_model_error_rel``, the largest gap between the NLP's energy on the s-grid and
+the exact one; where the energy span is below that gap the front resolves no real
+trade-off, ``trade_off_resolved`` is False and the study says so), ``baselines.csv``
+(the same path with jerk limits off; the quintic Hermite blend per corner re-timed with
+the same limits: time and worst limit ratio each), and the figures ``path3d.png`` (tool
+path, polyline and the tolerance tube at every corner), ``speed.png`` (ṡ along s against the speed
 the velocity limits and the tool speed allow there) and ``joints.png`` (|q̇|, |q̈|,
 |q⃛|, |τ| over their limits along the minimum-time motion).
 
@@ -234,6 +238,27 @@ def _figures(task, path, problem, solution, out: Path) -> None:
     plt.close(fig)
 
 
+def trade_off(front: pd.DataFrame) -> dict[str, float | bool]:
+    """How much the front trades: its relative spans in T and exact energy, and the NLP
+    energy's largest relative gap to the exact energy (both (N·m)²·s, ∫Στ² dt).
+
+    On a fixed path the objectives may barely conflict (gravity makes a faster motion
+    cheaper too); when the exact energies of the front differ by less than the NLP's own
+    energy differs from them, the ε points order noise, not a choice.
+    """
+    rows = front[front["on_front"]]
+    if rows.empty:
+        return {"front_time_span_rel": np.nan, "front_energy_span_rel": np.nan,
+                "energy_model_error_rel": np.nan, "trade_off_resolved": False}  # fmt: skip
+    times, energies = rows["total_time_s"], rows["energy_N2m2s"]
+    gap = np.abs(rows["nlp_energy_N2m2s"] - energies) / energies
+    energy_span = float((energies.max() - energies.min()) / energies.min())
+    error = float(gap.max())
+    return {"front_time_span_rel": float((times.max() - times.min()) / times.min()),
+            "front_energy_span_rel": energy_span, "energy_model_error_rel": error,
+            "trade_off_resolved": bool(energy_span > error)}  # fmt: skip
+
+
 def run(task: CartesianTask, out: Path) -> dict:
     """Solve, write the files of the module docstring; returns a summary dict."""
     out.mkdir(parents=True, exist_ok=True)
@@ -245,7 +270,9 @@ def run(task: CartesianTask, out: Path) -> dict:
     front.to_parquet(out / "front.parquet")
     front.to_csv(out / "front.csv", index=False)
     knee = knee_point(front) if front["on_front"].any() else None
+    spans = trade_off(front)
     if knee is not None:
+        knee = pd.concat([knee, pd.Series(spans)])
         knee.to_frame().T.to_csv(out / "knee.csv", index=False)
     free = _problem(robot, joints, task, jerk_limits=False).solve_min_time()
     _, quintic_joints = _joint_path(robot, task, "quintic")
@@ -268,7 +295,7 @@ def run(task: CartesianTask, out: Path) -> dict:
     if fastest.success:
         _figures(task, path, problem, fastest, out)
     return {"task": task.name, "min_time": fastest, "front": front, "knee": knee,
-            "baselines": baselines}  # fmt: skip
+            "baselines": baselines, "trade_off": spans}  # fmt: skip
 
 
 def main(argv=None) -> None:
@@ -294,6 +321,13 @@ def main(argv=None) -> None:
           .to_string(index=False))  # fmt: skip
     front = result["front"]
     print(f"  front: {int(front['on_front'].sum())}/{len(front)} points on the front")
+    spans = result["trade_off"]
+    print(f"  front spans T {spans['front_time_span_rel']:.3%} and exact energy "
+          f"{spans['front_energy_span_rel']:.3%}; the NLP's energy is within "
+          f"{spans['energy_model_error_rel']:.3%} of the exact one")  # fmt: skip
+    if not spans["trade_off_resolved"]:
+        print("  the energy span is below that gap: on this path the front (and its knee) "
+              "resolves no real time-energy trade-off")  # fmt: skip
     if result["knee"] is not None:
         knee = result["knee"]
         print(f"  knee: T = {knee['total_time_s']:.4f} s, E = {knee['energy_N2m2s']:.6g} (N·m)²·s")

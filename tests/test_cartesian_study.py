@@ -5,7 +5,7 @@ from __future__ import annotations
 import pandas as pd
 import pytest
 
-from studies.cartesian import CartesianTaskError, load_cartesian_task, main
+from studies.cartesian import CartesianTaskError, load_cartesian_task, main, trade_off
 
 TASK = """
 [cartesian]
@@ -37,7 +37,31 @@ def test_study_runs_end_to_end(tmp_path, capsys):
     stops = baselines.set_index("plan").loc["stop-and-go at every corner, v/a/j/τ"]
     assert stops["worst_limit_ratio"] <= 1 + 1e-6
     assert stops["total_time_s"] > fast  # two stops at the corner cost time the blend saves
-    assert "minimum time" in capsys.readouterr().out
+    printed = capsys.readouterr().out
+    assert "minimum time" in printed and "front spans T" in printed
+    knee = pd.read_csv(out / "knee.csv").iloc[0]
+    on_front = front[front["on_front"]]
+    assert knee["front_energy_span_rel"] == pytest.approx(
+        on_front["energy_N2m2s"].max() / on_front["energy_N2m2s"].min() - 1, rel=1e-9
+    )
+    assert ("resolves no real" in printed) == (not knee["trade_off_resolved"])
+
+
+def _front(energies, nlp_energies, times=(1.0, 1.1)):
+    return pd.DataFrame({"on_front": True, "total_time_s": times, "energy_N2m2s": energies,
+                         "nlp_energy_N2m2s": nlp_energies})  # fmt: skip
+
+
+def test_trade_off_says_when_the_front_is_below_the_energy_model_s_error():
+    # E falls 10 % while the NLP's energy is off by 0.5 %: a real trade-off
+    real = trade_off(_front([100.0, 90.0], [100.5, 90.2]))
+    assert real["front_energy_span_rel"] == pytest.approx(10 / 90)
+    assert real["energy_model_error_rel"] == pytest.approx(0.005)
+    assert real["front_time_span_rel"] == pytest.approx(0.1)
+    assert real["trade_off_resolved"]
+    # E falls 0.01 % while the NLP's energy is off by 0.5 %: noise, not a choice
+    assert not trade_off(_front([100.0, 99.99], [100.5, 99.99]))["trade_off_resolved"]
+    assert not trade_off(_front([100.0], [100.0], times=(1.0,)).iloc[:0])["trade_off_resolved"]
 
 
 @pytest.mark.parametrize(
