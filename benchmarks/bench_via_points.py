@@ -6,12 +6,15 @@ random_2] [--families quintic septic] [--via 0 1 2] [--intervals 20]``
 For each task (``random_<seed>``: the held-out :func:`studies.families.random_task`) and
 family it prints, in one run: the lexicographic minimum time without via points (cold,
 :meth:`optim.TimeEnergyProblem.solve_min_time`) and with k via points per segment
-(:func:`optim.via_point_min_time` from that optimum: via times fixed, then free), each
+(:func:`optim.via_point_min_time`: via times fixed, then free; k = 2 from k = 1, a
+continuation, unless ``--from-zero``; ``--baseline``: the method before the
+continuation, torque seeds and released multipliers, every k from k = 0), each
 with the task's torque limits, against the kinematic reference
 :func:`optim.reference_min_time` (piecewise-constant jerk, torque *not* limited: where
 torque binds, a family's T may exceed it) and the proven lower bound
 :func:`optim.time_lower_bound`; its IPOPT iterations (k ≥ 1: both phases), its solve
-time (wall, and the CPU time of this process: the machine may be shared) and status.
+time (wall, and the CPU time of this process: the machine may be shared; "chain CPU":
+from k = 0 through this k, the starts included) and status.
 The solution's success means IPOPT converged and the dense independent check holds.
 """
 
@@ -52,39 +55,52 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--families", nargs="+", default=["quintic", "septic"],
                         help="trajectory families with via points")  # fmt: skip
     parser.add_argument("--via", nargs="+", type=int, default=[0, 1, 2],
-                        help="via points per segment (0: none; k ≥ 1 start from 0)")  # fmt: skip
+                        help="via points per segment (0: none; k ≥ 1 from k − 1)")  # fmt: skip
     parser.add_argument("--intervals", type=int, default=20, help="reference jerk intervals")
+    parser.add_argument("--from-zero", action="store_true",
+                        help="every k from k = 0 (no continuation)")  # fmt: skip
+    parser.add_argument("--baseline", action="store_true",
+                        help="the method before: from k = 0, no seeds")  # fmt: skip
     args = parser.parse_args(argv)
     print(f"<!-- {uptime()} -->")
     print("| task | family | via/seg | T_min [s] | reference [s] | bound [s] | T/ref | T/bound "
-          "| iterations | solve wall [s] | solve CPU [s] | status | returned |")  # fmt: skip
-    print("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---|")
+          "| iterations | solve wall [s] | solve CPU [s] | chain CPU [s] | from k | status "
+          "| returned |")  # fmt: skip
+    print("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---|")
+    chain = not (args.from_zero or args.baseline)
+    options = {"seed_torque_nodes": False, "release_multipliers": False} if args.baseline else {}
     for name in args.tasks:
         task = _task(name)
         bound = time_lower_bound(task.limits, task.waypoints_rad)
         ref = reference_min_time(task.limits, task.waypoints_rad, args.intervals).total_time_s
         for family in args.families:
-            start = None
-            for via in sorted(set(args.via) | {0}):
+            start, chain_cpu = None, 0.0
+            for via in range(max(args.via) + 1) if chain else sorted(set(args.via) | {0}):
                 problem = task.problem(family=family, via_points_per_segment=via)
                 problem.build_solver()  # not part of the solve time
                 wall, cpu = time.perf_counter(), time.process_time()
                 if via == 0:
                     solution = start = problem.solve_min_time()
+                    start_k = 0
                 elif start is not None and start.success:
-                    solution = via_point_min_time(problem, start)
+                    solution = via_point_min_time(problem, start, **options)
                 else:
                     print(f"| {name} | {family} | {via} | - | {ref:.4f} | {bound:.4f} | - | - "
-                          "| - | - | - | no start (k = 0 failed) | - |")  # fmt: skip
+                          "| - | - | - | - | - | no start (k = 0 failed) | - |")  # fmt: skip
                     continue
                 wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
+                chain_cpu += cpu
+                from_k = start_k
+                if chain and via and solution.success:  # the next k starts from this one
+                    start, start_k = solution, via
                 if via not in args.via:
                     continue
                 T = solution.total_time_s
+                status = f"{solution.status}{'' if solution.success else ' (failed)'}"
                 print(
                     f"| {name} | {family} | {via} | {T:.6f} | {ref:.4f} | {bound:.4f} "
                     f"| {T / ref:.4f} | {T / bound:.4f} | {solution.iterations} | {wall:.1f} "
-                    f"| {cpu:.1f} | {solution.status}{'' if solution.success else ' (failed)'} "
+                    f"| {cpu:.1f} | {chain_cpu:.1f} | {from_k if via else '-'} | {status} "
                     f"| {_returned(solution) if via else '-'} |",
                     flush=True,
                 )

@@ -91,15 +91,19 @@ class _Hermite:
                 f"x[:{self.n_pieces}] (the piece durations) must be > 0, row {row} is {d[row]}"
             )
 
-    def x_from_trajectory(self, trajectory, durations) -> np.ndarray:
+    def x_from_trajectory(self, trajectory, durations, pieces=None) -> np.ndarray:
         """x of the knot states of ``trajectory`` with segment ``durations``.
 
-        Via knots split each segment evenly. Each state is the mean of both one-sided
-        limits (a jump, e.g. the 5-3-5's jerk for the septic, is averaged); continuous
-        derivatives are reproduced to round-off, so a 5-3-5 maps exactly into quintic.
+        Via knots split each segment evenly, or into the piece durations ``pieces``
+        ((n·(k+1),) s, summing to ``durations`` per segment). Each state is the mean of
+        both one-sided limits (a jump, e.g. the 5-3-5's jerk for the septic, is
+        averaged); continuous derivatives are reproduced to round-off, so a 5-3-5 maps
+        exactly into quintic.
         """
         durations = np.asarray(durations, dtype=float)
         d = np.repeat(durations / (self.via + 1), self.via + 1)
+        if pieces is not None:
+            d = np.asarray(pieces, dtype=float).reshape(self.n_pieces)
         t = np.clip(np.concatenate([[0.0], np.cumsum(d)]), 0.0, trajectory.duration)
         states = np.stack(
             [(_one_sided(trajectory, t, i, "left") + _one_sided(trajectory, t, i, "right")) / 2.0
@@ -143,12 +147,13 @@ class _Hermite:
         hi = np.concatenate([hi_d, self._knot_hi[self.n_pieces :]])
         return lo[self._free], hi[self._free]
 
-    def set_via_timing(self, fixed: bool) -> None:
+    def set_via_timing(self, fixed: bool, differences=None) -> None:
         """Fix (or free) the times of the via knots: equal pieces in every segment.
 
         Fixed, the rows ``via_timing`` (dᵢ,ⱼ₊₁ − dᵢ,ⱼ = 0 for the pieces j of segment i,
         s) bound to 0 leave the segment durations and the via knot states free but put
-        every via knot at j/(k+1) of its segment; free (the default) they are unbounded.
+        every via knot at j/(k+1) of its segment; with ``differences`` (those rows' values,
+        s, segment by segment) bound to them instead; free (the default) unbounded.
         The NLP is the same either way, so a solve of one warm-starts the other with its
         multipliers (:func:`optim.via_point_min_time`).
         """
@@ -157,7 +162,10 @@ class _Hermite:
         blocks = self.p.blocks
         block = blocks["via_timing"]
         bound = np.full(block.lower.shape, 0.0 if fixed else np.inf)
-        blocks._blocks["via_timing"] = type(block)(block.name, block.rows, -bound, bound,
+        lower, upper = -bound, bound
+        if fixed and differences is not None:
+            lower = upper = np.asarray(differences, dtype=float).reshape(block.lower.shape)
+        blocks._blocks["via_timing"] = type(block)(block.name, block.rows, lower, upper,
                                                    block.segment)  # fmt: skip
 
     def x_of_z(self, z) -> np.ndarray:

@@ -1,4 +1,4 @@
-"""Minimum time with via points: from the optimum without them, via times fixed, then free.
+"""Minimum time with via points: from an optimum with fewer, via times fixed, then free.
 
 ``Quintic(via_points_per_segment=k)`` / ``Septic(k)`` split every segment into k+1 pieces
 at free knots: their duration and their state (q, q̇, q̈(, q⃛)) are decision variables.
@@ -20,42 +20,76 @@ magnitude. Scaling the knot variables by their limits alone did not cure it (42
 iterations in 95 s, infeasibility 2e2, T 2.874 s); a weighted objective w = 0.9 that
 adds the energy's curvature did not either.
 
-What converges: phase 1 fixes the via times (the rows ``via_timing``: equal pieces in
-every segment, :meth:`set_via_timing`), which removes that freedom — the via knot
-states and the segment durations stay free, so phase 1 still contains the start; phase
-2 frees the times and solves the lexicographic minimum time (that of
-:meth:`optim.TimeEnergyProblem.solve_min_time`) warm from phase 1's primal-dual point
-and with its extra torque nodes (the NLP is the same, only the bounds of
-``via_timing`` change). The via family contains
-the start, so its minimum time can never be slower: the result is the fastest of the
-two phases and the start itself (checked as a solution of this problem), and its
-message says which.
+What converges: phase 1 fixes the via times (the rows ``via_timing`` at the start's
+piece differences, :meth:`set_via_timing`: equal pieces from a start without via
+points), which removes that freedom — the via knot states and the segment durations
+stay free, so phase 1 still contains the start; phase 2 frees the times and solves the
+lexicographic minimum time (that of :meth:`optim.TimeEnergyProblem.solve_min_time`)
+warm from phase 1's primal-dual point, the multipliers of the freed rows at 0, and with
+its extra torque nodes (the NLP is the same, only the bounds of ``via_timing`` change).
+The via family contains the start, so its minimum time can never be slower: the result
+is the fastest of the two phases and the start itself (checked as a solution of this
+problem), and its message says which.
+
+A continuation in the number of via points: a start with fewer via points (k − 1) is
+put into the family with its via knots kept and its longest pieces halved
+(:func:`_start_pieces`, exact), so k = 2 starts from the optimum of k = 1, whose via
+times are already placed, instead of from k = 0 with all of them at equal fractions.
+On ``pick_and_place`` (quintic, torque limits on) that took the k = 2 phase 1 from
+T = 2.776469 s (95 iterations in 5 refinement rounds) to 2.773217 s (47 iterations, one
+round), and its phase 2, which from k = 0 ended ``Infeasible_Problem_Detected`` after
+398 iterations (238 s CPU; phase 1 returned, 1.0105× the reference), to 2.766262 s
+(1.0068×). Each phase starts with a torque node at every torque maximum of its start
+within 2 % of the limit (the refinement rounds re-solve from scratch of the barrier:
+74 of phase 2's 149 stage-1 iterations on the k = 1 quintic were the round after two
+nodes were added; seeded, stage 1 took 94 in one round).
+
+Where the time goes (``benchmarks/bench_via_points.py``): phase 2's stage 1. With the
+via times free IPOPT regularises the Hessian in most iterations (nonconvex; ``lg(rg)``
+−2 … −5) at steps of 0.01–0.3, and ends with iterations of ‖d‖ 1–5 at an unchanged T
+(the minimum-time set is not a point); each iteration costs 0.2–0.3 s CPU, most in the
+linear algebra of ~5000 inequality rows (MUMPS, and the adaptive barrier's extra
+solves: 2.7 of phase 1's 4.9 s), the NLP functions 17 %. Tried and not kept: a weighted
+phase 2a (w = 1 − 1e-3) before the minimum time (slower than phase 2 itself); phase 1
+from :func:`optim.reference_min_time` mapped into the family (held-out ``random_1``,
+septic, k = 1: 1.0142× the reference against 1.0128× from k = 0).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import time
 
 import numpy as np
 
+from kinematics.energy_models import energy_metrics_and_values
+
 from ._lexicographic import min_time
-from ._solve import solve_rounds
+from ._solve import refine_torque, solve_rounds
 from ._verify import verified
 from .solution import Solution
 
 __all__ = ["via_point_min_time"]
 
+# torque maxima of the start within this of their limit get a torque node in phase 1
+_SEED_MARGIN = 0.02
 
-def via_point_min_time(problem, start: Solution) -> Solution:
+
+def via_point_min_time(problem, start: Solution, *, seed_torque_nodes: bool = True,
+                       release_multipliers: bool = True) -> Solution:  # fmt: skip
     """The minimum time of a via-point ``problem``, from ``start`` (module docstring).
 
     ``problem``: a :class:`optim.TimeEnergyProblem` of ``Quintic(k)`` or ``Septic(k)``,
     k ≥ 1; ``start``: a successful :class:`optim.Solution` through the same waypoints
-    (best: the same family's minimum time without via points, which the via family
-    reproduces exactly). Returns the fastest of phase 2 (via times free, lexicographic),
-    phase 1 (via times at equal fractions, minimum time only) and ``start`` checked in
-    this problem; ``iterations`` and ``solve_time_s`` (s) count both phases.
+    (best: the same family's minimum time with fewer via points, which the via family
+    reproduces exactly: its knots are kept and its longest pieces split in halves).
+    Returns the fastest of phase 2 (via times free, lexicographic), phase 1 (via times
+    at the start's, minimum time only) and ``start`` checked in this problem;
+    ``iterations`` and ``solve_time_s`` (s) count both phases.
+    ``seed_torque_nodes``: phase 1 starts with a torque node at every torque maximum of
+    the start within 2 % of its limit; ``release_multipliers``: phase 2 starts with the
+    multipliers of the freed via-timing rows at 0 (their bounds are gone).
     """
     family = problem.family
     if getattr(family, "via", 0) < 1 or "via_timing" not in problem.blocks:
@@ -64,18 +98,27 @@ def via_point_min_time(problem, start: Solution) -> Solution:
     if not isinstance(start, Solution) or not start.success or start.trajectory is None:
         raise ValueError("start must be a successful Solution (e.g. the minimum time without "
                          "via points) to start from")  # fmt: skip
-    x_start = problem.decision_vector(start)  # raises for other waypoints
+    problem.decision_vector(start)  # raises for other waypoints
+    pieces = _start_pieces(problem, start)
+    x_start = family.x_from_trajectory(start.trajectory, start.durations_s, pieces)
+    seed = _torque_seed(problem, start, pieces, None) if seed_torque_nodes else None
     clock = time.perf_counter()
     try:
-        family.set_via_timing(True)
-        fixed = solve_rounds(problem, 1.0, 1.0, 1.0, np.inf, start, weight=1.0)
+        family.set_via_timing(True, np.diff(pieces.reshape(-1, family.via + 1), axis=1))
+        fixed = solve_rounds(problem, 1.0, 1.0, 1.0, np.inf, x_start, weight=1.0,
+                             refinement=seed)  # fmt: skip
     finally:
         family.set_via_timing(False)
     phases = [(fixed, "phase 1 (via times fixed)")]
     if fixed.success:
         # phase 1's torque nodes too: without them its point violates torque between the
         # nodes again and the refinement rounds start over
-        free = min_time(problem, fixed, problem.__dict__.get("_refinement"))
+        warm = _released(problem, fixed) if release_multipliers else fixed
+        state = problem.__dict__.get("_refinement")
+        if seed_torque_nodes:  # and at phase 1's own near-binding torque maxima
+            pieces = problem.family.piece_durations(problem.decision_vector(fixed))
+            state = _torque_seed(problem, fixed, pieces, state) or state
+        free = min_time(problem, warm, state)
         phases.insert(0, (free, "phase 2 (via times free, lexicographic)"))
     iterations = sum(s.iterations for s, _ in phases)
     kept, _ = verified(problem, np.clip(x_start, *problem.bounds), True, start.status, 0, 1.0,
@@ -96,3 +139,65 @@ def via_point_min_time(problem, start: Solution) -> Solution:
         message += f": {best.message}"
     return dataclasses.replace(best, message=message, iterations=iterations,
                                solve_time_s=time.perf_counter() - clock)  # fmt: skip
+
+
+def _start_pieces(problem, start: Solution) -> np.ndarray:
+    """(n·(k+1),) piece durations, s, in which ``start`` is put into ``problem``'s family.
+
+    The start's own knots inside every segment are kept (a start with fewer via points:
+    its via knots), and its longest pieces are split in halves until the segment has
+    k+1 pieces; a Hermite piece restricted to a sub-interval is the Hermite piece of its
+    end states, so the same family's start is reproduced exactly. A segment with more
+    pieces than k+1 (another family) is split evenly instead.
+    """
+    k1 = problem.family.via + 1
+    edges = np.concatenate([[0.0], np.cumsum(start.durations_s)])
+    breaks = start.trajectory.breakpoints
+    pieces = []
+    for a, b in itertools.pairwise(edges):
+        gap = 1e-9 * max(1.0, b)
+        inner = breaks[(breaks > a + gap) & (breaks < b - gap)]
+        d = list(np.diff(np.concatenate([[a], inner, [b]])))
+        if len(d) > k1:
+            d = [(b - a) / k1] * k1
+        while len(d) < k1:
+            j = int(np.argmax(d))
+            d[j : j + 1] = [d[j] / 2.0, d[j] / 2.0]
+        pieces.extend(d)
+    return np.asarray(pieces, dtype=float)
+
+
+def _torque_seed(problem, start: Solution, pieces: np.ndarray, state):
+    """A phase's first torque nodes: (fractions, used, bound) for :func:`solve_rounds`,
+    ``state`` (None: none yet) and a node at every torque maximum of ``start`` within
+    ``_SEED_MARGIN`` of its limit (worst first, up to the problem's
+    ``torque_refinement_nodes`` per piece; a full piece gets none, and its nodal bound
+    stays); None without torque limits or such maxima. ``pieces``: the piece durations
+    (s) in which ``start`` lies in ``problem``'s family."""
+    torque_part, slots = problem.torque_constraint, problem._slots
+    if torque_part is None or not slots:
+        return None
+    metrics, _ = energy_metrics_and_values(start.trajectory, problem.robot,
+                                           friction=problem.friction,
+                                           torque_limits_Nm=torque_part.limit_Nm)  # fmt: skip
+    times, ratios = torque_part.violations(metrics, -_SEED_MARGIN)
+    if times.size == 0:
+        return None
+    n = pieces.size
+    fractions, used, bound = np.zeros((n, slots)), np.zeros(n, dtype=int), np.ones(n)
+    if state is not None:
+        fractions, used, bound = (np.array(a) for a in state)
+    edges = np.concatenate([[0.0], np.cumsum(pieces)])
+    piece = np.clip(np.searchsorted(edges, times, side="right") - 1, 0, n - 1)
+    room = used[piece] < slots  # refine_torque would tighten a full piece's bound
+    if not np.any(room):
+        return None
+    refine_torque((times[room], ratios[room]), pieces, fractions, used, bound, slots)
+    return fractions, used, bound
+
+
+def _released(problem, fixed: Solution) -> Solution:
+    """``fixed`` with the multipliers of the via-timing rows at 0 in its warm start."""
+    point = {key: np.array(value, dtype=float) for key, value in fixed.warm_start.items()}
+    point["lam_g0"][problem.blocks.slice("via_timing")] = 0.0
+    return dataclasses.replace(fixed, warm_start=point)

@@ -118,3 +118,35 @@ def test_bad_input_is_refused(task, waypoints, no_via):
     failed = dataclasses.replace(no_via, success=False)
     with pytest.raises(ValueError, match="start must be a successful Solution"):
         via_point_min_time(via, failed)
+
+
+@pytest.fixture(scope="module")
+def two_via_problem(task, waypoints):
+    return TimeEnergyProblem(task.robot, waypoints, task.limits, family=Quintic(2))
+
+
+def test_a_start_with_fewer_via_points_is_reproduced_exactly(task, two_via_problem, with_via):
+    """The continuation 1 → 2: the start's via knots are kept, its longer piece halved;
+    oracle: the start's own derivatives on a grid (a quintic restricted to a sub-interval
+    is the quintic of its end states)."""
+    pieces = via_points._start_pieces(two_via_problem, with_via)
+    x = two_via_problem.family.x_from_trajectory(with_via.trajectory, with_via.durations_s,
+                                                 pieces)  # fmt: skip
+    mapped, start = two_via_problem.trajectory(x), with_via.trajectory
+    assert mapped.n_pieces == 3 * two_via_problem.n_segments
+    gaps = np.abs(mapped.breakpoints[:, None] - start.breakpoints[None, :])
+    assert np.max(np.min(gaps, axis=0)) < 1e-12  # every knot of the start is kept
+    t = np.linspace(0.0, start.duration, 2001)
+    scales = (1.0, task.limits.velocity, task.limits.acceleration, task.limits.jerk)
+    for k, scale in enumerate(scales):
+        np.testing.assert_allclose(mapped.evaluate(t, k) / scale, start.evaluate(t, k) / scale,
+                                   rtol=0, atol=1e-9)  # fmt: skip
+
+
+def test_two_via_points_continue_from_one(task, waypoints, two_via_problem, with_via):
+    """k = 2 from k = 1 converges, is never slower than its start and is feasible."""
+    two = via_point_min_time(two_via_problem, with_via)
+    assert two.success, two.message
+    assert two.total_time_s <= with_via.total_time_s * (1.0 + 1e-12)
+    assert two.trajectory.n_pieces == 3 * (len(waypoints) - 1)
+    assert _dense_worst(two, task.robot, task.limits) <= 1.0 + TOL
