@@ -8,7 +8,8 @@ family it prints, in one run: the lexicographic minimum time without via points 
 :meth:`optim.TimeEnergyProblem.solve_min_time`) and with k via points per segment
 (:func:`optim.via_point_min_time`: via times fixed, then free; k = 2 from k = 1, a
 continuation, unless ``--from-zero``; ``--baseline``: the method before the
-continuation, torque seeds and released multipliers, every k from k = 0), each
+continuation, torque seeds, released multipliers and the partial release of the via
+times, every k from k = 0), each
 with the task's torque limits, against the kinematic reference
 :func:`optim.reference_min_time` (piecewise-constant jerk, torque *not* limited: where
 torque binds, a family's T may exceed it) and the proven lower bound
@@ -41,6 +42,8 @@ def _task(name: str):
 def _returned(solution) -> str:
     """Which phase a via-point solve returned (its message says), for the table."""
     message = solution.message
+    if "returned phase 2 (lexicographic;" in message:
+        return "partly free"
     if "returned phase 2" in message:
         return "free"
     if "returned phase 1" in message:
@@ -68,7 +71,8 @@ def main(argv: list[str] | None = None) -> None:
           "| returned |")  # fmt: skip
     print("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---|")
     chain = not (args.from_zero or args.baseline)
-    options = {"seed_torque_nodes": False, "release_multipliers": False} if args.baseline else {}
+    options = ({"seed_torque_nodes": False, "release_multipliers": False, "release_fraction": 0.0}
+               if args.baseline else {})  # fmt: skip
     for name in args.tasks:
         task = _task(name)
         bound = time_lower_bound(task.limits, task.waypoints_rad)

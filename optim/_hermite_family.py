@@ -153,7 +153,8 @@ class _Hermite:
         Fixed, the rows ``via_timing`` (dᵢ,ⱼ₊₁ − dᵢ,ⱼ = 0 for the pieces j of segment i,
         s) bound to 0 leave the segment durations and the via knot states free but put
         every via knot at j/(k+1) of its segment; with ``differences`` (those rows' values,
-        s, segment by segment) bound to them instead; free (the default) unbounded.
+        s, segment by segment; NaN: that row free) bound to them instead; free (the
+        default) unbounded.
         The NLP is the same either way, so a solve of one warm-starts the other with its
         multipliers (:func:`optim.via_point_min_time`).
         """
@@ -164,7 +165,8 @@ class _Hermite:
         bound = np.full(block.lower.shape, 0.0 if fixed else np.inf)
         lower, upper = -bound, bound
         if fixed and differences is not None:
-            lower = upper = np.asarray(differences, dtype=float).reshape(block.lower.shape)
+            d = np.asarray(differences, dtype=float).reshape(block.lower.shape)
+            lower, upper = np.where(np.isnan(d), -np.inf, d), np.where(np.isnan(d), np.inf, d)
         blocks._blocks["via_timing"] = type(block)(block.name, block.rows, lower, upper,
                                                    block.segment)  # fmt: skip
 

@@ -23,13 +23,26 @@ adds the energy's curvature did not either.
 What converges: phase 1 fixes the via times (the rows ``via_timing`` at the start's
 piece differences, :meth:`set_via_timing`: equal pieces from a start without via
 points), which removes that freedom — the via knot states and the segment durations
-stay free, so phase 1 still contains the start; phase 2 frees the times and solves the
-lexicographic minimum time (that of :meth:`optim.TimeEnergyProblem.solve_min_time`)
-warm from phase 1's primal-dual point, the multipliers of the freed rows at 0, and with
-its extra torque nodes (the NLP is the same, only the bounds of ``via_timing`` change).
-The via family contains the start, so its minimum time can never be slower: the result
-is the fastest of the two phases and the start itself (checked as a solution of this
-problem), and its message says which.
+stay free, so phase 1 still contains the start; phase 2 frees the via times that matter
+and solves the lexicographic minimum time (that of
+:meth:`optim.TimeEnergyProblem.solve_min_time`) warm from phase 1's primal-dual point,
+the multipliers of the freed rows at 0, and with its extra torque nodes (the NLP is
+the same, only the bounds of ``via_timing`` change). The via family contains the start,
+so its minimum time can never be slower: the result is the fastest of the two phases
+and the start itself (checked as a solution of this problem), and its message says
+which.
+
+Which via times phase 2 frees: those whose phase-1 multiplier (dT/dΔd, the time gained
+per second the via knot moves) is at least ``RELEASE_FRACTION`` = 5 % of the largest;
+the others stay at phase 1's differences, and the message gives their largest
+multiplier at the result (its first-order price). Freeing all of them puts the knots
+whose time does not matter (multipliers 3e-10 and 9e-5 against 0.17 on
+``pick_and_place``) back on a continuum of nearly equivalent points: IPOPT regularises
+the Hessian in most iterations at steps of 0.01–0.3 and ends with iterations of ‖d‖
+1–5 at an unchanged T, and its iteration count is chaotic (the quintic with one via
+point per segment: 185, 94 and 458 stage-1 iterations in three runs that differ only in
+round-off, 27–133 s CPU). Freeing 4 of its 7 via times instead: 38 stage-1 iterations,
+T = 2.791848 s against 2.791349 s all free (+0.018 %), 22 s CPU for both phases.
 
 A continuation in the number of via points: a start with fewer via points (k − 1) is
 put into the family with its via knots kept and its longest pieces halved
@@ -39,16 +52,13 @@ On ``pick_and_place`` (quintic, torque limits on) that took the k = 2 phase 1 fr
 T = 2.776469 s (95 iterations in 5 refinement rounds) to 2.773217 s (47 iterations, one
 round), and its phase 2, which from k = 0 ended ``Infeasible_Problem_Detected`` after
 398 iterations (238 s CPU; phase 1 returned, 1.0105× the reference), to 2.766262 s
-(1.0068×). Each phase starts with a torque node at every torque maximum of its start
-within 2 % of the limit (the refinement rounds re-solve from scratch of the barrier:
-74 of phase 2's 149 stage-1 iterations on the k = 1 quintic were the round after two
-nodes were added; seeded, stage 1 took 94 in one round).
+(1.0068×, all via times free). Each phase starts with a torque node at every torque
+maximum of its start within 2 % of the limit: a refinement round re-solves (74 of
+phase 2's 149 stage-1 iterations on the k = 1 quintic were the round after two nodes
+were added); seeded, one round sufficed in one run and not in another.
 
-Where the time goes (``benchmarks/bench_via_points.py``): phase 2's stage 1. With the
-via times free IPOPT regularises the Hessian in most iterations (nonconvex; ``lg(rg)``
-−2 … −5) at steps of 0.01–0.3, and ends with iterations of ‖d‖ 1–5 at an unchanged T
-(the minimum-time set is not a point); each iteration costs 0.2–0.3 s CPU, most in the
-linear algebra of ~5000 inequality rows (MUMPS, and the adaptive barrier's extra
+Where the time goes, apart from that: each IPOPT iteration costs 0.2–0.3 s CPU, most
+in the linear algebra of ~5000 inequality rows (MUMPS, and the adaptive barrier's extra
 solves: 2.7 of phase 1's 4.9 s), the NLP functions 17 %. Tried and not kept: a weighted
 phase 2a (w = 1 − 1e-3) before the minimum time (slower than phase 2 itself); phase 1
 from :func:`optim.reference_min_time` mapped into the family (held-out ``random_1``,
@@ -75,9 +85,14 @@ __all__ = ["via_point_min_time"]
 # torque maxima of the start within this of their limit get a torque node in phase 1
 _SEED_MARGIN = 0.02
 
+# phase 2 frees the via-timing rows whose phase-1 multiplier (dT/d(difference), s/s) is
+# at least this fraction of the largest; the others stay at phase 1's differences
+RELEASE_FRACTION = 0.05
+
 
 def via_point_min_time(problem, start: Solution, *, seed_torque_nodes: bool = True,
-                       release_multipliers: bool = True) -> Solution:  # fmt: skip
+                       release_multipliers: bool = True,
+                       release_fraction: float = RELEASE_FRACTION) -> Solution:  # fmt: skip
     """The minimum time of a via-point ``problem``, from ``start`` (module docstring).
 
     ``problem``: a :class:`optim.TimeEnergyProblem` of ``Quintic(k)`` or ``Septic(k)``,
@@ -89,8 +104,12 @@ def via_point_min_time(problem, start: Solution, *, seed_torque_nodes: bool = Tr
     ``iterations`` and ``solve_time_s`` (s) count both phases.
     ``seed_torque_nodes``: phase 1 starts with a torque node at every torque maximum of
     the start within 2 % of its limit; ``release_multipliers``: phase 2 starts with the
-    multipliers of the freed via-timing rows at 0 (their bounds are gone).
+    multipliers of the freed via-timing rows at 0 (their bounds are gone);
+    ``release_fraction``: phase 2 frees the via times whose phase-1 multiplier is at
+    least this fraction of the largest (0: all of them, the method before).
     """
+    if not 0.0 <= release_fraction < 1.0:
+        raise ValueError(f"release_fraction must be in [0, 1), got {release_fraction!r}")
     family = problem.family
     if getattr(family, "via", 0) < 1 or "via_timing" not in problem.blocks:
         raise ValueError(f"via_point_min_time needs a quintic or septic problem with via points, "
@@ -111,15 +130,32 @@ def via_point_min_time(problem, start: Solution, *, seed_torque_nodes: bool = Tr
         family.set_via_timing(False)
     phases = [(fixed, "phase 1 (via times fixed)")]
     if fixed.success:
+        rows = problem.blocks.slice("via_timing")
+        lam = np.abs(fixed.warm_start["lam_g0"][rows])
+        release = lam >= release_fraction * np.max(lam) if release_fraction else lam >= 0
         # phase 1's torque nodes too: without them its point violates torque between the
         # nodes again and the refinement rounds start over
-        warm = _released(problem, fixed) if release_multipliers else fixed
+        warm = _released(problem, fixed, release) if release_multipliers else fixed
         state = problem.__dict__.get("_refinement")
+        x_fixed = problem.decision_vector(fixed)
+        pieces = problem.family.piece_durations(x_fixed)
         if seed_torque_nodes:  # and at phase 1's own near-binding torque maxima
-            pieces = problem.family.piece_durations(problem.decision_vector(fixed))
             state = _torque_seed(problem, fixed, pieces, state) or state
-        free = min_time(problem, warm, state)
-        phases.insert(0, (free, "phase 2 (via times free, lexicographic)"))
+        held = np.diff(pieces.reshape(-1, family.via + 1), axis=1).ravel()
+        try:
+            family.set_via_timing(True, np.where(release, np.nan, held))
+            free = min_time(problem, warm, state)
+        finally:
+            family.set_via_timing(False)
+        name = "phase 2 (via times free, lexicographic)"
+        if not np.all(release):
+            still = (float(np.max(np.abs(free.warm_start["lam_g0"][rows][~release])))
+                     if free.success and free.warm_start is not None else np.nan)  # fmt: skip
+            name = (f"phase 2 (lexicographic; {int(release.sum())} of {release.size} via times "
+                    f"free, those whose phase-1 multiplier was ≥ {release_fraction:g} of the "
+                    f"largest; the others held, their largest multiplier dT/dΔd now "
+                    f"{still:.2g})")  # fmt: skip
+        phases.insert(0, (free, name))
     iterations = sum(s.iterations for s, _ in phases)
     kept, _ = verified(problem, np.clip(x_start, *problem.bounds), True, start.status, 0, 1.0,
                        None, np.inf, clock, 0)  # fmt: skip
@@ -196,8 +232,10 @@ def _torque_seed(problem, start: Solution, pieces: np.ndarray, state):
     return fractions, used, bound
 
 
-def _released(problem, fixed: Solution) -> Solution:
-    """``fixed`` with the multipliers of the via-timing rows at 0 in its warm start."""
+def _released(problem, fixed: Solution, release) -> Solution:
+    """``fixed`` with the multipliers of the ``release``d via-timing rows at 0 in its warm
+    start."""
     point = {key: np.array(value, dtype=float) for key, value in fixed.warm_start.items()}
-    point["lam_g0"][problem.blocks.slice("via_timing")] = 0.0
+    lam = point["lam_g0"][problem.blocks.slice("via_timing")]
+    point["lam_g0"][problem.blocks.slice("via_timing")] = np.where(release, 0.0, lam)
     return dataclasses.replace(fixed, warm_start=point)

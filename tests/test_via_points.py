@@ -118,6 +118,8 @@ def test_bad_input_is_refused(task, waypoints, no_via):
     failed = dataclasses.replace(no_via, success=False)
     with pytest.raises(ValueError, match="start must be a successful Solution"):
         via_point_min_time(via, failed)
+    with pytest.raises(ValueError, match="release_fraction must be in"):
+        via_point_min_time(via, no_via, release_fraction=1.0)
 
 
 @pytest.fixture(scope="module")
