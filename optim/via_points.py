@@ -34,15 +34,21 @@ which.
 
 Which via times phase 2 frees: those whose phase-1 multiplier (dT/dΔd, the time gained
 per second the via knot moves) is at least ``RELEASE_FRACTION`` = 5 % of the largest;
-the others stay at phase 1's differences, and the message gives their largest
-multiplier at the result (its first-order price). Freeing all of them puts the knots
+the others stay at phase 1's differences; after that minimum-time solve the held rows
+whose multiplier reached the same threshold are freed too (at most ``_RELEASE_STEPS``
+solves), then all of them from there (kept when it converges and is not slower; else the
+message gives the held rows' largest multiplier, their first-order price). Freeing all
+of them at once, from phase 1, puts the knots
 whose time does not matter (multipliers 3e-10 and 9e-5 against 0.17 on
 ``pick_and_place``) back on a continuum of nearly equivalent points: IPOPT regularises
 the Hessian in most iterations at steps of 0.01–0.3 and ends with iterations of ‖d‖
 1–5 at an unchanged T, and its iteration count is chaotic (the quintic with one via
 point per segment: 185, 94 and 458 stage-1 iterations in three runs that differ only in
 round-off, 27–133 s CPU). Freeing 4 of its 7 via times instead: 38 stage-1 iterations,
-T = 2.791848 s against 2.791349 s all free (+0.018 %), 22 s CPU for both phases.
+T = 2.791848 s against 2.791349 s all free (+0.018 %), 22 s CPU for both phases. The
+local optimum can differ: on held-out ``random_1`` (septic, k = 1) the partial release
+ends at 5.443143 s, and all freed from there at 5.443086 s (16 iterations, 1.0155× the
+reference), where all freed from phase 1 had reached 1.0128× (in more CPU time).
 
 A continuation in the number of via points: a start with fewer via points (k − 1) is
 put into the family with its via knots kept and its longest pieces halved
@@ -51,11 +57,15 @@ times are already placed, instead of from k = 0 with all of them at equal fracti
 On ``pick_and_place`` (quintic, torque limits on) that took the k = 2 phase 1 from
 T = 2.776469 s (95 iterations in 5 refinement rounds) to 2.773217 s (47 iterations, one
 round), and its phase 2, which from k = 0 ended ``Infeasible_Problem_Detected`` after
-398 iterations (238 s CPU; phase 1 returned, 1.0105× the reference), to 2.766262 s
-(1.0068×, all via times free). Each phase starts with a torque node at every torque
-maximum of its start within 2 % of the limit: a refinement round re-solves (74 of
-phase 2's 149 stage-1 iterations on the k = 1 quintic were the round after two nodes
-were added); seeded, one round sufficed in one run and not in another.
+398 iterations (238 s CPU; phase 1 returned, 1.0105× the reference), to 2.769080 s
+(1.0078×; 2.766262 s with all via times free, in more than 4 min), 42 s CPU for both
+phases (``benchmarks/bench_via_points.py``, load 5–6; the septic there: k = 1 2.771336 s,
+1.0086×, in 159 s CPU, 213 of its 535 iterations the lexicographic stage 2; k = 2 phase
+1 2.764474 s, 1.0061×, in 81 s CPU, its phase 2 not done after 5 min). Each phase
+starts with a torque node at every torque maximum of its start within 2 % of the
+limit: a refinement round re-solves (74 of phase 2's 149 stage-1 iterations on the
+k = 1 quintic were the round after two nodes were added); seeded, one round sufficed
+in one run and not in another.
 
 Where the time goes, apart from that: each IPOPT iteration costs 0.2–0.3 s CPU, most
 in the linear algebra of ~5000 inequality rows (MUMPS, and the adaptive barrier's extra
@@ -88,6 +98,9 @@ _SEED_MARGIN = 0.02
 # phase 2 frees the via-timing rows whose phase-1 multiplier (dT/d(difference), s/s) is
 # at least this fraction of the largest; the others stay at phase 1's differences
 RELEASE_FRACTION = 0.05
+# ... re-checked after each minimum-time solve with some held, at most this many solves;
+# then all are freed from there (kept if that converges and is not slower)
+_RELEASE_STEPS = 3
 
 
 def via_point_min_time(problem, start: Solution, *, seed_torque_nodes: bool = True,
@@ -130,31 +143,54 @@ def via_point_min_time(problem, start: Solution, *, seed_torque_nodes: bool = Tr
         family.set_via_timing(False)
     phases = [(fixed, "phase 1 (via times fixed)")]
     if fixed.success:
-        rows = problem.blocks.slice("via_timing")
-        lam = np.abs(fixed.warm_start["lam_g0"][rows])
-        release = lam >= release_fraction * np.max(lam) if release_fraction else lam >= 0
+        lam = _via_multipliers(problem, fixed)
+        threshold = release_fraction * np.max(lam, initial=0.0)
+        release = lam >= threshold if release_fraction else np.ones(lam.size, dtype=bool)
         # phase 1's torque nodes too: without them its point violates torque between the
         # nodes again and the refinement rounds start over
-        warm = _released(problem, fixed, release) if release_multipliers else fixed
         state = problem.__dict__.get("_refinement")
-        x_fixed = problem.decision_vector(fixed)
-        pieces = problem.family.piece_durations(x_fixed)
+        pieces = problem.family.piece_durations(problem.decision_vector(fixed))
         if seed_torque_nodes:  # and at phase 1's own near-binding torque maxima
             state = _torque_seed(problem, fixed, pieces, state) or state
         held = np.diff(pieces.reshape(-1, family.via + 1), axis=1).ravel()
+        point, lam, released_iterations = fixed, lam, 0
         try:
+            for _ in range(_RELEASE_STEPS):  # free more where the held times' price grew
+                family.set_via_timing(True, np.where(release, np.nan, held))
+                warm = _released(problem, point, release) if release_multipliers else point
+                if np.all(release):
+                    break
+                step = solve_rounds(problem, 1.0, 1.0, 1.0, np.inf, warm, weight=1.0,
+                                    refinement=state)  # fmt: skip
+                released_iterations += step.iterations
+                if not step.success:
+                    break
+                point, state = step, problem.__dict__.get("_refinement")
+                lam = _via_multipliers(problem, step)
+                more = release | (lam >= threshold)
+                if np.array_equal(more, release):
+                    break
+                release = more
+            if not np.all(release) and point is not fixed:  # then all, from there
+                full = np.ones(release.size, dtype=bool)
+                family.set_via_timing(False)
+                step = solve_rounds(problem, 1.0, 1.0, 1.0, np.inf, _released(problem, point, full),
+                                    weight=1.0, refinement=state)  # fmt: skip
+                released_iterations += step.iterations
+                if step.success and step.total_time_s <= point.total_time_s:
+                    point, state, release = step, problem.__dict__.get("_refinement"), full
             family.set_via_timing(True, np.where(release, np.nan, held))
+            warm = _released(problem, point, release) if release_multipliers else point
             free = min_time(problem, warm, state)
         finally:
             family.set_via_timing(False)
+        free = dataclasses.replace(free, iterations=free.iterations + released_iterations)
         name = "phase 2 (via times free, lexicographic)"
         if not np.all(release):
-            still = (float(np.max(np.abs(free.warm_start["lam_g0"][rows][~release])))
-                     if free.success and free.warm_start is not None else np.nan)  # fmt: skip
+            still = float(np.max(lam[~release]))  # held in the last solve too
             name = (f"phase 2 (lexicographic; {int(release.sum())} of {release.size} via times "
-                    f"free, those whose phase-1 multiplier was ≥ {release_fraction:g} of the "
-                    f"largest; the others held, their largest multiplier dT/dΔd now "
-                    f"{still:.2g})")  # fmt: skip
+                    f"free, whose multiplier reached {release_fraction:g} of phase 1's largest; "
+                    f"the others held, their largest multiplier dT/dΔd {still:.2g})")  # fmt: skip
         phases.insert(0, (free, name))
     iterations = sum(s.iterations for s, _ in phases)
     kept, _ = verified(problem, np.clip(x_start, *problem.bounds), True, start.status, 0, 1.0,
@@ -232,9 +268,21 @@ def _torque_seed(problem, start: Solution, pieces: np.ndarray, state):
     return fractions, used, bound
 
 
+def _via_multipliers(problem, solution: Solution) -> np.ndarray:
+    """|multipliers| of the via-timing rows at ``solution`` (dT/dΔd of a minimum-time
+    solve, s/s); all 0 (free them all) when it has no primal-dual point of this NLP."""
+    rows = problem.blocks.slice("via_timing")
+    point = solution.warm_start
+    if point is None or point["lam_g0"].shape != (problem.blocks.size,):
+        return np.zeros(rows.stop - rows.start)
+    return np.abs(np.asarray(point["lam_g0"], dtype=float)[rows])
+
+
 def _released(problem, fixed: Solution, release) -> Solution:
     """``fixed`` with the multipliers of the ``release``d via-timing rows at 0 in its warm
     start."""
+    if fixed.warm_start is None or fixed.warm_start["lam_g0"].shape != (problem.blocks.size,):
+        return fixed
     point = {key: np.array(value, dtype=float) for key, value in fixed.warm_start.items()}
     lam = point["lam_g0"][problem.blocks.slice("via_timing")]
     point["lam_g0"][problem.blocks.slice("via_timing")] = np.where(release, 0.0, lam)
