@@ -36,9 +36,8 @@ Which via times phase 2 frees: those whose phase-1 multiplier (dT/dΔd, the time
 per second the via knot moves) is at least ``RELEASE_FRACTION`` = 5 % of the largest;
 the others stay at phase 1's differences; after that minimum-time solve the held rows
 whose multiplier reached the same threshold are freed too (at most ``_RELEASE_STEPS``
-solves), then all of them from there (kept when it converges and is not slower; else the
-message gives the held rows' largest multiplier, their first-order price). Freeing all
-of them at once, from phase 1, puts the knots
+solves), and the message gives the held rows' largest multiplier (their first-order
+price). Freeing all of them at once, from phase 1, puts the knots
 whose time does not matter (multipliers 3e-10 and 9e-5 against 0.17 on
 ``pick_and_place``) back on a continuum of nearly equivalent points: IPOPT regularises
 the Hessian in most iterations at steps of 0.01–0.3 and ends with iterations of ‖d‖
@@ -48,7 +47,9 @@ round-off, 27–133 s CPU). Freeing 4 of its 7 via times instead: 38 stage-1 ite
 T = 2.791848 s against 2.791349 s all free (+0.018 %), 22 s CPU for both phases. The
 local optimum can differ: on held-out ``random_1`` (septic, k = 1) the partial release
 ends at 5.443143 s, and all freed from there at 5.443086 s (16 iterations, 1.0155× the
-reference), where all freed from phase 1 had reached 1.0128× (in more CPU time).
+reference), where all freed from phase 1 had reached 1.0128× (in more CPU time). That
+last step (all freed from the partial optimum) was not kept: on ``pick_and_place``
+(quintic, k = 1) it took 93 s CPU in all, against 18 s, and gained nothing.
 
 A continuation in the number of via points: a start with fewer via points (k − 1) is
 put into the family with its via knots kept and its longest pieces halved
@@ -98,8 +99,7 @@ _SEED_MARGIN = 0.02
 # phase 2 frees the via-timing rows whose phase-1 multiplier (dT/d(difference), s/s) is
 # at least this fraction of the largest; the others stay at phase 1's differences
 RELEASE_FRACTION = 0.05
-# ... re-checked after each minimum-time solve with some held, at most this many solves;
-# then all are freed from there (kept if that converges and is not slower)
+# ... re-checked after each minimum-time solve with some held, at most this many solves
 _RELEASE_STEPS = 3
 
 
@@ -171,14 +171,6 @@ def via_point_min_time(problem, start: Solution, *, seed_torque_nodes: bool = Tr
                 if np.array_equal(more, release):
                     break
                 release = more
-            if not np.all(release) and point is not fixed:  # then all, from there
-                full = np.ones(release.size, dtype=bool)
-                family.set_via_timing(False)
-                step = solve_rounds(problem, 1.0, 1.0, 1.0, np.inf, _released(problem, point, full),
-                                    weight=1.0, refinement=state)  # fmt: skip
-                released_iterations += step.iterations
-                if step.success and step.total_time_s <= point.total_time_s:
-                    point, state, release = step, problem.__dict__.get("_refinement"), full
             family.set_via_timing(True, np.where(release, np.nan, held))
             warm = _released(problem, point, release) if release_multipliers else point
             free = min_time(problem, warm, state)

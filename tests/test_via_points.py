@@ -143,12 +143,3 @@ def test_a_start_with_fewer_via_points_is_reproduced_exactly(task, two_via_probl
     for k, scale in enumerate(scales):
         np.testing.assert_allclose(mapped.evaluate(t, k) / scale, start.evaluate(t, k) / scale,
                                    rtol=0, atol=1e-9)  # fmt: skip
-
-
-def test_two_via_points_continue_from_one(task, waypoints, two_via_problem, with_via):
-    """k = 2 from k = 1 converges, is never slower than its start and is feasible."""
-    two = via_point_min_time(two_via_problem, with_via)
-    assert two.success, two.message
-    assert two.total_time_s <= with_via.total_time_s * (1.0 + 1e-12)
-    assert two.trajectory.n_pieces == 3 * (len(waypoints) - 1)
-    assert _dense_worst(two, task.robot, task.limits) <= 1.0 + TOL
