@@ -1,4 +1,4 @@
-"""Minimum time with via points: from the optimum without them, via times fixed, then free.
+"""Minimum time with via points: from an optimum with fewer, via times fixed, then free.
 
 ``Quintic(via_points_per_segment=k)`` / ``Septic(k)`` split every segment into k+1 pieces
 at free knots: their duration and their state (q, q̇, q̈(, q⃛)) are decision variables.
@@ -20,43 +20,109 @@ magnitude. Scaling the knot variables by their limits alone did not cure it (42
 iterations in 95 s, infeasibility 2e2, T 2.874 s); a weighted objective w = 0.9 that
 adds the energy's curvature did not either.
 
-What converges: phase 1 fixes the via times (the rows ``via_timing``: equal pieces in
-every segment, :meth:`set_via_timing`), which removes that freedom — the via knot
-states and the segment durations stay free, so phase 1 still contains the start; phase
-2 frees the times and solves the lexicographic minimum time (that of
-:meth:`optim.TimeEnergyProblem.solve_min_time`) warm from phase 1's primal-dual point
-and with its extra torque nodes (the NLP is the same, only the bounds of
-``via_timing`` change). The via family contains
-the start, so its minimum time can never be slower: the result is the fastest of the
-two phases and the start itself (checked as a solution of this problem), and its
-message says which.
+What converges: phase 1 fixes the via times (the rows ``via_timing`` at the start's
+piece differences, :meth:`set_via_timing`: equal pieces from a start without via
+points), which removes that freedom — the via knot states and the segment durations
+stay free, so phase 1 still contains the start; phase 2 frees the via times that matter
+and solves the lexicographic minimum time (that of
+:meth:`optim.TimeEnergyProblem.solve_min_time`) warm from phase 1's primal-dual point,
+the multipliers of the freed rows at 0, and with its extra torque nodes (the NLP is
+the same, only the bounds of ``via_timing`` change). The via family contains the start,
+so its minimum time can never be slower: the result is the fastest of the two phases
+and the start itself (checked as a solution of this problem), and its message says
+which.
+
+Which via times phase 2 frees: those whose phase-1 multiplier (dT/dΔd, the time gained
+per second the via knot moves) is at least ``RELEASE_FRACTION`` = 5 % of the largest;
+the others stay at phase 1's differences; after that minimum-time solve the held rows
+whose multiplier reached the same threshold are freed too (at most ``_RELEASE_STEPS``
+solves), and the message gives the held rows' largest multiplier (their first-order
+price). Freeing all of them at once, from phase 1, puts the knots
+whose time does not matter (multipliers 3e-10 and 9e-5 against 0.17 on
+``pick_and_place``) back on a continuum of nearly equivalent points: IPOPT regularises
+the Hessian in most iterations at steps of 0.01–0.3 and ends with iterations of ‖d‖
+1–5 at an unchanged T, and its iteration count is chaotic (the quintic with one via
+point per segment: 185, 94 and 458 stage-1 iterations in three runs that differ only in
+round-off, 27–133 s CPU). Freeing 4 of its 7 via times instead: 38 stage-1 iterations,
+T = 2.791848 s against 2.791349 s all free (+0.018 %), 22 s CPU for both phases. The
+local optimum can differ: on held-out ``random_1`` (septic, k = 1) the partial release
+ends at 5.443143 s, and all freed from there at 5.443086 s (16 iterations, 1.0155× the
+reference), where all freed from phase 1 had reached 1.0128× (in more CPU time). That
+last step (all freed from the partial optimum) was not kept: on ``pick_and_place``
+(quintic, k = 1) it took 93 s CPU in all, against 18 s, and gained nothing.
+
+A continuation in the number of via points: a start with fewer via points (k − 1) is
+put into the family with its via knots kept and its longest pieces halved
+(:func:`_start_pieces`, exact), so k = 2 starts from the optimum of k = 1, whose via
+times are already placed, instead of from k = 0 with all of them at equal fractions.
+On ``pick_and_place`` (quintic, torque limits on) that took the k = 2 phase 1 from
+T = 2.776469 s (95 iterations in 5 refinement rounds) to 2.773217 s (47 iterations, one
+round), and its phase 2, which from k = 0 ended ``Infeasible_Problem_Detected`` after
+398 iterations (238 s CPU; phase 1 returned, 1.0105× the reference), to 2.769080 s
+(1.0078×; 2.766262 s with all via times free, in more than 4 min), 42 s CPU for both
+phases (``benchmarks/bench_via_points.py``, load 5–6; the septic there: k = 1 2.771336 s,
+1.0086×, in 159 s CPU, 213 of its 535 iterations the lexicographic stage 2; k = 2 phase
+1 2.764474 s, 1.0061×, in 81 s CPU, its phase 2 not done after 5 min). Each phase
+starts with a torque node at every torque maximum of its start within 2 % of the
+limit: a refinement round re-solves (74 of phase 2's 149 stage-1 iterations on the
+k = 1 quintic were the round after two nodes were added); seeded, one round sufficed
+in one run and not in another.
+
+Where the time goes, apart from that: each IPOPT iteration costs 0.2–0.3 s CPU, most
+in the linear algebra of ~5000 inequality rows (MUMPS, and the adaptive barrier's extra
+solves: 2.7 of phase 1's 4.9 s), the NLP functions 17 %. Tried and not kept: a weighted
+phase 2a (w = 1 − 1e-3) before the minimum time (slower than phase 2 itself); phase 1
+from :func:`optim.reference_min_time` mapped into the family (held-out ``random_1``,
+septic, k = 1: 1.0142× the reference against 1.0128× from k = 0).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import time
 
 import numpy as np
 
+from kinematics.energy_models import energy_metrics_and_values
+
 from ._lexicographic import min_time
-from ._solve import solve_rounds
+from ._solve import refine_torque, solve_rounds
 from ._verify import verified
 from .solution import Solution
 
 __all__ = ["via_point_min_time"]
 
+# torque maxima of the start within this of their limit get a torque node in phase 1
+_SEED_MARGIN = 0.02
 
-def via_point_min_time(problem, start: Solution) -> Solution:
+# phase 2 frees the via-timing rows whose phase-1 multiplier (dT/d(difference), s/s) is
+# at least this fraction of the largest; the others stay at phase 1's differences
+RELEASE_FRACTION = 0.05
+# ... re-checked after each minimum-time solve with some held, at most this many solves
+_RELEASE_STEPS = 3
+
+
+def via_point_min_time(problem, start: Solution, *, seed_torque_nodes: bool = True,
+                       release_multipliers: bool = True,
+                       release_fraction: float = RELEASE_FRACTION) -> Solution:  # fmt: skip
     """The minimum time of a via-point ``problem``, from ``start`` (module docstring).
 
     ``problem``: a :class:`optim.TimeEnergyProblem` of ``Quintic(k)`` or ``Septic(k)``,
     k ≥ 1; ``start``: a successful :class:`optim.Solution` through the same waypoints
-    (best: the same family's minimum time without via points, which the via family
-    reproduces exactly). Returns the fastest of phase 2 (via times free, lexicographic),
-    phase 1 (via times at equal fractions, minimum time only) and ``start`` checked in
-    this problem; ``iterations`` and ``solve_time_s`` (s) count both phases.
+    (best: the same family's minimum time with fewer via points, which the via family
+    reproduces exactly: its knots are kept and its longest pieces split in halves).
+    Returns the fastest of phase 2 (via times free, lexicographic), phase 1 (via times
+    at the start's, minimum time only) and ``start`` checked in this problem;
+    ``iterations`` and ``solve_time_s`` (s) count both phases.
+    ``seed_torque_nodes``: phase 1 starts with a torque node at every torque maximum of
+    the start within 2 % of its limit; ``release_multipliers``: phase 2 starts with the
+    multipliers of the freed via-timing rows at 0 (their bounds are gone);
+    ``release_fraction``: phase 2 frees the via times whose phase-1 multiplier is at
+    least this fraction of the largest (0: all of them, the method before).
     """
+    if not 0.0 <= release_fraction < 1.0:
+        raise ValueError(f"release_fraction must be in [0, 1), got {release_fraction!r}")
     family = problem.family
     if getattr(family, "via", 0) < 1 or "via_timing" not in problem.blocks:
         raise ValueError(f"via_point_min_time needs a quintic or septic problem with via points, "
@@ -64,19 +130,60 @@ def via_point_min_time(problem, start: Solution) -> Solution:
     if not isinstance(start, Solution) or not start.success or start.trajectory is None:
         raise ValueError("start must be a successful Solution (e.g. the minimum time without "
                          "via points) to start from")  # fmt: skip
-    x_start = problem.decision_vector(start)  # raises for other waypoints
+    problem.decision_vector(start)  # raises for other waypoints
+    pieces = _start_pieces(problem, start)
+    x_start = family.x_from_trajectory(start.trajectory, start.durations_s, pieces)
+    seed = _torque_seed(problem, start, pieces, None) if seed_torque_nodes else None
     clock = time.perf_counter()
     try:
-        family.set_via_timing(True)
-        fixed = solve_rounds(problem, 1.0, 1.0, 1.0, np.inf, start, weight=1.0)
+        family.set_via_timing(True, np.diff(pieces.reshape(-1, family.via + 1), axis=1))
+        fixed = solve_rounds(problem, 1.0, 1.0, 1.0, np.inf, x_start, weight=1.0,
+                             refinement=seed)  # fmt: skip
     finally:
         family.set_via_timing(False)
     phases = [(fixed, "phase 1 (via times fixed)")]
     if fixed.success:
+        lam = _via_multipliers(problem, fixed)
+        threshold = release_fraction * np.max(lam, initial=0.0)
+        release = lam >= threshold if release_fraction else np.ones(lam.size, dtype=bool)
         # phase 1's torque nodes too: without them its point violates torque between the
         # nodes again and the refinement rounds start over
-        free = min_time(problem, fixed, problem.__dict__.get("_refinement"))
-        phases.insert(0, (free, "phase 2 (via times free, lexicographic)"))
+        state = problem.__dict__.get("_refinement")
+        pieces = problem.family.piece_durations(problem.decision_vector(fixed))
+        if seed_torque_nodes:  # and at phase 1's own near-binding torque maxima
+            state = _torque_seed(problem, fixed, pieces, state) or state
+        held = np.diff(pieces.reshape(-1, family.via + 1), axis=1).ravel()
+        point, lam, released_iterations = fixed, lam, 0
+        try:
+            for _ in range(_RELEASE_STEPS):  # free more where the held times' price grew
+                family.set_via_timing(True, np.where(release, np.nan, held))
+                warm = _released(problem, point, release) if release_multipliers else point
+                if np.all(release):
+                    break
+                step = solve_rounds(problem, 1.0, 1.0, 1.0, np.inf, warm, weight=1.0,
+                                    refinement=state)  # fmt: skip
+                released_iterations += step.iterations
+                if not step.success:
+                    break
+                point, state = step, problem.__dict__.get("_refinement")
+                lam = _via_multipliers(problem, step)
+                more = release | (lam >= threshold)
+                if np.array_equal(more, release):
+                    break
+                release = more
+            family.set_via_timing(True, np.where(release, np.nan, held))
+            warm = _released(problem, point, release) if release_multipliers else point
+            free = min_time(problem, warm, state)
+        finally:
+            family.set_via_timing(False)
+        free = dataclasses.replace(free, iterations=free.iterations + released_iterations)
+        name = "phase 2 (via times free, lexicographic)"
+        if not np.all(release):
+            still = float(np.max(lam[~release]))  # held in the last solve too
+            name = (f"phase 2 (lexicographic; {int(release.sum())} of {release.size} via times "
+                    f"free, whose multiplier reached {release_fraction:g} of phase 1's largest; "
+                    f"the others held, their largest multiplier dT/dΔd {still:.2g})")  # fmt: skip
+        phases.insert(0, (free, name))
     iterations = sum(s.iterations for s, _ in phases)
     kept, _ = verified(problem, np.clip(x_start, *problem.bounds), True, start.status, 0, 1.0,
                        None, np.inf, clock, 0)  # fmt: skip
@@ -96,3 +203,79 @@ def via_point_min_time(problem, start: Solution) -> Solution:
         message += f": {best.message}"
     return dataclasses.replace(best, message=message, iterations=iterations,
                                solve_time_s=time.perf_counter() - clock)  # fmt: skip
+
+
+def _start_pieces(problem, start: Solution) -> np.ndarray:
+    """(n·(k+1),) piece durations, s, in which ``start`` is put into ``problem``'s family.
+
+    The start's own knots inside every segment are kept (a start with fewer via points:
+    its via knots), and its longest pieces are split in halves until the segment has
+    k+1 pieces; a Hermite piece restricted to a sub-interval is the Hermite piece of its
+    end states, so the same family's start is reproduced exactly. A segment with more
+    pieces than k+1 (another family) is split evenly instead.
+    """
+    k1 = problem.family.via + 1
+    edges = np.concatenate([[0.0], np.cumsum(start.durations_s)])
+    breaks = start.trajectory.breakpoints
+    pieces = []
+    for a, b in itertools.pairwise(edges):
+        gap = 1e-9 * max(1.0, b)
+        inner = breaks[(breaks > a + gap) & (breaks < b - gap)]
+        d = list(np.diff(np.concatenate([[a], inner, [b]])))
+        if len(d) > k1:
+            d = [(b - a) / k1] * k1
+        while len(d) < k1:
+            j = int(np.argmax(d))
+            d[j : j + 1] = [d[j] / 2.0, d[j] / 2.0]
+        pieces.extend(d)
+    return np.asarray(pieces, dtype=float)
+
+
+def _torque_seed(problem, start: Solution, pieces: np.ndarray, state):
+    """A phase's first torque nodes: (fractions, used, bound) for :func:`solve_rounds`,
+    ``state`` (None: none yet) and a node at every torque maximum of ``start`` within
+    ``_SEED_MARGIN`` of its limit (worst first, up to the problem's
+    ``torque_refinement_nodes`` per piece; a full piece gets none, and its nodal bound
+    stays); None without torque limits or such maxima. ``pieces``: the piece durations
+    (s) in which ``start`` lies in ``problem``'s family."""
+    torque_part, slots = problem.torque_constraint, problem._slots
+    if torque_part is None or not slots:
+        return None
+    metrics, _ = energy_metrics_and_values(start.trajectory, problem.robot,
+                                           friction=problem.friction,
+                                           torque_limits_Nm=torque_part.limit_Nm)  # fmt: skip
+    times, ratios = torque_part.violations(metrics, -_SEED_MARGIN)
+    if times.size == 0:
+        return None
+    n = pieces.size
+    fractions, used, bound = np.zeros((n, slots)), np.zeros(n, dtype=int), np.ones(n)
+    if state is not None:
+        fractions, used, bound = (np.array(a) for a in state)
+    edges = np.concatenate([[0.0], np.cumsum(pieces)])
+    piece = np.clip(np.searchsorted(edges, times, side="right") - 1, 0, n - 1)
+    room = used[piece] < slots  # refine_torque would tighten a full piece's bound
+    if not np.any(room):
+        return None
+    refine_torque((times[room], ratios[room]), pieces, fractions, used, bound, slots)
+    return fractions, used, bound
+
+
+def _via_multipliers(problem, solution: Solution) -> np.ndarray:
+    """|multipliers| of the via-timing rows at ``solution`` (dT/dΔd of a minimum-time
+    solve, s/s); all 0 (free them all) when it has no primal-dual point of this NLP."""
+    rows = problem.blocks.slice("via_timing")
+    point = solution.warm_start
+    if point is None or point["lam_g0"].shape != (problem.blocks.size,):
+        return np.zeros(rows.stop - rows.start)
+    return np.abs(np.asarray(point["lam_g0"], dtype=float)[rows])
+
+
+def _released(problem, fixed: Solution, release) -> Solution:
+    """``fixed`` with the multipliers of the ``release``d via-timing rows at 0 in its warm
+    start."""
+    if fixed.warm_start is None or fixed.warm_start["lam_g0"].shape != (problem.blocks.size,):
+        return fixed
+    point = {key: np.array(value, dtype=float) for key, value in fixed.warm_start.items()}
+    lam = point["lam_g0"][problem.blocks.slice("via_timing")]
+    point["lam_g0"][problem.blocks.slice("via_timing")] = np.where(release, 0.0, lam)
+    return dataclasses.replace(fixed, warm_start=point)
