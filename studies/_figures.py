@@ -64,6 +64,36 @@ def _columns(frame, prefix: str) -> np.ndarray:
     return frame[names].to_numpy()
 
 
+def _text_height(text: str, fontsize_pt: float) -> float:
+    """Height in inches of ``text`` (its lines at matplotlib's 1.2 line spacing), a bit over."""
+    return (text.count("\n") + 1) * 1.25 * fontsize_pt / 72.0
+
+
+def _fixed_layout(fig, grid: tuple[int, int], *, left: float, right: float, top: float,
+                  bottom: float, wspace: float, hspace: float) -> None:  # fmt: skip
+    """Place a figure's ``grid`` (rows, columns) of axes with margins and gaps in inches.
+
+    ``top`` is the space below the figure's suptitle (which sits 2 % of the height
+    below the top edge, :func:`_text_height` tall).
+
+    A fixed layout instead of matplotlib's constrained layout, which measures every
+    tick label of every axes twice per draw (a third of a small ``studies.pareto`` run);
+    the margins are sized for the texts each figure draws (titles, axis labels, tick
+    labels of up to 6 characters), and ``tests/test_figures.py`` checks that no label is
+    clipped or overlaps another.
+    """
+    width, height = fig.get_size_inches()
+    title = fig._suptitle
+    if title is not None:
+        top += 0.02 * height + _text_height(title.get_text(), title.get_fontsize())
+    rows, columns = grid
+    axis_width = (width - left - right - (columns - 1) * wspace) / columns
+    axis_height = (height - top - bottom - (rows - 1) * hspace) / rows
+    fig.subplots_adjust(left=left / width, right=1.0 - right / width, top=1.0 - top / height,
+                        bottom=bottom / height, wspace=wspace / axis_width,
+                        hspace=hspace / axis_height)  # fmt: skip
+
+
 def binding_intervals(t: np.ndarray, ratio: np.ndarray, level: float = BINDING) -> np.ndarray:
     """Time intervals where any column of ``|ratio|`` exceeds ``level``.
 
@@ -312,7 +342,7 @@ def plot_profiles(task, trajectories, front, picks, title: str, path: Path) -> N
     limits = task.limits
     dof = task.robot.n_joints
     fig, axes = plt.subplots(dof, len(PROFILE_QUANTITIES), figsize=(16, 2.0 * dof + 1.6),
-                             sharex=True, squeeze=False, layout="constrained")  # fmt: skip
+                             sharex=True, squeeze=False)  # fmt: skip
     colors = ("tab:blue", "tab:orange", "tab:green", "tab:red")
     for k, (label, trajectory) in enumerate(trajectories.items()):
         frame = trajectory_frame(trajectory, task.robot)
@@ -348,7 +378,9 @@ def plot_profiles(task, trajectories, front, picks, title: str, path: Path) -> N
         f"{title}\njoint profiles; black dashed: the joint's limits{no_torque}; dots: waypoints",
         fontsize=10,
     )
-    fig.legend(loc="outside lower center", ncol=len(trajectories), fontsize=8)
+    fig.legend(loc="lower center", ncol=len(trajectories), fontsize=8)
+    _fixed_layout(fig, axes.shape, left=0.65, right=0.12, top=0.08, bottom=0.78, wspace=0.65,
+                  hspace=0.12)  # fmt: skip
     fig.savefig(path, dpi=90)
     plt.close(fig)
 
@@ -361,7 +393,7 @@ def plot_normalised_profiles(task, trajectories, front, picks, title: str, path:
     if limits.torque is not None:
         rows.append(("τ / τ_max", "tau", limits.torque))
     fig, axes = plt.subplots(len(rows), 3, figsize=(14, 2.6 * len(rows) + 1.4), sharex="col",
-                             sharey=True, layout="constrained")  # fmt: skip
+                             sharey=True)  # fmt: skip
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     panels = _profile_panels(task, trajectories, front, picks, axes, rows)
     for ax, t, values, bound, row, _, ylabel in panels:
@@ -387,6 +419,9 @@ def plot_normalised_profiles(task, trajectories, front, picks, title: str, path:
         "vertical lines: waypoint times",
         fontsize=10,
     )
+    column_titles = _text_height("\n", 8) + 0.08
+    _fixed_layout(fig, axes.shape, left=0.75, right=0.12, top=0.02 + column_titles, bottom=0.55,
+                  wspace=0.15, hspace=0.12)  # fmt: skip
     fig.savefig(path, dpi=100)
     plt.close(fig)
 
