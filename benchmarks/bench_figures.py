@@ -4,11 +4,12 @@ Run:  PYTHONPATH=. python benchmarks/bench_figures.py [--before REV] [--repeats 
 
 The previous version (``--before``, default ``main``) is checked out into a temporary
 worktree and run in its own process (:func:`_common.run_worker`), as is this tree; the
-two alternate ``--repeats`` times and the best CPU time (``time.process_time``, so the
+two alternate ``--repeats`` times (each drawing every figure twice: the first draw of a
+process also loads fonts) and the best CPU time (``time.process_time``, so the
 machine load distorts it less than wall time) of each figure is printed:
 
 * ``plot_profiles`` and ``plot_normalised_profiles`` of three 5-3-5 trajectories of the
-  task ``pick_and_place`` (GSK RB08A3, 6 joints, 2 ms samples, T ≈ 3.3–3.9 s), the two
+  task ``pick_and_place`` (GSK RB08A3, 6 joints, 2 ms samples, T ≈ 3.9–4.6 s), the two
   figures of ``studies.pareto`` that dominated a small run;
 * ``plot_front`` of a synthetic 42-point front with two baselines.
 
@@ -52,13 +53,11 @@ def _inputs():
             energy = 6e5 + 2e4 / (t - 2.5)
             front_rows.append({"method": method, "success": True, "on_front": True,
                                "total_time_s": t, "energy_N2m2s": energy})  # fmt: skip
-    base = lambda *a: SimpleNamespace(
-        **dict(
-            zip(  # noqa: E731  (the fields plot_front reads)
-                ("name", "total_time_s", "energy_N2m2s", "worst_limit_ratio"), a, strict=True
-            )
-        )
-    )
+
+    def base(name, total_time_s, energy_N2m2s, worst_limit_ratio):  # what plot_front reads
+        return SimpleNamespace(name=name, total_time_s=total_time_s, energy_N2m2s=energy_N2m2s,
+                               worst_limit_ratio=worst_limit_ratio)  # fmt: skip
+
     bases = {"cubic": base("classical cubic B-spline", 3.0, 6.2e5, 1.0634),
              "stop_and_go": base("stop at every waypoint", 4.6, 9.0e5, 1.0)}  # fmt: skip
     return task, trajectories, pd.DataFrame(rows), picks, pd.DataFrame(front_rows), bases
@@ -84,10 +83,12 @@ def worker() -> Iterator[dict]:
         }
         for name, call in calls.items():
             path = Path(tmp) / f"{name}.png"
-            start = time.process_time()
-            call(path)
-            yield {"figure": name, "cpu_s": time.process_time() - start,
-                   "png_bytes": path.stat().st_size}  # fmt: skip
+            cpu = []
+            for _ in range(2):  # the first draw of a process also loads fonts
+                start = time.process_time()
+                call(path)
+                cpu.append(time.process_time() - start)
+            yield {"figure": name, "cpu_s": min(cpu), "png_bytes": path.stat().st_size}
 
 
 def main() -> None:

@@ -330,6 +330,10 @@ def _limit_band(limits, derivative, joint: int):
     return None if bound is None else (-float(bound[joint]), float(bound[joint]))
 
 
+_GRID = {"axes.grid": True, "grid.alpha": 0.3}  # as rcParams: no per-axes tick resets
+
+
+@matplotlib.rc_context({**_GRID, "xtick.labelsize": 7, "ytick.labelsize": 7})
 def plot_profiles(task, trajectories, front, picks, title: str, path: Path) -> None:
     """Position, velocity, acceleration, jerk, torque in their units, one panel per joint.
 
@@ -369,8 +373,6 @@ def plot_profiles(task, trajectories, front, picks, title: str, path: Path) -> N
                 margin = 0.12 * (high - low)
                 ax.set_ylim(low - margin, high + margin)
             ax.set_ylabel(f"J{j + 1} {ylabel}", fontsize=8)
-            ax.tick_params(labelsize=7)
-            ax.grid(alpha=0.3)
     for c in range(len(PROFILE_QUANTITIES)):
         axes[-1, c].set_xlabel("t [s]")
     no_torque = "" if limits.torque is not None else " (the robot has no torque limits)"
@@ -385,6 +387,7 @@ def plot_profiles(task, trajectories, front, picks, title: str, path: Path) -> N
     plt.close(fig)
 
 
+@matplotlib.rc_context(_GRID)
 def plot_normalised_profiles(task, trajectories, front, picks, title: str, path: Path) -> None:
     """q̇/v_max, q̈/a_max, q⃛/j_max, τ/τ_max (±1 = the limit); binding intervals shaded."""
     limits = task.limits
@@ -412,7 +415,6 @@ def plot_normalised_profiles(task, trajectories, front, picks, title: str, path:
                 ha="right", fontsize=7)  # fmt: skip
         if ylabel:
             ax.set_ylabel(ylabel)
-        ax.grid(alpha=0.3)
     axes[0, 0].legend(fontsize=7, ncol=6, loc="upper left")
     fig.suptitle(
         f"{title}\nprofiles / limits (±1 dashed); shaded: |ratio| > {BINDING} (binding); "
