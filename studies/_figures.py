@@ -149,7 +149,7 @@ def plot_front(front, picks, bases, title: str, path: Path, lower_bound_s=None) 
     lower bound on T (:func:`optim.time_lower_bound`), drawn as a vertical line on the
     full view when finite. The legend sits below the two views, outside the data.
     """
-    fig, axes = plt.subplots(1, 2, figsize=(13, 6.6), layout="constrained")
+    fig, axes = plt.subplots(1, 2, figsize=(13, 6.6))
     knee = front.loc[picks["knee"]]
     ok_all = front[front["success"].astype(bool)]
     span = (float(ok_all["total_time_s"].min()), float(ok_all["total_time_s"].max()))
@@ -200,7 +200,10 @@ def plot_front(front, picks, bases, title: str, path: Path, lower_bound_s=None) 
                        "(v, a, j limits; optim.time_lower_bound)")  # fmt: skip
         ax.set_title("front and baselines", fontsize=9)
     fig.suptitle(title, fontsize=10)
-    fig.legend(loc="outside lower center", ncol=2, fontsize=8)
+    legend = fig.legend(loc="lower center", ncol=2, fontsize=8)
+    below = legend.get_window_extent(fig.canvas.get_renderer()).height / fig.dpi  # inches
+    _fixed_layout(fig, (1, 2), left=0.75, right=0.15, top=0.3, bottom=below + 0.6, wspace=0.85,
+                  hspace=0.0)  # fmt: skip
     fig.savefig(path, dpi=120)
     plt.close(fig)
 
