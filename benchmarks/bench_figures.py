@@ -19,7 +19,6 @@ would shrink). The machine load (``uptime``) is printed before and after.
 
 from __future__ import annotations
 
-import argparse
 import tempfile
 import time
 from collections.abc import Iterator
@@ -27,6 +26,8 @@ from pathlib import Path
 from types import SimpleNamespace
 
 from _common import ROOT, checkout, run_worker, uptime
+
+from studies._cli import int_at_least, make_parser
 
 
 def _inputs():
@@ -91,11 +92,11 @@ def worker() -> Iterator[dict]:
             yield {"figure": name, "cpu_s": min(cpu), "png_bytes": path.stat().st_size}
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def main(argv: list[str] | None = None) -> None:
+    parser = make_parser("python benchmarks/bench_figures.py", __doc__)
     parser.add_argument("--before", default="main", help="git revision to compare with")
-    parser.add_argument("--repeats", type=int, default=3)
-    args = parser.parse_args()
+    parser.add_argument("--repeats", type=int_at_least(1), default=3, help="runs of each tree")
+    args = parser.parse_args(argv)
     print(f"load before: {uptime()}")
     best: dict[tuple[str, str], dict] = {}
     with checkout(args.before) as before:
