@@ -347,7 +347,8 @@ def main(argv: list[str] | None = None) -> None:
                         help="the most front points --cover tries")  # fmt: skip
     parser.add_argument(
         "--nsga-cache", type=Path, default=None,
-        help="folder for NSGA-II's results (reused when there, written otherwise)",
+        help="folder for NSGA-II's results (reused when there, written otherwise) "
+        "(default: none, NSGA-II runs and nothing is kept)",
     )  # fmt: skip
     args = parser.parse_args(argv)
     if args.quick:
