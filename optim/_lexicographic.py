@@ -15,9 +15,25 @@ Minimum time (:func:`min_time`)
     same relaxed set), so every time cap handed to IPOPT is lowered by that relaxation
     (:func:`optim._solve.solve_rounds`) and T₂ ≤ T₁·(1 + δ) holds (without it T₂/T₁ − 1 =
     1.1e-8 was seen: near T_min the energy falls as the square root of the extra time,
-    so 1e-8 of it is worth 1e-4 of energy on the septic). Stage 2 is kept only when
-    it succeeds and its exact energy is not above stage 1's; the Solution records
-    T₁, stage 1's energy and δ (:attr:`optim.Solution.first_stage_time_s`, …).
+    so 1e-8 of it is worth 1e-4 of energy on the septic).
+
+    Stage 2 is a local optimum, and which one depends on its start, so it runs from two
+    (:func:`_second_stages`): stage 1's primal-dual point, and the continuation (least
+    energy at T ≤ T₁·(1 + :data:`CONTINUATION_SLACK`) = T₁·(1 + 1e-6) first, then at the
+    cap from that solution and its torque nodes). Of the starts that succeed *and* hold
+    T ≤ T₁·(1 + δ) exactly (the continuation lands up to 2e-12 relative above it at
+    times), the least exact energy wins; within :data:`ENERGY_TIE` (1e-8) of the first,
+    stage 1's start is kept. Neither start alone is safe (one run, ``pick_and_place``,
+    random_1, random_2 × hybrid535, quintic, septic, torque limits on): the continuation
+    reaches 1.129228e6 instead of 1.130223e6 on random_1's septic (−0.088 %) and −2.9e-5
+    on ``pick_and_place``'s septic, but +5.4e-4 on random_2's quintic; a first cap of
+    T₁·(1 + 1e-5) was +2.6e-5 on ``pick_and_place``'s septic and failed on random_1's.
+    The second start costs IPOPT iterations: stage 2 took 1.8–3.6× today's on those
+    tasks, torque limits on and off (+19 to +92; ``pick_and_place``'s septic 76 → 167,
+    hybrid535 15 → 43), about twice its CPU time. The winner is kept only when its
+    exact energy is not above stage 1's; the Solution records T₁, stage 1's energy and
+    δ (:attr:`optim.Solution.first_stage_time_s`, …), its message which start won and
+    each start's energy.
 
     What δ = 1e-9 can promise (``python benchmarks/bench_optimum.py --curve random_1
     septic``): near T₁ the least energy may fall *linearly* and steeply in the extra time.
@@ -27,12 +43,12 @@ Minimum time (:func:`min_time`)
     T₁·(1 + 2e-9) saves 0.011 % even over the best point found at T₁·(1 + 1e-9): that
     is the front's slope, which no stage 2 with this δ can remove. T₁ itself is
     reproducible only to about 2e-9 relative (IPOPT's tol 1e-9: 5.556648302 s, and
-    5.556648289 s with torque limits off or ``mu_oracle="probing"``). Stage 2 is a local
-    optimum: there its start reaches 1.13022e6 (so does an ε solve from stage 1 at
-    d = 5e-10 and 1e-9) and an ε solve from it at its own cap gains < 1e-6, but other
-    starts (stage 1's multipliers scaled by 100, ``bound_relax_factor`` 1e-10, a cap of
-    T₁·(1 + 1e-6) first) reach 1.12923e6 (−0.088 %); the scaled multipliers, measured
-    on four more cases, lost 5.4e-4 of energy on random_2's quintic, so none is adopted.
+    5.556648289 s with torque limits off or ``mu_oracle="probing"``). From stage 1's
+    point stage 2 reaches 1.13022e6 there (so does an ε solve from stage 1 at d = 5e-10
+    and 1e-9; an ε solve from it at its own cap gains < 1e-6), other starts 1.12923e6
+    (−0.088 %): stage 1's multipliers scaled by 100, ``bound_relax_factor`` 1e-10, or the
+    continuation, which is the second start (the scaled multipliers lost 5.4e-4 of
+    energy on random_2's quintic).
 
 Minimum energy (:func:`optima`)
     The energy optimum is where dE = 0 with T free: a local minimum of E alone, which
@@ -54,6 +70,13 @@ from .solution import Solution
 
 TIME_SLACK = 1e-9  # δ: stage 2 caps T at T₁·(1 + δ)
 
+# stage 2's second start: the least energy at T ≤ T₁·(1 + this) first (the continuation)
+CONTINUATION_SLACK = 1e-6
+
+# stage 2's starts tie when their exact energies are within this (stage 2's IPOPT tol is
+# 1e-8): the earlier start (stage 1's point) is kept
+ENERGY_TIE = 1e-8
+
 # the starts of the minimum energy agree when their exact energies are within this
 ENERGY_AGREEMENT = 1e-6
 
@@ -68,25 +91,68 @@ def min_time(problem, warm_start, refinement=None) -> Solution:
     if not first.success:
         return first
     t1, e1 = first.total_time_s, first.objective_energy
-    state = problem.__dict__.get("_refinement")
     cap = t1 * (1.0 + TIME_SLACK)  # held exactly (optim._solve.solve_rounds)
-    second = solve_rounds(problem, 0.0, 1.0, problem._energy_scale, cap, first, weight=1.0,
-                          refinement=state, second_stage=True)  # fmt: skip
+    runs = _second_stages(problem, t1, cap, first, problem.__dict__.get("_refinement"))
     stamp = {"first_stage_time_s": t1, "first_stage_energy": e1, "time_slack": TIME_SLACK,
              "first_stage_iterations": first.iterations}  # fmt: skip
-    total = {"iterations": first.iterations + second.iterations,
-             "solve_time_s": first.solve_time_s + second.solve_time_s}  # fmt: skip
-    if second.success and second.objective_energy <= e1:
+    seconds = sum(s.solve_time_s for s, _, _ in runs)
+    total = {"iterations": first.iterations + sum(s.iterations for s, _, _ in runs),
+             "solve_time_s": first.solve_time_s + seconds}  # fmt: skip
+    good = [run for run in runs if run[0].success and run[0].total_time_s <= cap]
+    best = None
+    for run in good:  # the least exact energy; within ENERGY_TIE the earlier start
+        if best is None or run[0].objective_energy < best[0].objective_energy * (1 - ENERGY_TIE):
+            best = run
+    if best is not None and best[0].objective_energy <= e1:
+        second, state, how = best
+        problem._warm, problem._refinement = second.warm_start, state
         saved = 1.0 - second.objective_energy / e1
+        energies = ", ".join(f"{h} {_outcome(s, cap)}" for s, _, h in runs)
         message = (f"{second.message}; lexicographic: stage 1 T₁ = {t1:.12g} s, stage 2 "
-                   f"least energy at T ≤ T₁·(1 + {TIME_SLACK:g}) saved {saved:.3%}")  # fmt: skip
+                   f"least energy at T ≤ T₁·(1 + {TIME_SLACK:g}) saved {saved:.3%}, the start "
+                   f"{how} won (E: {energies})")  # fmt: skip
         return dataclasses.replace(
             second, message=message, max_time_s=None, time_cap_ratio=float("nan"), **stamp, **total
         )
     problem._warm = first.warm_start
+    second = runs[0][0]
     why = "gained nothing" if second.success else f"failed ({second.status}: {second.message})"
     message = f"{first.message}; lexicographic stage 2 {why}: stage 1 kept"
     return dataclasses.replace(first, message=message, **stamp, **total)
+
+
+def _second_stages(problem, t1: float, cap: float, first: Solution, state) -> list:
+    """Stage 2 from each of its starts: [(Solution, its torque refinement state, label)].
+
+    Directly from stage 1's point and torque nodes ``state``; and the continuation: first
+    at T ≤ T₁·(1 + :data:`CONTINUATION_SLACK`), then at ``cap`` from that solution and
+    its nodes (its cost counted in the iterations either way).
+    """
+
+    def stage(time_cap, start, nodes):
+        solution = solve_rounds(problem, 0.0, 1.0, problem._energy_scale, time_cap, start,
+                                weight=1.0, refinement=nodes, second_stage=True)  # fmt: skip
+        return solution, problem.__dict__.get("_refinement")
+
+    direct, direct_state = stage(cap, first, state)
+    runs = [(direct, direct_state, "from stage 1's point")]
+    wider, wider_state = stage(t1 * (1.0 + CONTINUATION_SLACK), first, state)
+    if wider.success:
+        final, final_state = stage(cap, wider, wider_state)
+        counts = {"iterations": wider.iterations + final.iterations,
+                  "solve_time_s": wider.solve_time_s + final.solve_time_s}  # fmt: skip
+        wider, wider_state = dataclasses.replace(final, **counts), final_state
+    runs.append((wider, wider_state, f"via T ≤ T₁·(1 + {CONTINUATION_SLACK:g})"))
+    return runs
+
+
+def _outcome(solution: Solution, cap: float) -> str:
+    """A stage-2 start's exact energy, or why it does not count."""
+    if not solution.success:
+        return solution.status
+    if solution.total_time_s > cap:
+        return f"T above the cap by {solution.total_time_s / cap - 1:.1e}"
+    return f"{solution.objective_energy:.10g}"
 
 
 def optima(problem, fastest: Solution | None = None) -> tuple[Solution, Solution]:

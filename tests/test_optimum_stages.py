@@ -50,7 +50,8 @@ def test_refinement_adds_nodes_and_tightens_only_pieces_violated_again():
 
 def test_second_stage_starts_from_the_first_stages_torque_nodes(pick, monkeypatch):
     """A tight torque limit and 2 nodes per segment: stage 1 adds nodes, and stage 2
-    begins with exactly those (it does not redo stage 1's refinement rounds)."""
+    begins with exactly those from both its starts (stage 1's point and the continuation's
+    wider cap; it does not redo stage 1's refinement rounds)."""
     tight = dataclasses.replace(pick.limits, torque=0.6 * pick.limits.torque)
     problem = TimeEnergyProblem(pick.robot, pick.waypoints_rad, tight, torque_nodes=2,
                                 **pick.boundary_kwargs())  # fmt: skip
@@ -65,21 +66,31 @@ def test_second_stage_starts_from_the_first_stages_torque_nodes(pick, monkeypatc
     monkeypatch.setattr(lexicographic, "solve_rounds", traced)
     solution = problem.solve_min_time()
     assert solution.success, solution.message
-    (none, after_first, first), (given, _, _) = calls
+    (none, after_first, first), (given, _, _), (given_wider, _, _), *_ = calls
     assert none is None and first.extra_torque_nodes >= 1
-    for a, b in zip(given, after_first, strict=True):
-        np.testing.assert_array_equal(a, b)
+    for nodes in (given, given_wider):
+        for a, b in zip(nodes, after_first, strict=True):
+            np.testing.assert_array_equal(a, b)
 
 
-def test_second_stage_is_the_optimum_at_its_cap(pick):
-    """Stage 2 stops at IPOPT tolerance 1e-8 (its sliver's dual noise stays above 1e-9):
-    a solve with the default 1e-9 at the same cap from its result gains < 1e-7."""
+def test_second_stage_is_the_optimum_at_its_cap(pick, monkeypatch):
+    """Stage 2 stops at IPOPT tolerance 1e-8 (its sliver's dual noise stays above 1e-9),
+    within 30 iterations per solve: a solve with the default 1e-9 at the same cap from
+    its result gains < 1e-7."""
     problem = TimeEnergyProblem(pick.robot, pick.waypoints_rad[:5], pick.limits,
                                 torque_limits=False, family="quintic")  # fmt: skip
+    calls, solve = [], lexicographic.solve_rounds
+
+    def traced(*args, **kwargs):
+        calls.append(solve(*args, **kwargs))
+        return calls[-1]
+
+    monkeypatch.setattr(lexicographic, "solve_rounds", traced)
     solution = problem.solve_min_time()
     assert solution.success and "lexicographic" in solution.message, solution.message
     assert "_second_stage_solver" in problem.__dict__
-    assert solution.iterations - solution.first_stage_iterations <= 30
+    # each stage-2 solve (from stage 1, and both legs of the continuation) stops early
+    assert len(calls) == 4 and all(s.iterations <= 30 for s in calls[1:])
     cap = solution.first_stage_time_s * (1 + solution.time_slack)
     again = problem.solve_min_energy(cap, warm_start=solution)
     assert again.success, again.message
