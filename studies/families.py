@@ -350,8 +350,11 @@ def _summary(task, torque, table, results, reference, wall, points) -> str:
         return "" if value is None or not np.isfinite(value) else format(value, fmt)
 
     for _, row in table.iterrows():
+        ratio = row.get("worst_limit_ratio")
+        note = _figures.violation_note(ratio) if ratio is not None and np.isfinite(ratio) else ""
         lines.append(
-            f"| {row['trajectory']} | {row['T_min_s']:.4f} | {row['T_over_bound']:.3f} | "
+            f"| {row['trajectory']}{f' — **{note}**' if note else ''} | "
+            f"{row['T_min_s']:.4f} | {row['T_over_bound']:.3f} | "
             f"{num(row['T_over_reference'], '.3f')} | {num(row.get('E_at_T_min_N2m2s'), '.6g')} | "
             f"{num(row.get('E_min_N2m2s'), '.6g')} | {num(row.get('worst_limit_ratio'), '.6f')} | "
             f"{num(row.get('jerk_jump_ratio'), '.2e')} | "

@@ -43,6 +43,11 @@ def test_study_writes_its_files_and_says_which_limits_held(study_out):
     assert "torque limits NOT enforced" in summary
     assert "lower bound" in summary and "reference transcription" in summary
     assert "stop at every waypoint" in summary and "cubic B-spline" in summary
+    # a row above its limits says so in the table itself, not only in the legend below it
+    table = pd.read_csv(out / "families.csv")
+    for _, row in table.dropna(subset=["worst_limit_ratio"]).iterrows():
+        line = next(x for x in summary.splitlines() if x.startswith(f"| {row['trajectory']}"))
+        assert ("violates limits ×" in line) == (row["worst_limit_ratio"] > 1 + 1e-6), line
 
 
 def test_family_times_are_bracketed_and_the_quintic_never_slower(study_out, small_task):
