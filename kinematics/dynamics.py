@@ -45,6 +45,7 @@ both paths compute the identical function.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import weakref
 from dataclasses import dataclass
@@ -52,6 +53,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ._tape import INPUT, straight_line
 from ._validation import as_finite_array, frozen_array, optional_positive
 from .errors import RobotModelError
 
@@ -556,21 +558,29 @@ def rne(
 
 
 def _rne_blocks(links, cos_q, sin_q, qd_c, qdd_c, base_acc, sign, out) -> None:
-    """:func:`_rnea` over blocks of ``_BLOCK`` samples, written into ``out`` (N, n)."""
+    """:func:`_rnea` over blocks of ``_BLOCK`` samples, written into ``out`` (N, n).
+
+    The recursion runs as its straight-line tape (:func:`_numeric_rnea`): the same
+    array operations in the same order, bit-identical, without the folding overhead.
+    """
     size = out.shape[0]
+    recursion = _numeric_rnea(links, base_acc, sign is not None)
     for start in range(0, size, _BLOCK):
         cols = slice(start, start + _BLOCK)
-        tau = _rnea(
-            links,
-            cos_q[:, cols],
-            sin_q[:, cols],
-            qd_c[:, cols],
-            qdd_c[:, cols],
-            base_acc,
-            None if sign is None else sign[:, cols],
-        )
+        arrays = [x[:, cols] for x in (cos_q, sin_q, qd_c, qdd_c)]
+        tau = recursion(*arrays, *([] if sign is None else [sign[:, cols]]))
         for j, t in enumerate(tau):
             out[cols, j] = t
+
+
+@functools.lru_cache(maxsize=64)
+def _numeric_rnea(links: tuple, base_acc: tuple, friction: bool):
+    """:func:`_rnea` on numpy rows, compiled once per (links, gravity, friction) into
+    straight-line code (:func:`kinematics._tape.straight_line`)."""
+    n = len(links)
+    groups = (n, n, n, n, n) if friction else (n, n, n, n)
+    return straight_line(_rnea, groups, links, INPUT, INPUT, INPUT, INPUT, base_acc,
+                         INPUT if friction else None)  # fmt: skip
 
 
 def _check_finite_torque(tau: np.ndarray, batch: tuple[int, ...]) -> None:
