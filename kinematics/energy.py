@@ -287,7 +287,9 @@ def _roots(lo, hi, f_lo, f_hi, floor):
     Illinois steps on the polynomial (no evaluation of f). Round 2 checks it: f must
     change sign across root ± ``ROOT_TOLERANCE_S``, or be at most ``floor`` (per bracket,
     its round-off) in magnitude on one side. Where it does not (f not smooth enough
-    there), Illinois steps on f itself continue from the smaller confirmed bracket.
+    there, e.g. C¹ only at the nodes of an interpolated joint path), the smaller
+    confirmed bracket goes on to :func:`_probed_roots` (probes in geometric steps
+    around a secant estimate, a few rounds).
     Two rounds suffice where the quartic's error on the bracket (of order
     h⁵·max|f⁽⁵⁾|/(5!·2⁸), h ≤ 2 ms) is below |f′|·``ROOT_TOLERANCE_S``.
     """
@@ -324,19 +326,72 @@ def _roots(lo, hi, f_lo, f_hi, floor):
         b_hi = np.where(low, z[bad], left[bad])
         fb_lo = np.where(low, f_right[bad], f_a[bad])
         fb_hi = np.where(low, f_z[bad], f_left[bad])
-        steps = _illinois_steps(b_lo, b_hi, fb_lo, fb_hi, iterations=60)
-        root[bad] = yield from _indexed(steps, bad)
+        root[bad] = yield from _probed_roots(b_lo, b_hi, fb_lo, fb_hi, floor[bad], bad)
     return root
 
 
-def _indexed(steps, which):
-    """Turn a generator of trial times (one per bracket ``which``) into one of (t, k)."""
-    try:
-        t = next(steps)
-        while True:
-            t = steps.send((yield t, which))
-    except StopIteration as stop:
-        return stop.value
+#: Probe offsets of :func:`_probed_roots` from its estimate, in ROOT_TOLERANCE_S: 1, 4,
+#: 16, … up to 4¹³ (1.7 ms, the widest bracket of the 2 ms grid after round 2).
+_OFFSETS = 4.0 ** np.arange(14)
+
+
+def _probed_roots(lo, hi, f_lo, f_hi, floor, which):
+    """Roots of f in the brackets [lo, hi] (f_lo·f_hi < 0), each verified to lie within
+    ``ROOT_TOLERANCE_S`` of the returned time: a generator of requests ``(t, k)``, bracket
+    ``i`` being ``which[i]``, that returns the roots.
+
+    Every round probes, per bracket, its midpoint and the estimate e ± τ·4ᵏ (τ =
+    ``ROOT_TOLERANCE_S``, k = 0, 1, … while τ·4ᵏ is below the widest open bracket) in
+    one request. A bracket is done when f changes sign across [e − τ, e + τ], or is
+    within ``floor`` (its round-off) on one side of it: the root is e. Otherwise the
+    bracket becomes the neighbouring probes with a sign change, ≤ 3·|root − e| wide and
+    at most half the old one, and the next estimate is its secant point, so on a
+    smooth (or C¹) f the error squares each round; a few rounds replace the ~15 of
+    Illinois steps on such brackets. At most 60 rounds (the midpoint halves the bracket
+    each round, 2 ms → 1e-18 s), after which the bracket's midpoint is returned.
+    """
+    tol = ROOT_TOLERANCE_S
+    root = np.empty(lo.size)
+    active = np.arange(lo.size)
+    e = (lo * f_hi - hi * f_lo) / (f_hi - f_lo)
+    for _ in range(60):
+        if active.size == 0:
+            break
+        width = np.max(hi - lo)
+        off = tol * _OFFSETS[: max(1, int(np.searchsorted(_OFFSETS * tol, width)))]
+        trial = np.column_stack([e[:, None] - off[None, ::-1], e, e[:, None] + off[None, :],
+                                 0.5 * (lo + hi)])  # fmt: skip
+        # probes beyond an end are that end (its f is known): only the inner ones asked
+        below, above = trial <= lo[:, None], trial >= hi[:, None]
+        trial = np.where(below, lo[:, None], np.where(above, hi[:, None], trial))
+        inner = ~(below | above)
+        f_trial = np.where(below, f_lo[:, None], f_hi[:, None])
+        owner = np.broadcast_to(which[active, None], trial.shape)
+        f_trial[inner] = yield trial[inner], owner[inner]
+        c = off.size  # column of e; e - tol and e + tol are its neighbours
+        f_left, f_right = f_trial[:, c - 1], f_trial[:, c + 1]
+        noise = np.minimum(np.abs(f_left), np.abs(f_right)) <= floor
+        done = (f_left * f_right <= 0.0) | noise
+        root[active[done]] = e[done]
+        keep = ~done
+        # the first neighbouring pair (sorted, with the bracket's ends) with a sign change
+        order = np.argsort(trial[keep], axis=1, kind="stable")
+        t_all = np.column_stack([lo[keep], np.take_along_axis(trial[keep], order, 1), hi[keep]])
+        f_all = np.column_stack([f_lo[keep], np.take_along_axis(f_trial[keep], order, 1),
+                                 f_hi[keep]])  # fmt: skip
+        change = (f_all[:, :-1] * f_all[:, 1:] < 0.0) | (f_all[:, 1:] == 0.0)
+        i = np.argmax(change, axis=1)
+        rows = np.arange(i.size)
+        lo, hi = t_all[rows, i], t_all[rows, i + 1]
+        f_lo, f_hi = f_all[rows, i], f_all[rows, i + 1]
+        active, floor = active[keep], floor[keep]
+        zero = f_hi == 0.0
+        root[active[zero]] = hi[zero]
+        lo, hi, f_lo, f_hi = lo[~zero], hi[~zero], f_lo[~zero], f_hi[~zero]
+        active, floor = active[~zero], floor[~zero]
+        e = (lo * f_hi - hi * f_lo) / (f_hi - f_lo)
+    root[active] = 0.5 * (lo + hi)
+    return root
 
 
 def _on_column(steps, columns, column):
@@ -416,13 +471,21 @@ def _gauss_on_cuts(cuts: np.ndarray, nodes_per_segment: int):
 
 
 def _dense_grid(b: np.ndarray):
-    """Uniform grid on every segment (spacing ≤ PEAK_SAMPLE_PERIOD_S, both ends)."""
-    grids, segment = [], []
-    for k in range(b.shape[0] - 1):
-        m = max(2, int(np.ceil((b[k + 1] - b[k]) / PEAK_SAMPLE_PERIOD_S)) + 1)
-        grids.append(np.linspace(b[k], b[k + 1], m))
-        segment.append(np.full(m, k))
-    return np.concatenate(grids), np.concatenate(segment)
+    """Uniform grid on every segment (spacing ≤ PEAK_SAMPLE_PERIOD_S, both ends).
+
+    Segment k gets m_k = max(2, ⌈h_k / PEAK_SAMPLE_PERIOD_S⌉ + 1) points, the floats of
+    ``np.linspace(b[k], b[k + 1], m_k)`` (i·step + b[k], step = h_k/(m_k − 1), the last
+    point b[k + 1]), for all segments at once.
+    """
+    h = np.diff(b)
+    m = np.maximum(2, np.ceil(h / PEAK_SAMPLE_PERIOD_S).astype(int) + 1)
+    step = h / (m - 1)
+    segment = np.repeat(np.arange(h.size), m)
+    first = np.cumsum(m) - m
+    grid = (np.arange(segment.size) - first[segment]).astype(float) * step[segment]
+    grid += b[:-1][segment]
+    grid[first + m - 1] = b[1:]
+    return grid, segment
 
 
 def _parabola_vertex(centre, d_left, d_right, left, mid, right, lo, hi):
