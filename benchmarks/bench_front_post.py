@@ -1,0 +1,188 @@
+"""Where a front point's time goes, before vs after: the solver against the post-processing.
+
+Run:  PYTHONPATH=. python benchmarks/bench_front_post.py [--before REV] [--cases ...]
+
+For each case the 21-point ε front (``optim.pareto_front(problem, 21, "epsilon")``, after
+the problem's build and its minimum time, which are not counted) is solved in a fresh
+process on the code of ``--before`` (a temporary git worktree, default ``main``) and on
+this tree, the two interleaved per case so that they share the machine's load. Cases:
+
+* ``seam``: ``PathProblem`` along the five-corner seam of ``bench_cartesian.py`` (5 mm,
+  septic G2 blends, 120 grid points, jerk limits on);
+* ``weld_seam``, ``contour12``: the Cartesian study task files, as
+  ``bench_cartesian.py --front-tasks`` builds them;
+* ``pick_and_place``: the joint-space ``TimeEnergyProblem`` of the shipped task.
+
+Printed per case and tree: the front's CPU time (process time) and, per solved point
+(every call of the exact-energy pass), the CPU seconds in CasADi calls (IPOPT and the
+NLP's own evaluations), in the exact energies and peaks
+(``kinematics.energy_metrics_and_values``), in the dense limit check
+(``PathProblem.check``; for a ``TimeEnergyProblem`` the rest of ``optim._verify.verified``,
+its exact limit ratios), and the remainder; the ``rne`` calls of one energy pass; and
+the largest relative difference of the front's T and exact E between the two trees
+(the same points, so round-off only). The load (``uptime``) is printed before and after.
+"""
+
+from __future__ import annotations
+
+import os
+
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import sys  # noqa: E402
+import time  # noqa: E402
+from contextlib import nullcontext  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+from _common import ROOT, checkout, run_worker, uptime  # noqa: E402
+
+from studies._cli import make_parser  # noqa: E402
+
+CASES = ("seam", "weld_seam", "contour12", "pick_and_place")
+
+
+def _problem(case: str):
+    """The problem of ``case``, built, with its minimum time solved (not timed)."""
+    sys.path.insert(0, str(Path.cwd() / "benchmarks"))
+    import kinematics
+    import planning
+    from optim import PathProblem
+
+    if case == "pick_and_place":
+        from studies.tasks import load_task
+
+        problem = load_task("pick_and_place").problem()
+    elif case == "seam":
+        import bench_cartesian as bc
+
+        robot = kinematics.load_robot("rb08a3")
+        path, rotation = bc.case_paths("seam")
+        problem = PathProblem(robot, bc.joints_of(robot, path, rotation), jerk_limits=True,
+                              grid_points=120)  # fmt: skip
+    else:
+        import bench_cartesian as bc
+
+        from studies.cartesian import TASKS, load_cartesian_task
+
+        robot = kinematics.load_robot("rb08a3")
+        task = load_cartesian_task(TASKS / f"{case}.toml")
+        path = planning.smooth_corners(task.points_m, task.tolerance_m, task.rotations)
+        joints = planning.joint_path(robot, path, robot.ik_nearest(path.pose(0.0)[0], bc.READY))
+        problem = PathProblem(robot, joints, tool_speed_m_s=task.tool_speed_m_s,
+                              grid_points=task.grid_points)  # fmt: skip
+    problem.solve_min_time()
+    return problem
+
+
+def _timed(owner, name: str, clock: dict, key: str, count: bool = False):
+    """Replace ``owner.name`` by a wrapper that adds its CPU time to ``clock[key]``."""
+    inner = getattr(owner, name)
+
+    def wrapper(*args, **kwargs):
+        start = time.process_time()
+        try:
+            return inner(*args, **kwargs)
+        finally:
+            clock[key] += time.process_time() - start
+            if count:
+                clock[f"{key}_calls"] += 1
+
+    setattr(owner, name, wrapper)
+
+
+def front_worker(case: str):
+    """One row: the front's CPU time, its per-point split and its (T, E) values."""
+    import casadi
+
+    import kinematics.energy as energy
+    import optim._solve as solve
+    import optim._verify as verify
+    import optim.path_problem as path_problem
+    from optim import pareto_front
+
+    problem = _problem(case)
+    clock = dict.fromkeys(("casadi", "energy", "energy_calls", "check", "verified", "rne"), 0)
+    _timed(path_problem, "energy_metrics_and_values", clock, "energy", count=True)
+    _timed(verify, "energy_metrics_and_values", clock, "energy", count=True)
+    _timed(path_problem.PathProblem, "check", clock, "check")
+    _timed(solve, "verified", clock, "verified")  # where the joint-space solves call it
+    _timed(casadi.Function, "__call__", clock, "casadi")
+    rne = energy.rne
+
+    def counted(*args, **kwargs):
+        clock["rne"] += 1
+        return rne(*args, **kwargs)
+
+    energy.rne = counted
+    start = time.process_time()
+    front = pareto_front(problem, 21, "epsilon")
+    total = time.process_time() - start
+    points = max(clock["energy_calls"], 1)
+    # the joint-space verification's exact limit ratios: verified less its energy pass
+    check = clock["check"] if case != "pick_and_place" else clock["verified"] - clock["energy"]
+    yield {
+        "case": case,
+        "front_cpu_s": total,
+        "points": int(clock["energy_calls"]),
+        "casadi_s": clock["casadi"] / points,
+        "energy_s": clock["energy"] / points,
+        "check_s": check / points,
+        "rest_s": (total - clock["casadi"] - clock["energy"] - check) / points,
+        "rne_per_pass": clock["rne"] / points,
+        "success": int(front["success"].sum()),
+        "T": [float(x) for x in front["total_time_s"]],
+        "E": [float(x) for x in front["energy_N2m2s"]],
+    }
+
+
+def _difference(a: dict, b: dict) -> float:
+    import numpy as np
+
+    out = 0.0
+    for key in ("T", "E"):
+        x, y = np.asarray(a[key]), np.asarray(b[key])
+        if x.shape != y.shape:
+            return float("nan")
+        out = max(out, float(np.nanmax(np.abs(x - y) / np.abs(y))))
+    return out
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = make_parser("python benchmarks/bench_front_post.py", __doc__)
+    parser.add_argument("--before", default="main", help="git revision of the 'before' rows")
+    parser.add_argument("--cases", default=",".join(CASES), help="comma-separated cases")
+    args = parser.parse_args(argv)
+    cases = [c for c in args.cases.split(",") if c]
+    for c in cases:
+        if c not in CASES:
+            parser.error(f"unknown case {c!r}; expected some of {', '.join(CASES)}")
+    print(f"load before: {uptime()}")
+    rows = []
+    with checkout(args.before) if args.before else nullcontext(None) as before_tree:
+        for case in cases:
+            for label, tree in ((args.before, before_tree), ("this tree", ROOT)):
+                if tree is None:
+                    continue
+                (row,) = run_worker(tree, front_worker, case=case)
+                rows.append((label, row))
+                print(f"{case} ({label}): front CPU {row['front_cpu_s']:.2f} s", file=sys.stderr)
+    print(
+        "| case | code | front CPU s | points | per point: CasADi s | energy s | "
+        "dense check s | rest s | rne calls / energy pass | success | max rel. diff T, E |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    first = {}
+    for label, r in rows:
+        first.setdefault(r["case"], r)
+        diff = _difference(r, first[r["case"]])
+        print(
+            f"| {r['case']} | {label} | {r['front_cpu_s']:.2f} | {r['points']} | "
+            f"{r['casadi_s']:.3f} | {r['energy_s']:.3f} | {r['check_s']:.3f} | "
+            f"{r['rest_s']:.3f} | {r['rne_per_pass']:.1f} | {r['success']}/21 | {diff:.1e} |"
+        )
+    print(f"load after: {uptime()}")
+
+
+if __name__ == "__main__":
+    main()
