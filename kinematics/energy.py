@@ -540,6 +540,22 @@ def _refined_torque_maxima(t, abs_tau, near):
     return TorquePeaks(best_t, joint, best_a)
 
 
+def _without_noise(values: np.ndarray) -> np.ndarray:
+    """Kink-function samples (K, m) with every |value| ≤ ``_ROUND_OFF`` × the largest of
+    all columns set to exactly 0.
+
+    A column at that level is round-off (e.g. τ₆ of a wrist whose link has no inertia
+    about its axis and no drive friction: |τ₆| ~ 1e-17 N·m changes sign at every other
+    sample), and so are its sign changes: bracketed and split at, they made the pieces
+    depend on that noise (1 273 pieces instead of 226 on ``contour12``, each refined and
+    given its nodes) while the integrals they split change by less than ``_ROUND_OFF``
+    relative. Exact zeros are not brackets; a run of them adds only its ends as cuts
+    (:func:`_per_joint`), an isolated one is a cut itself (within |f|/|f′| of the root).
+    """
+    scale = np.max(np.abs(values), initial=0.0)
+    return np.where(np.abs(values) <= _ROUND_OFF * scale, 0.0, values)
+
+
 def _power(qd, tau):
     """Joint powers τⱼ q̇ⱼ, W (the kink functions of the mechanical work)."""
     return tau * qd
@@ -630,7 +646,7 @@ def _analysis(
     # -- power roots, the kinks of |τⱼ q̇ⱼ|. In a bracket exactly one factor changes
     # -- sign; where it is q̇ⱼ, the root is the zero of q̇ⱼ found above (with Coulomb
     # -- friction a reversal, where a root search on the product would crawl) --
-    power = _power(qd_dense, tau_dense)
+    power = _without_noise(_power(qd_dense, tau_dense))
     k_pow, j_pow = _brackets(seg_dense, power)
     at_velocity = qd_dense[k_pow, j_pow] * qd_dense[k_pow + 1, j_pow] < 0.0
     roots_pow = np.empty(k_pow.size)
@@ -653,7 +669,7 @@ def _analysis(
             np.concatenate([qd_dense, qd[times.size :]]),
             np.concatenate([tau_dense, tau[t_dense.size + times.size :]]),
         )
-        extra = extra[order]  # fmt: skip
+        extra = _without_noise(extra[order])
         k_x, j_x = _brackets(seg_aug, extra)
         # a bracket from one reversal's left side to its right side: the jump is the root
         r = order - t_dense.size  # index into sides, < 0 for the grid
