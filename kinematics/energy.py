@@ -544,9 +544,9 @@ def _without_noise(values: np.ndarray) -> np.ndarray:
     """Kink-function samples (K, m) with every |value| ≤ ``_ROUND_OFF`` × the largest of
     all columns set to exactly 0.
 
-    A column at that level is round-off (e.g. τ₆ of a wrist whose link has no inertia
-    about its axis and no drive friction: |τ₆| ~ 1e-17 N·m changes sign at every other
-    sample), and so are its sign changes: bracketed and split at, they made the pieces
+    A column at that level is round-off, and so are its sign changes (e.g. the RB08A3's
+    τ₆ along a path at fixed tool orientation: link 6 does not turn and the model has no
+    armature or friction, so |τ₆| ~ 1e-17 N·m changes sign at every other sample): bracketed and split at, they made the pieces
     depend on that noise (1 273 pieces instead of 226 on ``contour12``, each refined and
     given its nodes) while the integrals they split change by less than ``_ROUND_OFF``
     relative. Exact zeros are not brackets; a run of them adds only its ends as cuts
