@@ -15,7 +15,9 @@ import numpy as np
 import pytest
 from quadrature_reference import simpson_on_pieces
 from scipy.interpolate import make_interp_spline
+from test_energy import QuinticTrajectory
 
+import kinematics.energy as energy_module
 from kinematics import energy_metrics_and_values
 from kinematics.energy import (
     PEAK_SAMPLE_PERIOD_S,
@@ -181,3 +183,29 @@ def test_the_pass_on_a_spline_that_needs_the_probes_finds_every_kink(rb08a3, rne
     for model, integrand in integrands.items():
         reference = simpson_on_pieces(traj, rb08a3, fine, integrand, points=201)
         assert values.value(model) == pytest.approx(reference, rel=1e-7), model
+
+
+def test_a_torque_at_round_off_splits_nothing(rb08a3, monkeypatch):
+    """τ₆ replaced by round-off-sized noise (1e-17 N·m, changing sign every few µs) gives
+    the pieces of τ₆ ≡ 0 and the same values to 1e-13: its sign changes are not kinks."""
+    waypoints = [[0.0] * 6, [0.4, -0.3, 0.5, 0.7, -0.6, 0.9], [0.8, 0.1, -0.2, -0.5, 0.3, -0.4]]
+    traj = QuinticTrajectory([0.0, 0.8, 1.7], np.array(waypoints))
+    rne = energy_module.rne
+
+    def run(last):
+        def patched(robot, q, qd, qdd, **kwargs):
+            tau = rne(robot, q, qd, qdd, **kwargs)
+            tau[:, -1] = last(qd[:, -1])
+            return tau
+
+        monkeypatch.setattr(energy_module, "rne", patched)
+        return energy_metrics_and_values(traj, rb08a3)
+
+    zero_m, zero_v = run(lambda qd: 0.0)
+    noise_m, noise_v = run(lambda qd: 1e-17 * np.sin(3e5 * qd))
+    assert noise_v.pieces == zero_v.pieces
+    for key, value in zero_v.to_dict().items():
+        assert noise_v.to_dict()[key] == pytest.approx(value, rel=1e-13), key
+    assert noise_m.mechanical_work_J == pytest.approx(zero_m.mechanical_work_J, rel=1e-13)
+    np.testing.assert_allclose(noise_m.peak_torque_Nm[:-1], zero_m.peak_torque_Nm[:-1],
+                               rtol=1e-13)  # fmt: skip
