@@ -546,11 +546,12 @@ def _without_noise(values: np.ndarray) -> np.ndarray:
 
     A column at that level is round-off, and so are its sign changes (e.g. the RB08A3's
     τ₆ along a path at fixed tool orientation: link 6 does not turn and the model has no
-    armature or friction, so |τ₆| ~ 1e-17 N·m changes sign at every other sample): bracketed and split at, they made the pieces
-    depend on that noise (1 273 pieces instead of 226 on ``contour12``, each refined and
-    given its nodes) while the integrals they split change by less than ``_ROUND_OFF``
-    relative. Exact zeros are not brackets; a run of them adds only its ends as cuts
-    (:func:`_per_joint`), an isolated one is a cut itself (within |f|/|f′| of the root).
+    armature or friction, so |τ₆| ~ 1e-17 N·m changes sign at every other sample).
+    Bracketed and split at, they made the pieces depend on that noise (1 273 pieces
+    instead of 226 on ``contour12``, each refined and given its nodes), while the
+    integrals they split change by less than ``_ROUND_OFF`` relative. Exact zeros are
+    not brackets; a run of them adds only its ends as cuts (:func:`_per_joint`), an
+    isolated one is a cut itself (within |f|/|f′| of the root).
     """
     scale = np.max(np.abs(values), initial=0.0)
     return np.where(np.abs(values) <= _ROUND_OFF * scale, 0.0, values)
@@ -792,7 +793,8 @@ def energy_metrics(
       (two sign changes closer than the grid spacing are not split; their contribution
       is O(h³)). Where the sign change is q̇ⱼ's, the root is the zero of q̇ⱼ (found on
       the trajectory alone, no dynamics); a joint at rest (q̇ⱼ ≡ 0 on the grid) adds no
-      split inside its rest.
+      split inside its rest, nor does a joint power at round-off (≤ 1e-13 of the
+      largest joint power on the grid, :func:`_without_noise`).
     * Peaks: |τ_j| on a dense grid, uniform per segment with spacing h ≤ 2 ms and both
       segment ends, plus the quadrature nodes and both sides (± 1 ns) of every velocity
       reversal; then every local maximum within 1 % of the joint's sampled peak or of

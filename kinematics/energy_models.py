@@ -373,7 +373,8 @@ def energy_values(
     (≤ 2 ms, per segment, and both sides of every velocity reversal) and refined to
     1e-10 s (checked by a sign change): zeros of each :math:`\\dot q_j` (Coulomb
     jumps), of each :math:`\\tau_j \\dot q_j`, of each :math:`P_j` and of the bus sum
-    :math:`\\sum_j a_j(P_j) + P_0` (the last two only for the electrical models).
+    :math:`\\sum_j a_j(P_j) + P_0` (the last two only for the electrical models);
+    samples at round-off (≤ 1e-13 of the largest of their family) count as exact zeros.
     Every piece between them gets the same Gauss–Legendre rule, 16 nodes first,
     doubled until the largest relative change is ≤ ``rtol`` (values below 1e-9 J or
     N²·m²·s count as 0).
