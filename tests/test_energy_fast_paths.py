@@ -19,15 +19,8 @@ from test_energy import QuinticTrajectory
 
 import kinematics.energy as energy_module
 from kinematics import energy_metrics_and_values
-from kinematics.energy import (
-    PEAK_SAMPLE_PERIOD_S,
-    ROOT_TOLERANCE_S,
-    _analysis,
-    _dense_grid,
-    _probed_roots,
-    _roots,
-    _run,
-)
+from kinematics._root_finding import ROOT_TOLERANCE_S, _probed_roots, _roots, _run
+from kinematics.energy import PEAK_SAMPLE_PERIOD_S, _analysis, _dense_grid
 
 
 def test_dense_grid_is_the_linspace_per_segment():
