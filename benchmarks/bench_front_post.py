@@ -19,8 +19,9 @@ NLP's own evaluations), in the exact energies and peaks
 (``kinematics.energy_metrics_and_values``), in the dense limit check
 (``PathProblem.check``; for a ``TimeEnergyProblem`` the rest of ``optim._verify.verified``,
 its exact limit ratios), and the remainder; the ``rne`` calls of one energy pass; and
-the largest relative difference of the front's T and exact E between the two trees
-(the same points, so round-off only). The load (``uptime``) is printed before and after.
+the largest relative difference between the two trees of the front's T, exact E, W,
+every exact energy model and peak torque ratio, point by point. The load (``uptime``)
+is printed before and after.
 """
 
 from __future__ import annotations
@@ -131,8 +132,12 @@ def front_worker(case: str):
         "rest_s": (total - clock["casadi"] - clock["energy"] - check) / points,
         "rne_per_pass": clock["rne"] / points,
         "success": int(front["success"].sum()),
-        "T": [float(x) for x in front["total_time_s"]],
-        "E": [float(x) for x in front["energy_N2m2s"]],
+        "values": {  # T, the exact E and W, every exact energy model, the peak torques
+            c: [float(x) for x in front[c]]
+            for c in front.columns
+            if c in ("total_time_s", "energy_N2m2s", "mechanical_work_J")
+            or (c.startswith(("energy_", "peak_torque_ratio")) and front[c].dtype.kind == "f")
+        },
     }
 
 
@@ -140,11 +145,11 @@ def _difference(a: dict, b: dict) -> float:
     import numpy as np
 
     out = 0.0
-    for key in ("T", "E"):
-        x, y = np.asarray(a[key]), np.asarray(b[key])
+    for key, y in b["values"].items():
+        x, y = np.asarray(a["values"].get(key, np.nan)), np.asarray(y)
         if x.shape != y.shape:
             return float("nan")
-        out = max(out, float(np.nanmax(np.abs(x - y) / np.abs(y))))
+        out = max(out, float(np.nanmax(np.abs(x - y) / np.maximum(np.abs(y), 1e-300))))
     return out
 
 
@@ -169,7 +174,7 @@ def main(argv: list[str] | None = None) -> None:
                 print(f"{case} ({label}): front CPU {row['front_cpu_s']:.2f} s", file=sys.stderr)
     print(
         "| case | code | front CPU s | points | per point: CasADi s | energy s | "
-        "dense check s | rest s | rne calls / energy pass | success | max rel. diff T, E |"
+        "dense check s | rest s | rne calls / energy pass | success | max rel. diff |"
     )
     print("|---|---|---|---|---|---|---|---|---|---|---|")
     first = {}
