@@ -28,6 +28,15 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from ._root_finding import (
+    _ROUND_OFF,
+    _illinois_steps,
+    _lockstep,
+    _on_column,
+    _roots,
+    _run,
+)
+from ._root_finding import ROOT_TOLERANCE_S as ROOT_TOLERANCE_S  # the pass's promise, s
 from ._validation import as_finite_array
 from .dynamics import rne
 
@@ -232,156 +241,6 @@ def _evaluate(trajectory: Any, t: np.ndarray, n: int, orders=(0, 1, 2)):
     return states
 
 
-def _illinois_steps(lo, hi, f_lo, f_hi, iterations: int = 30, xtol: float = 1e-10):
-    """Roots in the brackets [lo, hi] (f_lo·f_hi < 0), all refined together (a generator).
-
-    Illinois variant of regula falsi: it keeps the bracket and converges superlinearly
-    on smooth functions; it stops once no root moves by ``xtol`` (s). It yields the
-    trial times (one per bracket) and is sent the function of bracket k at trial k; it
-    returns the roots.
-    """
-    side = np.zeros(lo.size, dtype=int)  # which end moved last: -1 lo, +1 hi
-    mid = previous = 0.5 * (lo + hi)
-    for _ in range(iterations):
-        mid = (lo * f_hi - hi * f_lo) / (f_hi - f_lo)
-        f_mid = yield mid
-        left = np.sign(f_mid) == np.sign(f_lo)
-        # Illinois: halve the value at the end that stays for the second time running
-        f_hi = np.where(left & (side == -1), 0.5 * f_hi, f_hi)
-        f_lo = np.where(~left & (side == 1), 0.5 * f_lo, f_lo)
-        lo, f_lo = np.where(left, mid, lo), np.where(left, f_mid, f_lo)
-        hi, f_hi = np.where(left, hi, mid), np.where(left, f_hi, f_mid)
-        side = np.where(left, -1, 1)
-        if np.all((hi - lo < 1e-12) | (f_mid == 0.0) | (np.abs(mid - previous) < xtol)):
-            break
-        previous = mid
-    return mid
-
-
-def _run(steps, fun):
-    """Drive a generator of trial points alone: send it ``fun(point)`` until it returns."""
-    try:
-        point = next(steps)
-        while True:
-            point = steps.send(fun(point))
-    except StopIteration as stop:
-        return stop.value
-
-
-#: A root is accepted when the function changes sign across root ± this, s.
-ROOT_TOLERANCE_S = 1e-10
-#: Relative round-off of a kink function: |f| ≤ this × its largest |value| counts as 0.
-_ROUND_OFF = 1e-13
-#: Interior probes of a bracket (Chebyshev–Lobatto points of [0, 1] with its two ends).
-_PROBES = 0.5 - 0.5 * np.cos(np.pi * np.arange(1, 4) / 4.0)
-_PROBE_POWERS = np.concatenate([[0.0], _PROBES, [1.0]])[:, None] ** np.arange(5)[None, :]
-_TO_POWER_BASIS = np.linalg.inv(_PROBE_POWERS)  # values at the 5 points → coefficients
-
-
-def _roots(lo, hi, f_lo, f_hi, floor):
-    """Roots of f in the brackets [lo, hi] (f_lo·f_hi < 0), each within ``ROOT_TOLERANCE_S``.
-
-    A generator of requests ``(t, k)``: it is sent f of bracket ``k[i]`` at ``t[i]`` and
-    returns the roots. Round 1 samples f at three interior Chebyshev–Lobatto points of
-    every bracket; the root of the quartic through these and the two ends is found by
-    Illinois steps on the polynomial (no evaluation of f). Round 2 checks it: f must
-    change sign across root ± ``ROOT_TOLERANCE_S``, or be at most ``floor`` (per bracket,
-    its round-off) in magnitude on one side. Where it does not (f not smooth enough
-    there), Illinois steps on f itself continue from the smaller confirmed bracket.
-    Two rounds suffice where the quartic's error on the bracket (of order
-    h⁵·max|f⁽⁵⁾|/(5!·2⁸), h ≤ 2 ms) is below |f′|·``ROOT_TOLERANCE_S``.
-    """
-    m = lo.size
-    if m == 0:
-        return np.empty(0)
-    every = np.arange(m)
-    h = hi - lo
-    probe = lo[:, None] + h[:, None] * _PROBES[None, :]
-    f_probe = yield probe.ravel(), np.repeat(every, _PROBES.size)
-    t_all = np.column_stack([lo, probe, hi])
-    f_all = np.column_stack([f_lo, np.reshape(f_probe, probe.shape), f_hi])
-    # the first sub-bracket with a sign change, or with a zero at its right end
-    change = (f_all[:, :-1] * f_all[:, 1:] < 0.0) | (f_all[:, 1:] == 0.0)
-    i = np.argmax(change, axis=1)
-    a, z, f_a, f_z = t_all[every, i], t_all[every, i + 1], f_all[every, i], f_all[every, i + 1]
-    coef = f_all @ _TO_POWER_BASIS.T  # quartic in s = (t - lo) / h
-
-    def quartic(t):
-        return np.polynomial.polynomial.polyval((t - lo) / h, coef.T, tensor=False)
-
-    root = _run(_illinois_steps(a, z, f_a, f_z, iterations=60, xtol=1e-3 * ROOT_TOLERANCE_S),
-                quartic)  # fmt: skip
-    root = np.where(f_z == 0.0, z, root)
-    left = np.maximum(root - ROOT_TOLERANCE_S, a)
-    right = np.minimum(root + ROOT_TOLERANCE_S, z)
-    f_check = yield np.concatenate([left, right]), np.concatenate([every, every])
-    f_left, f_right = f_check[:m], f_check[m:]
-    noise = np.minimum(np.abs(f_left), np.abs(f_right)) <= floor
-    bad = np.nonzero((f_z != 0.0) & (f_left * f_right > 0.0) & ~noise)[0]
-    if bad.size:  # the smaller confirmed bracket: [a, left] or [right, z]
-        low = np.sign(f_left[bad]) == np.sign(f_a[bad])
-        b_lo = np.where(low, right[bad], a[bad])
-        b_hi = np.where(low, z[bad], left[bad])
-        fb_lo = np.where(low, f_right[bad], f_a[bad])
-        fb_hi = np.where(low, f_z[bad], f_left[bad])
-        steps = _illinois_steps(b_lo, b_hi, fb_lo, fb_hi, iterations=60)
-        root[bad] = yield from _indexed(steps, bad)
-    return root
-
-
-def _indexed(steps, which):
-    """Turn a generator of trial times (one per bracket ``which``) into one of (t, k)."""
-    try:
-        t = next(steps)
-        while True:
-            t = steps.send((yield t, which))
-    except StopIteration as stop:
-        return stop.value
-
-
-def _on_column(steps, columns, column):
-    """A root generator of requests (t, k) as a dynamics task for :func:`_lockstep`.
-
-    The task yields times and is sent (q̇, τ) there (all joints); bracket ``k`` is
-    column ``column[k]`` of ``columns(q̇, τ)``.
-    """
-    try:
-        t, k = next(steps)
-        while True:
-            qd, tau = yield t
-            t, k = steps.send(columns(qd, tau)[np.arange(t.size), column[k]])
-    except StopIteration as stop:
-        return stop.value
-
-
-def _lockstep(state, tasks) -> list:
-    """Run generator tasks together with one dynamics evaluation per round.
-
-    Each task yields times and is sent (q̇, τ) there (all joints); ``state(t)`` answers
-    all requests of a round at once (RNEA costs ~1 ms of Python overhead per call
-    whatever its size). Returns the tasks' return values, in order.
-    """
-    results: list = [None] * len(tasks)
-    requests: dict = {}
-
-    def advance(i, sent):
-        try:
-            requests[i] = tasks[i].send(sent)
-        except StopIteration as stop:
-            results[i] = stop.value
-            requests.pop(i, None)
-
-    for i in range(len(tasks)):
-        advance(i, None)
-    while requests:
-        keys = list(requests)
-        qd, tau = state(np.concatenate([requests[i] for i in keys]))
-        bounds = np.cumsum([0] + [requests[i].size for i in keys])
-        for i, a, z in zip(keys, bounds[:-1], bounds[1:], strict=True):
-            advance(i, (qd[a:z], tau[a:z]))
-    return results
-
-
 def _brackets(segment, values):
     """(grid index k, column) of every strict sign change of ``values`` (grid × column)
     between grid points k and k + 1 of the same segment (never across a breakpoint)."""
@@ -416,13 +275,21 @@ def _gauss_on_cuts(cuts: np.ndarray, nodes_per_segment: int):
 
 
 def _dense_grid(b: np.ndarray):
-    """Uniform grid on every segment (spacing ≤ PEAK_SAMPLE_PERIOD_S, both ends)."""
-    grids, segment = [], []
-    for k in range(b.shape[0] - 1):
-        m = max(2, int(np.ceil((b[k + 1] - b[k]) / PEAK_SAMPLE_PERIOD_S)) + 1)
-        grids.append(np.linspace(b[k], b[k + 1], m))
-        segment.append(np.full(m, k))
-    return np.concatenate(grids), np.concatenate(segment)
+    """Uniform grid on every segment (spacing ≤ PEAK_SAMPLE_PERIOD_S, both ends).
+
+    Segment k gets m_k = max(2, ⌈h_k / PEAK_SAMPLE_PERIOD_S⌉ + 1) points, the floats of
+    ``np.linspace(b[k], b[k + 1], m_k)`` (i·step + b[k], step = h_k/(m_k − 1), the last
+    point b[k + 1]), for all segments at once.
+    """
+    h = np.diff(b)
+    m = np.maximum(2, np.ceil(h / PEAK_SAMPLE_PERIOD_S).astype(int) + 1)
+    step = h / (m - 1)
+    segment = np.repeat(np.arange(h.size), m)
+    first = np.cumsum(m) - m
+    grid = (np.arange(segment.size) - first[segment]).astype(float) * step[segment]
+    grid += b[:-1][segment]
+    grid[first + m - 1] = b[1:]
+    return grid, segment
 
 
 def _parabola_vertex(centre, d_left, d_right, left, mid, right, lo, hi):
@@ -475,6 +342,23 @@ def _refined_torque_maxima(t, abs_tau, near):
     best_t = np.where(better, probe[pick, cols], best_t)
     best_a = np.maximum(best_a, values[pick, cols])
     return TorquePeaks(best_t, joint, best_a)
+
+
+def _without_noise(values: np.ndarray) -> np.ndarray:
+    """Kink-function samples (K, m) with every |value| ≤ ``_ROUND_OFF`` × the largest of
+    all columns set to exactly 0.
+
+    A column at that level is round-off, and so are its sign changes (e.g. the RB08A3's
+    τ₆ along a path at fixed tool orientation: link 6 does not turn and the model has no
+    armature or friction, so |τ₆| ~ 1e-17 N·m changes sign at every other sample).
+    Bracketed and split at, they made the pieces depend on that noise (1 273 pieces
+    instead of 226 on ``contour12``, each refined and given its nodes), while the
+    integrals they split change by less than ``_ROUND_OFF`` relative. Exact zeros are
+    not brackets; a run of them adds only its ends as cuts (:func:`_per_joint`), an
+    isolated one is a cut itself (within |f|/|f′| of the root).
+    """
+    scale = np.max(np.abs(values), initial=0.0)
+    return np.where(np.abs(values) <= _ROUND_OFF * scale, 0.0, values)
 
 
 def _power(qd, tau):
@@ -567,7 +451,7 @@ def _analysis(
     # -- power roots, the kinks of |τⱼ q̇ⱼ|. In a bracket exactly one factor changes
     # -- sign; where it is q̇ⱼ, the root is the zero of q̇ⱼ found above (with Coulomb
     # -- friction a reversal, where a root search on the product would crawl) --
-    power = _power(qd_dense, tau_dense)
+    power = _without_noise(_power(qd_dense, tau_dense))
     k_pow, j_pow = _brackets(seg_dense, power)
     at_velocity = qd_dense[k_pow, j_pow] * qd_dense[k_pow + 1, j_pow] < 0.0
     roots_pow = np.empty(k_pow.size)
@@ -590,7 +474,7 @@ def _analysis(
             np.concatenate([qd_dense, qd[times.size :]]),
             np.concatenate([tau_dense, tau[t_dense.size + times.size :]]),
         )
-        extra = extra[order]  # fmt: skip
+        extra = _without_noise(extra[order])
         k_x, j_x = _brackets(seg_aug, extra)
         # a bracket from one reversal's left side to its right side: the jump is the root
         r = order - t_dense.size  # index into sides, < 0 for the grid
@@ -713,7 +597,8 @@ def energy_metrics(
       (two sign changes closer than the grid spacing are not split; their contribution
       is O(h³)). Where the sign change is q̇ⱼ's, the root is the zero of q̇ⱼ (found on
       the trajectory alone, no dynamics); a joint at rest (q̇ⱼ ≡ 0 on the grid) adds no
-      split inside its rest.
+      split inside its rest, nor does a joint power at round-off (≤ 1e-13 of the
+      largest joint power on the grid, :func:`_without_noise`).
     * Peaks: |τ_j| on a dense grid, uniform per segment with spacing h ≤ 2 ms and both
       segment ends, plus the quadrature nodes and both sides (± 1 ns) of every velocity
       reversal; then every local maximum within 1 % of the joint's sampled peak or of
