@@ -17,6 +17,7 @@ from planning import JointPath, TimedJointPath, chain_rule
 from ._verify import LIMIT_TOLERANCE
 
 __all__ = [
+    "default_grid_points",
     "dense_ratios",
     "fine_samples",
     "finite_positive",
@@ -36,6 +37,44 @@ def finite_positive(value, name: str) -> float:
     return value
 
 
+def _cumulative_time(joints: JointPath, limits, jerk: bool, tool_speed_m_s) -> np.ndarray:
+    """∫ density ds at the joint path's grid (:func:`knot_grid`'s density), s."""
+    g = joints.grid
+    dq, d2q, d3q = np.abs(g.dq_rad_m), np.abs(g.d2q_rad_m2), np.abs(g.d3q_rad_m3)
+    with np.errstate(divide="ignore"):
+        cap = np.minimum(
+            np.min(limits.velocity / np.maximum(dq, 1e-12), axis=1),
+            np.min(np.sqrt(limits.acceleration / np.maximum(d2q, 1e-12)), axis=1),
+        )
+        jerk_cap = np.min(np.cbrt(limits.jerk / np.maximum(d3q, 1e-12)), axis=1)
+    if tool_speed_m_s is not None:
+        speed = np.linalg.norm(joints.path.derivative(g.s_m, 1), axis=1)
+        cap = np.minimum(cap, tool_speed_m_s / np.maximum(speed, 1e-12))
+    density = 1.0 / cap + (1.0 / jerk_cap if jerk else 0.0)
+    density = np.maximum(density, 0.25 * np.mean(density))
+    return np.concatenate([[0.0], np.cumsum(0.5 * (density[1:] + density[:-1]) * np.diff(g.s_m))])
+
+
+#: Knots per second of :func:`knot_grid`'s density integral (with the jerk term), and the
+#: range, of :func:`default_grid_points`: the 5-corner seam of
+#: ``benchmarks/bench_cartesian.py`` (2.94 s) keeps its 120 knots; the paper's 12-point
+#: contour (4.94 s, ten corners on short segments) gets 202.
+KNOTS_PER_S = 41.0
+DEFAULT_GRID_RANGE = (40, 400)
+
+
+def default_grid_points(joints: JointPath, limits, tool_speed_m_s=None) -> int:
+    """Knots for ``grid_points=None``: :data:`KNOTS_PER_S` times the time the joint limits
+    allow locally, ∫ (1/v_cap + 1/j_cap) ds (:func:`knot_grid`, jerk term on), within
+    :data:`DEFAULT_GRID_RANGE`: the same knot density in time on every path, so a path
+    with many corners gets more knots (a grid too coarse for the corners is slow: its
+    rows are tightened between the knots).
+    """
+    estimate = _cumulative_time(joints, limits, True, tool_speed_m_s)[-1]
+    low, high = DEFAULT_GRID_RANGE
+    return int(np.clip(round(KNOTS_PER_S * estimate), low, high))
+
+
 def knot_grid(
     joints: JointPath, limits, points: int, jerk: bool = True, tool_speed_m_s=None
 ) -> np.ndarray:
@@ -53,19 +92,7 @@ def knot_grid(
     solved); with the jerk term 4.1077 s, 21 of 21 (``benchmarks/bench_cartesian.py``).
     """
     g = joints.grid
-    dq, d2q, d3q = np.abs(g.dq_rad_m), np.abs(g.d2q_rad_m2), np.abs(g.d3q_rad_m3)
-    with np.errstate(divide="ignore"):
-        cap = np.minimum(
-            np.min(limits.velocity / np.maximum(dq, 1e-12), axis=1),
-            np.min(np.sqrt(limits.acceleration / np.maximum(d2q, 1e-12)), axis=1),
-        )
-        jerk_cap = np.min(np.cbrt(limits.jerk / np.maximum(d3q, 1e-12)), axis=1)
-    if tool_speed_m_s is not None:
-        speed = np.linalg.norm(joints.path.derivative(g.s_m, 1), axis=1)
-        cap = np.minimum(cap, tool_speed_m_s / np.maximum(speed, 1e-12))
-    density = 1.0 / cap + (1.0 / jerk_cap if jerk else 0.0)
-    density = np.maximum(density, 0.25 * np.mean(density))
-    cum = np.concatenate([[0.0], np.cumsum(0.5 * (density[1:] + density[:-1]) * np.diff(g.s_m))])
+    cum = _cumulative_time(joints, limits, jerk, tool_speed_m_s)
     base = np.interp(np.linspace(0.0, cum[-1], points), cum, g.s_m)
     length = joints.length_m
     step = length / points

@@ -105,11 +105,16 @@ def build(p) -> None:
     lim = p.limits
     add(_scaled(qd, lim.velocity), "velocity")
     add(_scaled(qdd, lim.acceleration), "acceleration")
+    # the law's ṡ and s̈ at each piece's middle time (the joint path at the middle of its s)
+    v_mid, a_mid = v0 + a0 * h / 2 + j * h**2 / 8, a0 + j * h / 2
     if p.jerk_limits:
         # piece k's jerk at its start knot (right side) and its end knot (left side)
         _, _, start = rates(p, v0, a0, j, sample_rows(p._right, slice(0, -1)))
         _, _, end = rates(p, v1, a1, j, sample_rows(p._left, slice(1, None)))
         add(_scaled(ca.vertcat(start, end), lim.jerk), "jerk")
+        if p.mid_rows:
+            _, _, middle = rates(p, v_mid, a_mid, j, p._middle)
+            add(_scaled(middle, lim.jerk), "jerk_mid")
     q = ca.DM(p._right.q_rad.T)
     tau = torque_rows(p, v, a, qd).T  # dof × n
     if p.torque_limits:
@@ -117,6 +122,9 @@ def build(p) -> None:
     if p.tool_speed_m_s is not None:
         speed = np.linalg.norm(p.joints.path.derivative(p.knots_m, 1), axis=1)
         add(v * ca.DM(speed / p.tool_speed_m_s), "tool_speed")
+        if p.mid_rows:
+            mid_speed = np.linalg.norm(p.joints.path.derivative(p._middle.s_m, 1), axis=1)
+            add(v_mid * ca.DM(mid_speed / p.tool_speed_m_s), "tool_speed_mid")
     total = ca.sum1(h)
     add(total, "total_time")
     e = ca.horzcat(
@@ -164,12 +172,26 @@ def bounds(p, cap: float, tighten: dict) -> tuple[np.ndarray, np.ndarray]:
         elif kind == "total_time":
             lo.append(np.zeros(1)), hi.append(np.array([cap]))
         else:
-            factor = tighten[kind]
+            factor = _mid_factor(tighten, kind)
             cols = size // factor.size
             f = np.tile(factor, cols)
             lo.append(-f) if kind != "tool_speed" else lo.append(np.full(size, -np.inf))
             hi.append(f)
     return np.concatenate(lo), np.concatenate(hi)
+
+
+#: The middle rows and the rows whose tightening they share (per piece: the tighter one of
+#: its two knots' rows, or of its start and end jerk rows).
+MID_ROWS = {"jerk_mid": "jerk", "tool_speed_mid": "tool_speed"}
+
+
+def _mid_factor(tighten: dict, kind: str) -> np.ndarray:
+    """The tightening factors of a limit's rows; a middle row's: its piece's (MID_ROWS)."""
+    if kind not in MID_ROWS:
+        return tighten[kind]
+    factor = tighten[MID_ROWS[kind]]
+    half = factor.size // 2 if kind == "jerk_mid" else factor.size - 1
+    return np.minimum(factor[:half], factor[-half:])
 
 
 def initial_guess(p, slowdown: float = 1.0) -> np.ndarray:

@@ -30,9 +30,17 @@ and acceleration are linear in (ṡ², s̈) at fixed s, torque
 
 Between the knots
 -----------------
-The rows hold at the knots. Every result is then checked independently of the NLP
-(:meth:`PathProblem.check`): the joint motion of the returned trajectory by the chain
-rule every ``check_period_s`` (0.5 ms) plus both sides of every knot, torque by
+The rows hold at the knots and (``mid_rows``, default) the joint jerk and the tool speed
+also at each piece's middle: the law's ṡ, s̈ at the piece's middle time
+(:math:`v_k + a_k h_k/2 + j_k h_k^2/8`, :math:`a_k + j_k h_k/2`) with the joint path's
+q', q'', q''' at the middle of its s-interval (no new variables). With knot rows alone
+the optimum chattered between the knots (s̈ alternating in sign from knot to knot at the
+tool-speed limit of the weld_seam task), the refinement then tightened the rows and the
+motion was slower: weld_seam's T_min 5.2370 -> 5.1393 s with the middle rows (100
+knots), the 12-point contour's 4.0742 -> 4.0675 s (120 knots). Every result is then
+checked independently of the NLP (:meth:`PathProblem.check`): the joint motion of the
+returned trajectory by the chain rule every ``check_period_s`` (0.5 ms) plus both sides
+of every knot, torque by
 :func:`kinematics.dynamics.rne` at the same samples, the tool speed likewise
 (:func:`optim._path_check.dense_ratios`: q and its s-derivatives by IK at fine path
 parameters at most 0.1 mm apart, solved once per problem; the samples in between,
@@ -71,6 +79,7 @@ from planning import JointPath, TimedJointPath, TimeLaw, dense_joint_path, joint
 from . import _path_nlp as _nlp
 from ._lexicographic import TIME_SLACK
 from ._path_check import (
+    default_grid_points,
     dense_ratios,
     fine_samples,
     finite_positive,
@@ -122,15 +131,19 @@ class PathProblem:
         Largest tool speed |ṗ|, m/s.
     energy : str
         Energy model (:mod:`kinematics.energy_models`).
-    grid_points : int
+    grid_points : int, optional
         Knots placed by the local joint-limit time (more are added at the path's piece
-        boundaries and near both ends).
+        boundaries and near both ends); None: as many as that time asks for
+        (:func:`optim._path_check.default_grid_points`: 120 on the 5-corner seam of
+        ``benchmarks/bench_cartesian.py``, 202 on the paper's 12-point contour).
     options : optim.ProblemOptions, optional
         ``friction`` and ``ipopt_options`` are used.
     check_period_s : float
         Period of the independent dense check, s.
     refinement_rounds : int
         Re-solves with tightened rows at most, per solve.
+    mid_rows : bool
+        Also bound the jerk and the tool speed at each piece's middle (module docstring).
     """
 
     def __init__(
@@ -143,10 +156,11 @@ class PathProblem:
         torque_limits: bool | None = None,
         tool_speed_m_s: float | None = None,
         energy: str = "torque_squared",
-        grid_points: int = 120,
+        grid_points: int | None = None,
         options: ProblemOptions | None = None,
         check_period_s: float = 5e-4,
         refinement_rounds: int = 8,
+        mid_rows: bool = True,
     ) -> None:
         start = None if q_start is None else np.asarray(q_start, dtype=float)
         if start is not None and (
@@ -166,7 +180,7 @@ class PathProblem:
                     "q_start is required to follow a pose path (it picks the IK branch)"
                 )
             joints = joint_path(robot, path, start)
-        if (
+        if grid_points is not None and (
             not isinstance(grid_points, (int, np.integer))
             or isinstance(grid_points, bool)
             or not 8 <= grid_points <= 5000
@@ -201,6 +215,9 @@ class PathProblem:
         self.energy_models = tuple(dict.fromkeys(("torque_squared", self.energy_model)))
         self.refinement_rounds = int(refinement_rounds)
         self.dof = robot.n_joints
+        if grid_points is None:
+            grid_points = default_grid_points(joints, limits, self.tool_speed_m_s)
+        self.grid_points = int(grid_points)
         self.knots_m = knot_grid(joints, limits, int(grid_points), self.jerk_limits,
                                  self.tool_speed_m_s)  # fmt: skip
         self.n_segments = self.knots_m.size - 1
@@ -208,6 +225,8 @@ class PathProblem:
         self.lower_bound_s = float("nan")
         self._right = joints.evaluate(self.knots_m, "right")
         self._left = joints.evaluate(self.knots_m, "left")
+        self.mid_rows = bool(mid_rows)
+        self._middle = joints.evaluate(0.5 * (self.knots_m[:-1] + self.knots_m[1:]), "right")
         self._check_static()
         self._fine = fine_samples(joints, limits, self.knots_m, self.check_period_s,
                                   self.tool_speed_m_s)  # fmt: skip
@@ -337,7 +356,8 @@ class PathProblem:
         problem or its ``warm_start`` dict (the primal-dual point and the factors it was
         solved with, ``tighten_<limit>``), else the initial guess and no tightening."""
         tighten = {k: np.ones(2 * (self._n - 1) if k == "jerk" else self._n)
-                   for k, _ in self._kinds if k not in _STRUCTURAL}  # fmt: skip
+                   for k, _ in self._kinds
+                   if k not in _STRUCTURAL and k not in _nlp.MID_ROWS}  # fmt: skip
         if isinstance(warm_start, Solution):
             warm_start = warm_start.warm_start
         if not isinstance(warm_start, dict):

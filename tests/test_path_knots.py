@@ -8,6 +8,8 @@ with the jerk term the minimum time on the same path needs milder tightening.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from test_path_problem import DOWN, GRID, POINTS, READY, SLACK, TOL
@@ -15,7 +17,7 @@ from test_path_problem import DOWN, GRID, POINTS, READY, SLACK, TOL
 import kinematics
 import optim.path_problem as path_problem
 from optim import PathProblem
-from optim._path_check import knot_grid
+from optim._path_check import DEFAULT_GRID_RANGE, default_grid_points, knot_grid
 from planning import joint_path, smooth_corners
 
 
@@ -56,7 +58,9 @@ def test_jerk_term_needs_milder_row_tightening(rb, joints, monkeypatch):
             return knot_grid(j, lim, n, jerk, tool)
 
         monkeypatch.setattr(path_problem, "knot_grid", grid)
-        solution = PathProblem(rb, joints, grid_points=GRID).solve_min_time(
+        # the knot rows alone (the middle rows bound the jerk between the knots too,
+        # and then neither grid needs much tightening: 0.972 and 0.996)
+        solution = PathProblem(rb, joints, grid_points=GRID, mid_rows=False).solve_min_time(
             lexicographic=False, exact=False
         )
         assert solution.success, solution.message
@@ -64,6 +68,22 @@ def test_jerk_term_needs_milder_row_tightening(rb, joints, monkeypatch):
         factors[jerk] = float(np.min(solution.warm_start["tighten_jerk"]))
     # measured: 0.957 with the jerk term, 0.831 without (16 knots)
     assert factors[True] > factors[False]
+
+
+def test_middle_rows_need_milder_row_tightening(rb, joints):
+    # the jerk and its tightening at each piece's middle as well as at its knots
+    # (optim._path_nlp): measured 0.972 with them, 0.957 without (16 knots), and faster
+    factors, times = {}, {}
+    for mid in (True, False):
+        solution = PathProblem(rb, joints, grid_points=GRID, mid_rows=mid).solve_min_time(
+            lexicographic=False, exact=False
+        )
+        assert solution.success, solution.message
+        assert solution.worst_limit_ratio <= SLACK
+        factors[mid] = float(np.min(solution.warm_start["tighten_jerk"]))
+        times[mid] = solution.total_time_s
+    assert factors[True] > factors[False]
+    assert times[True] < times[False]
 
 
 def test_coarse_grid_with_a_tool_speed_limit_is_solved(rb, joints):
@@ -75,3 +95,43 @@ def test_coarse_grid_with_a_tool_speed_limit_is_solved(rb, joints):
     assert solution.success, solution.message
     assert solution.worst_limit_ratio <= SLACK
     assert np.max(solution.limit_ratios["tool_speed"]) <= SLACK
+
+
+def test_default_grid_keeps_the_knot_density_in_time(rb, joints):
+    # limits ×c, ×c², ×c³ make every local time 1/c as long: the default knots scale so
+    lim = rb.limits
+
+    def scaled(c):
+        return replace(lim, velocity=c * lim.velocity, acceleration=c**2 * lim.acceleration,
+                       jerk=c**3 * lim.jerk)  # fmt: skip
+
+    slow, fast = default_grid_points(joints, scaled(0.25)), default_grid_points(joints, scaled(0.5))
+    assert DEFAULT_GRID_RANGE[0] < fast < slow < DEFAULT_GRID_RANGE[1]
+    assert fast == pytest.approx(slow / 2, abs=1)
+    problem = PathProblem(rb, joints)  # grid_points=None: the default
+    assert problem.grid_points == default_grid_points(joints, lim)
+    np.testing.assert_array_equal(
+        problem.knots_m, knot_grid(joints, lim, problem.grid_points, True)
+    )
+
+
+def test_default_grid_gives_a_path_with_more_corners_more_knots(rb):
+    # the same length, one corner or three: the corners' jerk-limited time asks for knots
+    one = np.array([[0.80, -0.25, 1.00], [0.95, -0.25, 1.00], [0.95, -0.10, 1.00]])
+    three = np.array([[0.80, -0.25, 1.00], [0.875, -0.25, 1.00], [0.875, -0.175, 1.0],
+                      [0.95, -0.175, 1.00], [0.95, -0.10, 1.00]])  # fmt: skip
+    counts = []
+    for points in (one, three):
+        path = smooth_corners(points, TOL, [DOWN] * len(points))
+        counts.append(
+            default_grid_points(
+                joint_path(rb, path, rb.ik_nearest(path.pose(0.0)[0], READY)), rb.limits
+            )
+        )
+    assert counts[1] > counts[0]
+
+
+def test_grid_points_is_checked(rb, joints):
+    for bad in (7, 5001, 12.0, True, "auto"):
+        with pytest.raises(ValueError, match="grid_points"):
+            PathProblem(rb, joints, grid_points=bad)
