@@ -37,7 +37,11 @@ tests check it against the dense point-to-polyline distance.
   curvature of the family (error :math:`\\tfrac{9}{256} d \\sin\\theta`: a blend 3.1
   times as long as the quintic's at the same tolerance); the default ``reach = 1``,
   ``spread = 0.7`` (:data:`BLEND_SHAPES`) has the error :math:`0.0926\\, d\\sin\\theta`
-  (the quintic: 0.1094), its curvature more concentrated at the corner.
+  (the quintic: 0.1094), its curvature more concentrated at the corner. The quintic
+  itself is the septic of ``reach`` 13/14 and ``spread`` 10/13 (its degree raised
+  twice: :math:`t = (0, \\tfrac5{14}, \\tfrac57, \\tfrac{13}{14})`, the same curve and
+  parameter), so a search over the septic's parameters
+  (:func:`optim.choose_corner_blends`) contains the quintic reference.
 
 The members are of the family of G2 polynomial corner blends (PH quintics in Walton &
 Meek, Int. J. Comput. Math. 86(9), 2009; local corner rounding in CNC, e.g. Beudaert,

@@ -183,6 +183,21 @@ def test_blend_fraction_scales_each_corner(shape):
             smooth_corners(SEAM_M, 5 * MM, blend_fraction=bad)
 
 
+def test_quintic_is_the_septic_of_its_degree_elevation():
+    # raising the quintic's degree twice (Farin, Curves and Surfaces for CAGD, 5th ed.,
+    # section 5.1: Q_k = k/(n+1) P_(k-1) + (1 - k/(n+1)) P_k) puts its control points at
+    # t = (0, 5/14, 5/7, 13/14): the septic of reach 13/14 and spread 10/13, the same curve
+    # with the same parameter, so the septic family holds the quintic reference
+    quintic = smooth_corners(SEAM_M, 2 * MM, shape="quintic")
+    septic = smooth_corners(SEAM_M, 2 * MM, shape="septic",
+                            shape_params={"reach": 13 / 14, "spread": 10 / 13})  # fmt: skip
+    np.testing.assert_allclose(septic.boundaries_m, quintic.boundaries_m, rtol=0, atol=1e-14)
+    s = np.linspace(0.0, quintic.length_m, 5001)
+    for order in range(4):
+        np.testing.assert_allclose(septic.derivative(s, order), quintic.derivative(s, order),
+                                   rtol=1e-9, atol=1e-9)  # fmt: skip
+
+
 def test_collinear_point_gets_no_blend_and_lies_on_the_path(seam):
     assert seam.corner_angle_rad[3] == 0.0 and seam.blend_length_m[3] == 0.0
     np.testing.assert_allclose(seam.position(seam.stations_m[3])[0], SEAM_M[3], atol=1e-15)
