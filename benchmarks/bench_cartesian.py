@@ -10,8 +10,8 @@ within a 5 mm tolerance, tool pointing down):
   blends and along clothoid pairs, and without jerk limits (v, a, τ) along the septic,
   its solve time and worst dense limit ratio (0.5 ms, every enforced limit);
 * the optimiser-chosen blends (:func:`optim.choose_corner_blends`: a compass search,
-  step 0.1, over the septic ``spread`` and the size of every corner together, then of
-  each corner, from the default, ``--search-evaluations`` coarse PathProblems of
+  step 0.1, over the septic ``reach``, ``spread`` and the size of every corner together,
+  then of each corner, from the default, ``--search-evaluations`` coarse PathProblems of
   ``--search-grid`` knots inside), re-solved at ``--grid``, and their gain over the
   default blends they started from;
 * TOPP-RA 0.6 (``toppra``, a benchmark dependency only) with v, a, τ on the *same*
@@ -22,16 +22,19 @@ within a 5 mm tolerance, tool pointing down):
 * the quintic Hermite blend per corner using the full tolerance
   (``smooth_corners(..., shape="quintic")``), re-timed by PathProblem with the same
   limits on a finer grid (``--reference-grid``): the time a better corner must beat;
-  and, since a finer grid is itself faster (less tightening between the knots), both
-  shapes on both grids (``--grid`` and ``--reference-grid``), compared grid by grid;
+  and, since a finer grid is itself faster (less tightening between the knots, more
+  pieces to follow the limits), both shapes on both grids (``--grid``, default
+  PathProblem's own by the path, and ``--reference-grid``), compared grid by grid, and
+  both on ``--finest-grid``;
 * contour only: the paper's blended S-curve (``planning.blended_path``, its own tool
   speeds) with its joint-limit ratios by finite differences at the 2 ms controller
   period (the jerk violation at the G1 line/arc joins is shown, not hidden);
 * seam only: a ``--front``-point ε front of the jerk-limited problem (wall time);
-* ``--front-tasks``: the ``--front``-point ε front of each study task file
-  (``studies/tasks/cartesian/<name>.toml``, as ``python -m studies.cartesian`` builds
-  it: the default septic corners, the task's grid and tool speed), timed from the joint path:
-  the problem's build, its minimum time, minimum energy and the other points.
+* ``--front-tasks``: each study task file (``studies/tasks/cartesian/<name>.toml``, as
+  ``python -m studies.cartesian`` builds it: the default septic corners, the task's grid
+  and tool speed): its minimum time against the study's own quintic baseline on the same
+  grid, and its ``--front``-point ε front timed from the joint path (the problem's
+  build, its minimum time, minimum energy and the other points).
 
 Progress goes to stderr, the markdown table and ``uptime`` to stdout.
 """
@@ -164,8 +167,9 @@ def toppra_baseline(robot, joints, gridpoints: int) -> dict:
 
 
 def path_problem(robot, joints, grid: int, jerk: bool):
+    """(problem, min-time solution, build s, solve s); ``grid`` 0: PathProblem's default."""
     start = time.perf_counter()
-    problem = PathProblem(robot, joints, jerk_limits=jerk, grid_points=grid)
+    problem = PathProblem(robot, joints, jerk_limits=jerk, grid_points=grid or None)
     built = time.perf_counter() - start
     start = time.perf_counter()
     solution = problem.solve_min_time()
@@ -203,29 +207,46 @@ def blended_baseline(robot) -> dict:
     }
 
 
-def task_front(robot, name: str, points: int) -> tuple:
-    """The ``points``-point ε front of a study task file, timed from its joint path (a row)."""
+def task_rows(robot, name: str, points: int) -> list[tuple]:
+    """Rows of a study task file (as ``python -m studies.cartesian`` builds it: the default
+    septic corners, the task's grid and tool speed): its minimum time against the study's
+    quintic baseline on the same grid, and (``points`` > 0) its ``points``-point ε front,
+    timed from the joint path."""
     from studies.cartesian import TASKS, load_cartesian_task
 
     task = load_cartesian_task(TASKS / f"{name}.toml")
-    path = planning.smooth_corners(task.points_m, task.tolerance_m, task.rotations)
-    joints = planning.joint_path(robot, path, robot.ik_nearest(path.pose(0.0)[0], READY))
-    start, cpu = time.perf_counter(), time.process_time()
-    problem = PathProblem(robot, joints, tool_speed_m_s=task.tool_speed_m_s,
-                          grid_points=task.grid_points)  # fmt: skip
-    built = time.perf_counter() - start
-    fastest = problem.solve_min_time()
-    t_min = time.perf_counter() - start - built
-    front = pareto_front(problem, points, "epsilon")
-    elapsed, cpu = time.perf_counter() - start, time.process_time() - cpu
-    _log(f"{name}: {points}-point front in {elapsed:.1f} s (CPU {cpu:.1f} s)")
-    return (name, f"{points}-point ε front (task file, jerk on)", fastest.total_time_s, elapsed,
-            float(front["worst_limit_ratio"].max()),
-            f"front size {len(front)}, {int(front['success'].sum())} succeeded, "
-            f"{int(front['on_front'].sum())} on the front; total {elapsed:.2f} s = build "
-            f"{built:.2f} + min time {t_min:.2f} + the rest {elapsed - built - t_min:.2f}; "
-            f"CPU {cpu:.2f} s (wall time grows with the load); "
-            f"{problem.n_segments} pieces")  # fmt: skip
+    rows, fastest = [], {}
+    for shape in ("septic", "quintic"):
+        path = planning.smooth_corners(task.points_m, task.tolerance_m, task.rotations,
+                                       shape=shape)  # fmt: skip
+        joints = planning.joint_path(robot, path, robot.ik_nearest(path.pose(0.0)[0], READY))
+        start, cpu = time.perf_counter(), time.process_time()
+        problem = PathProblem(robot, joints, tool_speed_m_s=task.tool_speed_m_s,
+                              grid_points=task.grid_points)  # fmt: skip
+        built = time.perf_counter() - start
+        fastest[shape] = sol = problem.solve_min_time()
+        t_min = time.perf_counter() - start - built
+        _log(f"{name} {shape}: T = {sol.total_time_s:.4f} s")
+        rows.append((name, f"task file, {shape} blends v,a,j,τ, tool speed", sol.total_time_s,
+                     sol.solve_time_s, sol.worst_limit_ratio,
+                     f"grid {task.grid_points}, {problem.n_segments} pieces; "
+                     f"success={sol.success}"))  # fmt: skip
+        if shape != "septic" or points <= 0:
+            continue
+        front = pareto_front(problem, points, "epsilon")
+        elapsed, cpu = time.perf_counter() - start, time.process_time() - cpu
+        _log(f"{name}: {points}-point front in {elapsed:.1f} s (CPU {cpu:.1f} s)")
+        rows.append((name, f"{points}-point ε front (task file, jerk on)", sol.total_time_s,
+                     elapsed, float(front["worst_limit_ratio"].max()),
+                     f"front size {len(front)}, {int(front['success'].sum())} succeeded, "
+                     f"{int(front['on_front'].sum())} on the front; total {elapsed:.2f} s = "
+                     f"build {built:.2f} + min time {t_min:.2f} + the rest "
+                     f"{elapsed - built - t_min:.2f}; CPU {cpu:.2f} s (wall time grows with "
+                     "the load)"))  # fmt: skip
+    ratio = fastest["septic"].total_time_s / fastest["quintic"].total_time_s
+    rows.append((name, "task file: septic / quintic (same grid)", np.nan, np.nan, np.nan,
+                 f"{ratio:.4f}"))  # fmt: skip
+    return rows
 
 
 def blend_search_rows(robot, case: str, args, reference_s: float) -> list[tuple]:
@@ -233,9 +254,11 @@ def blend_search_rows(robot, case: str, args, reference_s: float) -> list[tuple]
     points = case_points(case)
     q0 = start_configuration(robot, points[0], DOWN)
     choice = choose_corner_blends(robot, points, TOLERANCE_M, q0, rotation=DOWN,
-                                  vary=("spread", "fraction"), step=0.1, min_step=0.05,
+                                  vary=("reach", "spread", "fraction"), step=0.1,
+                                  min_step=0.05,
                                   max_evaluations=args.search_evaluations,
-                                  coarse_grid=args.search_grid, fine_grid=args.grid)  # fmt: skip
+                                  coarse_grid=args.search_grid,
+                                  fine_grid=args.grid or None)  # fmt: skip
     sol, path = choice.solution, choice.path
     _log(f"  chosen blends: T = {sol.total_time_s:.4f} s ({choice.evaluations} solves)")
     s = np.linspace(0.0, path.length_m, 20_001)
@@ -271,9 +294,12 @@ def main(argv=None) -> None:
         description=__doc__.splitlines()[0],
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
-    parser.add_argument("--grid", type=int, default=120, help="PathProblem grid_points")
+    parser.add_argument("--grid", type=int, default=0,
+                        help="PathProblem grid_points (0: its default, by the path)")  # fmt: skip
     parser.add_argument("--reference-grid", type=int, default=200,
                         help="grid_points of the quintic-blend reference")  # fmt: skip
+    parser.add_argument("--finest-grid", type=int, default=400,
+                        help="grid_points of both shapes' finest re-timing (0: none)")  # fmt: skip
     parser.add_argument("--toppra-grid", type=int, default=1000, help="TOPP-RA grid points")
     parser.add_argument("--front", type=int, default=21, help="ε front points (seam; 0: none)")
     parser.add_argument("--cases", default="seam,contour12", help="comma-separated cases")
@@ -292,7 +318,7 @@ def main(argv=None) -> None:
     wall = time.perf_counter()
     for name in filter(None, args.front_tasks.split(",")):
         if not args.search_only:
-            rows.append(task_front(robot, name, args.front))
+            rows += task_rows(robot, name, args.front)
     for case in filter(None, args.cases.split(",")):
         if args.search_only:
             rows += blend_search_rows(robot, case, args, np.nan)
@@ -304,7 +330,8 @@ def main(argv=None) -> None:
         _log(f"  jerk on: {jerk_on.message} T = {jerk_on.total_time_s:.4f} s in {t_on:.1f} s")
         rows.append((case, "PathProblem v,a,j,τ (septic G2, default)", jerk_on.total_time_s, t_on,
                      jerk_on.worst_limit_ratio,
-                     f"{problem.n_segments} pieces, built {built:.1f} s; "
+                     f"{problem.grid_points} grid points, {problem.n_segments} pieces, "
+                     f"built {built:.1f} s; "
                      f"success={jerk_on.success}"))  # fmt: skip
         clothoid, Rc = case_paths(case, "clothoid")
         _, cl, _, t_cl = path_problem(robot, joints_of(robot, clothoid, Rc), args.grid, True)
@@ -336,16 +363,27 @@ def main(argv=None) -> None:
         # the same grids for both shapes: a finer grid is less conservative (its knot
         # rows are tightened less between the knots), so a comparison across grids is not
         # one of the corner shapes
-        _, ref_coarse, _, t_rc = path_problem(robot, ref_joints, args.grid, True)
+        grid = problem.grid_points  # the septic default's, for both shapes
+        _, ref_coarse, _, t_rc = path_problem(robot, ref_joints, grid, True)
         rows.append((case, "quintic Hermite blend, re-timed v,a,j,τ", ref_coarse.total_time_s,
                      t_rc, ref_coarse.worst_limit_ratio,
-                     f"grid {args.grid}; success={ref_coarse.success}"))  # fmt: skip
+                     f"grid {grid}; success={ref_coarse.success}"))  # fmt: skip
         _, fine, _, t_fine = path_problem(robot, joints, args.reference_grid, True)
         rows.append((case, "PathProblem v,a,j,τ (septic G2, default)", fine.total_time_s,
                      t_fine, fine.worst_limit_ratio,
                      f"grid {args.reference_grid}; success={fine.success}"))  # fmt: skip
+        if args.finest_grid > 0:
+            finest = [path_problem(robot, jp, args.finest_grid, True)[1]
+                      for jp in (ref_joints, joints)]  # fmt: skip
+            rows.append((case, "quintic / septic default, both at the finest grid",
+                         finest[0].total_time_s, np.nan, max(f.worst_limit_ratio for f in finest),
+                         f"grid {args.finest_grid}: quintic {finest[0].total_time_s:.4f} s, "
+                         f"septic {finest[1].total_time_s:.4f} s; septic default (grid "
+                         f"{problem.grid_points}) / quintic at {args.finest_grid}: "
+                         f"{jerk_on.total_time_s / finest[0].total_time_s:.4f}; "
+                         f"success={[f.success for f in finest]}"))  # fmt: skip
         rows.append((case, "jerk on / TOPP-RA; jerk off / TOPP-RA; septic / quintic at grid "
-                     f"{args.grid}, at {args.reference_grid}; septic {args.grid} / quintic "
+                     f"{grid}, at {args.reference_grid}; septic {grid} / quintic "
                      f"{args.reference_grid}", np.nan, np.nan, np.nan,
                      f"{jerk_on.total_time_s / tp['T']:.4f}; "
                      f"{jerk_off.total_time_s / tp['T']:.4f}; "
@@ -359,7 +397,7 @@ def main(argv=None) -> None:
                 _log(f"  blend search failed: {exc}")
                 rows.append((case, "optimiser-chosen septic blends (search failed)", np.nan,
                              np.nan, np.nan, str(exc)[:200]))  # fmt: skip
-        sg = stop_and_go(robot, case_points(case), R, max(16, args.grid // 4))
+        sg = stop_and_go(robot, case_points(case), R, max(16, grid // 4))
         rows.append((case, "stop-and-go at every corner (lines, v,a,j,τ)", sg["T"], sg["solve_s"],
                      sg["worst"], sg["message"]))  # fmt: skip
         if case == "contour12":

@@ -139,7 +139,7 @@ def choose_corner_blends(
     shared: bool = True,
     coarse_grid: int = 60,
     coarse_check_s: float = 5e-4,
-    fine_grid: int = 120,
+    fine_grid: int | None = None,
     measure: str = "polyline",
     **problem_kwargs,
 ) -> BlendChoice:
@@ -173,7 +173,8 @@ def choose_corner_blends(
         Search first with each parameter moved at every corner together (False: each
         corner's own from the start).
     coarse_grid, fine_grid : int
-        ``grid_points`` of the search's PathProblems and of the final verification.
+        ``grid_points`` of the search's PathProblems and of the final verification
+        (``fine_grid`` None: PathProblem's default, by the path).
     coarse_check_s : float
         ``check_period_s`` of the search's PathProblems, s (the final ones: 0.5 ms or
         ``problem_kwargs["check_period_s"]``).

@@ -9,11 +9,14 @@ and returns a :class:`~planning.smooth_path.SmoothPath`. The blend shapes:
   and 2.1× the clothoid pair's) and concentrate the curvature at the corner, so the
   jerk-limited motion is slow only briefly: the minimum time (RB08A3, jerk limits on,
   5 mm) along the septic default / the quintic / the clothoid pairs on the 5-corner
-  seam is 2.612 / 2.658 / 3.455 s with 120 knots (2.591 / 2.618 s with 200), on the
-  paper's 12-point contour, whose short segments shrink some blends, 4.074 / 4.125 /
-  5.583 s (4.037 / 4.048 s with 200) (``benchmarks/bench_cartesian.py``). Compare
-  shapes on the same grid: a finer grid is itself faster (less row tightening between
-  the knots), by more than the shapes differ.
+  seam is 2.611 / 2.657 / 3.483 s with PathProblem's default grid (120 knots along
+  the septic; the quintic on the same 120) (2.591 / 2.618 s
+  with 200, 2.582 / 2.597 s with 400), on the paper's 12-point contour, whose short
+  segments shrink some blends, 4.036 / 4.047 / 5.414 s (the septic's default 202 knots)
+  (4.005 / 3.997 s with 400: there the quintic is ahead), and on the ``weld_seam`` task
+  (3 mm, 250 mm/s, 100 knots) 5.139 / 5.143 s (``benchmarks/bench_cartesian.py``).
+  Compare shapes on the same grid: a finer grid is itself faster (less row tightening
+  between the knots, more pieces to follow the limits), by as much as the shapes differ.
 * ``"clothoid"``: a pair of clothoids (:mod:`planning._clothoid_blend`); ``s`` is the
   exact arc length everywhere; short blends of low peak curvature rate.
 
