@@ -22,7 +22,9 @@ Run: ``PYTHONPATH=. python benchmarks/bench_fatrop.py [--task pick_and_place] [-
    solve, IPOPT iterations, and the largest relative energy difference to the default
    options at the same caps (the same optimum means ≤ 1e-9). Variants are solved in
    turn, twice, so load drifts hit all of them.
-4. **Row screening** (``--screen``, a prototype, not what the problem solves): each IPOPT
+4. **Row screening** (``--screen``, the prototype of :mod:`optim._screen`, which the
+   problem now uses for its warm front solves; ``benchmarks/bench_screen.py`` measures
+   that against the unscreened solves): each IPOPT
    call of the warm ε solves above is repeated on the NLP reduced to the rows within
    ``--margin`` (fraction of the row's range) of a bound at the warm start, the
    equalities kept (the lifted family's pieces still give every row's derivatives, and
@@ -195,15 +197,7 @@ def ipopt_options(problem, caps, anchor, rounds: int = 2) -> None:
 
 def _lifted_parts(problem) -> tuple[dict, dict, dict]:
     """(NLP dict, its options, IPOPT's derivative functions) of the lifted 5-3-5 NLP."""
-    make = problem._nlp.make_solver
-    cells = {
-        name: cell.cell_contents
-        for name, cell in zip(make.__code__.co_freevars, make.__closure__, strict=True)
-    }
-    compose = make.__globals__["compose"]
-    full = cells["lifted"].derivative_functions(
-        lambda t, q: (lambda f, b: (f, b.g))(*compose(t, q)), cells["params"])  # fmt: skip
-    return cells["nlp"], cells["options"], full
+    return problem._nlp.parts()
 
 
 def _reduced_solver(parts, rows: np.ndarray):

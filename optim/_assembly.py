@@ -24,6 +24,9 @@ class BuiltNLP:
 
     ``make_solver(extra=None)`` creates the IPOPT solver (``extra``: options over the
     problem's; the NLP's exact derivatives, compiled): the problem calls it at its first solve.
+    ``parts`` (piece-assembled NLPs only, else None): () → (NLP dict, IPOPT options, the
+    exact derivative functions ``grad_f``, ``jac_g``, ``hess_lag``), made once; the row
+    screening of warm solves (:mod:`optim._screen`) builds its reduced solvers from them.
     """
 
     make_solver: Callable[..., ca.Function]
@@ -34,6 +37,27 @@ class BuiltNLP:
     z_lower: np.ndarray
     z_upper: np.ndarray
     formulation: str
+    parts: Callable[[], tuple[dict, dict, dict]] | None = None
+
+
+def assembled_solvers(name: str, nlp: dict, options: dict, derivatives: Callable[[], dict]):
+    """(make_solver, parts) of a piece-assembled NLP (see :class:`BuiltNLP`).
+
+    ``derivatives()`` gives IPOPT's exact ``grad_f``, ``jac_g`` and ``hess_lag``
+    (:meth:`optim._nlp.PieceAssembly.derivative_functions`); they are made once and
+    shared by every solver of the problem (warm, cold, stage 2, screened).
+    """
+    made: dict = {}
+
+    def parts() -> tuple[dict, dict, dict]:
+        if "derivatives" not in made:  # a failed compile leaves it unmade: retried
+            made["derivatives"] = derivatives()
+        return nlp, options, made["derivatives"]
+
+    def make_solver(extra=None) -> ca.Function:
+        return ca.nlpsol(name, "ipopt", nlp, {**options, **(extra or {}), **parts()[2]})
+
+    return make_solver, parts
 
 
 def compose(terms, params, segment_sums=None, segment_bounds=None):

@@ -13,7 +13,14 @@ import numpy as np
 
 from planning import HermiteSpline, HybridSpline535, PiecewisePolynomial
 
-from ._assembly import BuiltNLP, _no_extra, _node_inputs, _torque_segments, compose
+from ._assembly import (
+    BuiltNLP,
+    _no_extra,
+    _node_inputs,
+    _torque_segments,
+    assembled_solvers,
+    compose,
+)
 from ._nlp import HermiteNLP
 
 
@@ -197,14 +204,9 @@ class _Hermite:
         objective, blocks = composed(nlp_parts.terms, params)
         _torque_segments(blocks, p, [p.torque_nodes - 1] * P)
         nlp = {"x": z, "p": params, "f": objective, "g": blocks.g}
-        options = dict(options)  # not expanded: the pieces give the derivatives
-
-        def make_solver(extra=None):
-            derivatives = nlp_parts.derivative_functions(
-                lambda t, q: (lambda f, b: (f, b.g))(*composed(t, q)), params
-            )
-            return ca.nlpsol(f"time_energy_{self.name}", "ipopt", nlp,
-                             {**options, **(extra or {}), **derivatives})  # fmt: skip
+        make_solver, _ = assembled_solvers(  # not expanded: the pieces give the derivatives
+            f"time_energy_{self.name}", nlp, dict(options), lambda: nlp_parts.derivative_functions(
+                lambda t, q: (lambda f, b: (f, b.g))(*composed(t, q)), params))  # fmt: skip
 
         lo_full = np.concatenate([np.zeros(P), self._knot_lo[P:]])
         hi_full = np.concatenate([np.zeros(P), self._knot_hi[P:]])
@@ -227,6 +229,8 @@ class _Hermite:
         worst = ca.mmax(ca.fabs(ca.vertcat(*rows)))
         values = ca.Function("values", [z, params], [terms.total_time, terms.energy, worst])
         evaluate = ca.Function("evaluate", [x], values.call([lift(x), _no_extra(p, P)]))
+        # no row screening (parts None): warm ε solves of pick_and_place screened took 55-158
+        # IPOPT iterations instead of 33-61 (quintic, septic; energies equal to 2e-8 only)
         return BuiltNLP(make_solver, blocks, evaluate, lift, self.n_z, lo_full, hi_full, "lifted")
 
 

@@ -16,6 +16,7 @@ import time
 
 import numpy as np
 
+from . import _screen
 from ._verify import failed, verified
 from .solution import Solution
 
@@ -78,19 +79,24 @@ def solve_rounds(problem, w, t_ref, e_ref, t_cap, warm_start, *, weight=None, ma
                     row_bound = bound[blocks[name].segment]
                     lbg[rows] *= row_bound
                     ubg[rows] *= row_bound
-            if "lam_g0" not in point:
+            warm = "lam_g0" in point
+            if not warm:
                 solver = cold_solver(problem)
             else:
                 solver = second_stage_solver(problem) if second_stage else problem._solver
-            result = solver(
-                p=np.concatenate([[w, t_ref, e_ref], fractions.ravel()]),
-                lbx=problem._z_lower,
-                ubx=problem._z_upper,
-                lbg=lbg,
-                ubg=ubg,
-                **point,
-            )
-            stats = solver.stats()
+            args = {"p": np.concatenate([[w, t_ref, e_ref], fractions.ravel()]),
+                    "lbx": problem._z_lower, "ubx": problem._z_upper, "lbg": lbg, "ubg": ubg,
+                    **point}  # fmt: skip
+            # a front's warm point (a time cap, or 0 < w < 1): IPOPT on the rows near a
+            # bound, checked on all (optim._screen); the anchors and stage 2 solve in full
+            screen = (_screen.screening(problem) if warm and not second_stage
+                      and _screen.ENABLED and (np.isfinite(t_cap) or 0.0 < w < 1.0)
+                      else None)  # fmt: skip
+            if screen is None:
+                result = solver(**args)
+                stats = solver.stats()
+            else:
+                result, stats = screen.solve(solver, args)
             z = np.asarray(result["x"]).ravel()
             x = problem._x_of_z(z)
             status = str(stats.get("return_status", "unknown"))

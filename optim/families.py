@@ -56,6 +56,7 @@ from ._assembly import (
     _params,
     _Terms,
     _torque_segments,
+    assembled_solvers,
     compose,
 )
 from ._hermite_family import _Hermite
@@ -223,14 +224,9 @@ class _Hybrid535:
         _torque_segments(blocks, p, [p.torque_nodes] + [p.torque_nodes - 1] * (n - 1))
         n_z = z.shape[0]
         nlp = {"x": z, "p": params, "f": objective, "g": blocks.g}
-        options = dict(options)  # not expanded: the pieces give the derivatives
-
-        def make_solver(extra=None):
-            derivatives = lifted.derivative_functions(
-                lambda t, q: (lambda f, b: (f, b.g))(*compose(t, q)), params
-            )
-            return ca.nlpsol("time_energy", "ipopt", nlp, {**options, **(extra or {}),
-                                                          **derivatives})  # fmt: skip
+        make_solver, parts = assembled_solvers(  # not expanded: the pieces give the derivatives
+            "time_energy", nlp, dict(options), lambda: lifted.derivative_functions(
+                lambda t, q: (lambda f, b: (f, b.g))(*compose(t, q)), params))  # fmt: skip
 
         # the same quantities over the durations alone, for evaluate(): the knot
         # velocities of the 5-3-5 hybrid put the lifted point on the constraint manifold
@@ -243,7 +239,7 @@ class _Hybrid535:
             make_solver, blocks, evaluate, lifted.lift, n_z,
             np.concatenate([lower, np.full(n_z - n, -np.inf)]),
             np.concatenate([upper, np.full(n_z - n, np.inf)]),
-            "lifted",
+            "lifted", parts,
         )  # fmt: skip
 
     def _build_dense(self, options: dict, lower, upper) -> BuiltNLP:
