@@ -17,15 +17,18 @@ turn and twice (off-on, then on-off, so load drifts hit both), in the same proce
 
 Each time is the better of the two rounds (CPU seconds, ``time.process_time``). The
 same optimum: the largest relative difference of T and E between screened and
-unscreened at the same cap or weight, over the warm solves, the even ε front and the
-weighted front (the adaptive front places its caps from its first points, so its caps
-may move; their largest relative move is shown). Bit-identical: the screened rounds
-agree to the bit (the second round runs after the unscreened one, with the reduced
-solvers already made), and the warm solves in reverse cap order equal the forward ones.
+unscreened at the same cap, over the warm solves and the even ε front; for the weighted
+front that of the objective J = w·T/T_ref + (1−w)·E/E_ref (its T and E, shown in
+brackets, move along the front, where J is flat to first order); the adaptive front
+places its caps from its first points, so its caps may move (their largest relative
+move is shown). Bit-identical: the screened rounds agree to the bit (the second round
+runs after the unscreened one, with the reduced solvers already made), and the warm
+solves in reverse cap order equal the forward ones.
 
-``--long N`` (0: skip): the minimum-time solve (``solve_min_time``, torque limits on,
-its refinement rounds) of the ``bench_long_path.py`` random walk of N waypoints, off and
-on, once each (CPU and wall s). Load (``uptime``) before and after.
+``--long N`` (0: skip): the minimum-time solve (``solve_min_time``, torque limits on:
+its cold stage 1 unscreened, the lexicographic stage 2 screened) of the
+``bench_long_path.py`` random walk of N waypoints, off and on, once each (CPU and
+wall s). Load (``uptime``) before and after.
 """
 
 from __future__ import annotations
@@ -117,10 +120,18 @@ def measure(name: str, torque: bool, points: int, n_caps: int) -> dict:
     warm_t = [[s.total_time_s for s in r["warm"]] for r in (on, off)]
     warm_e = [[s.energy_N2m2s for s in r["warm"]] for r in (on, off)]
     diffs = [_rel(*warm_t), _rel(*warm_e)]
-    for label in ("ε front, even", "weighted front"):
-        for column in ("total_time_s", "energy_N2m2s"):
-            diffs.append(_rel(on[label][column], off[label][column]))
+    for column in ("total_time_s", "energy_N2m2s"):
+        diffs.append(_rel(on["ε front, even"][column], off["ε front, even"][column]))
     row["same_optimum"] = max(diffs)
+    # a weighted point: the objective it minimises (its T and E move along the front,
+    # where J is flat to first order)
+    t_ref, e_ref = problem.references
+    objective = [r["weight"] * r["total_time_s"] / t_ref
+                 + (1 - r["weight"]) * r["nlp_objective_energy"] / e_ref
+                 for r in (on["weighted front"], off["weighted front"])]  # fmt: skip
+    row["same_objective"] = _rel(*objective)
+    row["weighted_moves"] = max(_rel(on["weighted front"][c], off["weighted front"][c])
+                                for c in ("total_time_s", "energy_N2m2s"))  # fmt: skip
     row["adaptive_cap_move"] = _rel(on["ε front"]["max_time_s"], off["ε front"]["max_time_s"])
     row["failed"] = sum(int((~r[label]["success"]).sum()) for r in (on, off)
                         for label, _, _ in FRONTS)  # fmt: skip
@@ -157,8 +168,11 @@ def long_path(n: int) -> list[str]:
         lines.append(f"| {n} waypoints, T_min (torque on), screening {'on' if enabled else 'off'} "
                      f"| {cpu:.1f} | {wall:.1f} | {solution.iterations} | {solution.status} "
                      f"| {solution.total_time_s:.6f} | {uptime()} |")  # fmt: skip
-    same = _rel([results[True].total_time_s], [results[False].total_time_s])
-    lines.append(f"\nT_min screened / unscreened − 1: {same:.1e}")
+    on, off = results[True], results[False]
+    same = [_rel([getattr(on, k)], [getattr(off, k)]) for k in ("total_time_s", "energy_N2m2s")]
+    lines.append(
+        f"\nscreened against unscreened, relative: T_min {same[0]:.1e}, E at T_min {same[1]:.1e}"
+    )
     return lines
 
 
@@ -184,10 +198,11 @@ def main(argv: list[str] | None = None) -> None:
     )
     labels = ["warm ε solve"] + [label for label, _, _ in FRONTS]
     print(
-        f"| task | torque | rows | {' | '.join(labels)} | same optimum (max rel ΔT, ΔE) "
+        f"| task | torque | rows | {' | '.join(labels)} | same optimum: ε max rel ΔT, ΔE "
+        "| weighted: rel ΔJ (ΔT, ΔE) "
         "| adaptive caps moved | failed | bit-identical |"
     )
-    print("|---|---|---:|" + "---:|" * len(labels) + "---:|---:|---:|---|")
+    print("|---|---|---:|" + "---:|" * len(labels) + "---:|---:|---:|---:|---|")
     for r in rows:
         if "rows" not in r:
             torque = "on" if r["torque"] else "off"
@@ -196,7 +211,8 @@ def main(argv: list[str] | None = None) -> None:
         cells = [f"{r[k][0]:.3f} → {r[k][1]:.3f} ({r[k][0] / r[k][1]:.1f}×)"
                  for k in ["warm_s"] + [f"{label}_s" for label, _, _ in FRONTS]]  # fmt: skip
         print(f"| {r['task']} | {'on' if r['torque'] else 'off'} | {r['rows']} | "
-              f"{' | '.join(cells)} | {r['same_optimum']:.1e} | {r['adaptive_cap_move']:.1e} "
+              f"{' | '.join(cells)} | {r['same_optimum']:.1e} | {r['same_objective']:.1e} "
+              f"({r['weighted_moves']:.1e}) | {r['adaptive_cap_move']:.1e} "
               f"| {r['failed']} | {'yes' if r['identical'] else '**no**'} |")  # fmt: skip
     if args.long:
         print("\n| long path | CPU s | wall s | iterations | status | T_min s | load |")

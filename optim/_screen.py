@@ -1,5 +1,14 @@
 """Row screening of warm solves: IPOPT on the rows near a bound, then checked on all rows.
 
+Which solves
+------------
+:func:`optim._solve.solve_rounds` screens every warm IPOPT call under a time cap (a
+front's ε points; the lexicographic stage 2 from :data:`STAGE_TWO_ROWS` rows on) or at
+0 < w < 1 (weighted points), of the 5-3-5 lifted NLP; the anchors' other solves (w = 1
+stage 1, the uncapped minimum energy) and every cold start use all rows, and so do the
+Hermite families (screened, their warm solves took more iterations). ``ENABLED = False``
+turns it off (benchmarks, tests).
+
 Why
 ---
 At a warm optimum of pick_and_place (5-3-5, torque limits on) only 3–8 of the 1 687
@@ -7,7 +16,9 @@ constraint rows carry a multiplier, yet every row costs IPOPT a slack, a barrier
 and its place in the KKT system: of a warm ε solve's 0.40 s CPU in IPOPT, 0.27 s was
 IPOPT's own work (the factorisations and back-solves of the augmented system) and
 0.13 s the CasADi evaluations. On the rows within :data:`MARGIN` of a bound at the
-start (about 250) IPOPT's own work drops to about 0.05 s.
+start (about 250) IPOPT's own work drops to about 0.05 s. On a 200-waypoint path
+(37 399 rows, 6 170 kept) the stage 2 of the minimum time took 9.5 s CPU instead of
+about 27 s (``benchmarks/bench_screen.py``).
 
 How (the result is the full problem's)
 --------------------------------------
@@ -42,6 +53,11 @@ import numpy as np
 #: screen the warm front solves (False: every solve on all rows, for the benchmarks and the
 #: tests that compare the two)
 ENABLED = True
+#: the lexicographic stage 2 is screened from this many rows on: it is degenerate (IPOPT
+#: stops at 1e-8, optim._solve), and screened its durations move within that (1.05e-9 s
+#: on pick_and_place_fast, whose golden durations are pinned to 1e-9; T and E to 1e-9);
+#: the shipped tasks have at most ~5 000 rows, the 200-waypoint path 37 399
+STAGE_TWO_ROWS = 10_000
 MARGIN = 0.3  # keep the rows within this fraction of their range from a bound at the start
 RECHECK = 1e-4  # a left-out row this close to its bound (fraction of its range) is added
 MAX_ROUNDS = 6  # screened solves per call before the full solver takes over
@@ -77,9 +93,11 @@ class Screening:
         """Every row of g at (z, p)."""
         return np.asarray(self._g(z, p), dtype=float).ravel()
 
-    def solver(self, rows: np.ndarray) -> ca.Function:
-        """IPOPT on the rows ``rows`` of g (sorted indices), made once per row set."""
-        key = rows.astype(np.int64).tobytes()
+    def solver(self, rows: np.ndarray, extra: dict | None = None) -> ca.Function:
+        """IPOPT on the rows ``rows`` of g (sorted indices), with the options ``extra``
+        over the problem's; made once per row set and options."""
+        extra = extra or {}
+        key = rows.astype(np.int64).tobytes() + repr(sorted(extra.items())).encode()
         if key in self._solvers:
             self._solvers.move_to_end(key)
             return self._solvers[key]
@@ -98,14 +116,16 @@ class Screening:
                                     ["x", "p", "lam_f", "lam_g"], ["triu_hess"]),
         }  # fmt: skip
         nlp = {"x": x, "p": p, "f": self._f(x, p), "g": self._g(x, p)[keep]}
-        solver = ca.nlpsol("time_energy_screened", "ipopt", nlp, {**self._options, **derivatives})
+        options = {**self._options, **extra, **derivatives}
+        solver = ca.nlpsol("time_energy_screened", "ipopt", nlp, options)
         self._solvers[key] = solver
         if len(self._solvers) > CACHE_SIZE:
             self._solvers.popitem(last=False)
         return solver
 
-    def solve(self, full: ca.Function, args: dict) -> tuple[dict, dict]:
-        """(result, stats) of one warm IPOPT call ``full(**args)``, screened (module doc).
+    def solve(self, full: ca.Function, args: dict, extra: dict | None = None) -> tuple[dict, dict]:
+        """(result, stats) of one warm IPOPT call ``full(**args)``, screened (module doc);
+        ``extra``: the options ``full`` has over the problem's (the reduced solvers get them).
 
         ``result`` has the full call's ``x``, ``lam_x`` and ``lam_g`` (zero on the
         left-out rows); ``stats`` the last solve's, with ``iter_count`` summed over the
@@ -122,7 +142,7 @@ class Screening:
         iterations = 0
         for rounds in range(1, MAX_ROUNDS + 1):
             rows = np.flatnonzero(keep)
-            solver = self.solver(rows)
+            solver = self.solver(rows, extra)
             result = solver(p=p, lbx=args["lbx"], ubx=args["ubx"], lbg=lbg[rows],
                             ubg=ubg[rows], x0=x0, lam_x0=lam_x0, lam_g0=lam_g0[rows])  # fmt: skip
             stats = dict(solver.stats())

@@ -87,16 +87,19 @@ def solve_rounds(problem, w, t_ref, e_ref, t_cap, warm_start, *, weight=None, ma
             args = {"p": np.concatenate([[w, t_ref, e_ref], fractions.ravel()]),
                     "lbx": problem._z_lower, "ubx": problem._z_upper, "lbg": lbg, "ubg": ubg,
                     **point}  # fmt: skip
-            # a front's warm point (a time cap, or 0 < w < 1): IPOPT on the rows near a
-            # bound, checked on all (optim._screen); the anchors and stage 2 solve in full
-            screen = (_screen.screening(problem) if warm and not second_stage
-                      and _screen.ENABLED and (np.isfinite(t_cap) or 0.0 < w < 1.0)
+            # a warm point under a time cap (a front's ε point; the lexicographic stage 2 of
+            # a long path) or at 0 < w < 1: IPOPT on the rows near a bound, checked on all
+            # (optim._screen); the anchors' other solves use all rows
+            screen = (_screen.screening(problem) if warm and _screen.ENABLED
+                      and (np.isfinite(t_cap) or 0.0 < w < 1.0)
+                      and (not second_stage or problem.blocks.size >= _screen.STAGE_TWO_ROWS)
                       else None)  # fmt: skip
             if screen is None:
                 result = solver(**args)
                 stats = solver.stats()
             else:
-                result, stats = screen.solve(solver, args)
+                extra = second_stage_options(problem) if second_stage else {}
+                result, stats = screen.solve(solver, args, extra)
             z = np.asarray(result["x"]).ravel()
             x = problem._x_of_z(z)
             status = str(stats.get("return_status", "unknown"))
@@ -251,9 +254,14 @@ def cold_solver(problem):
 def second_stage_solver(problem):
     """``problem``'s solver for the lexicographic stage 2 (``_SECOND_STAGE`` unless the
     problem's ``ipopt_options`` set the tolerance; made once)."""
+    return _extra_solver(problem, "_second_stage_solver", second_stage_options(problem))
+
+
+def second_stage_options(problem) -> dict:
+    """The options of the stage-2 solver over the problem's (``_SECOND_STAGE`` unless the
+    problem's ``ipopt_options`` set the tolerance)."""
     own = problem.options.ipopt_options or {}
-    return _extra_solver(problem, "_second_stage_solver",
-                         {} if "ipopt.tol" in own else _SECOND_STAGE)  # fmt: skip
+    return {} if "ipopt.tol" in own else dict(_SECOND_STAGE)
 
 
 def _extra_solver(problem, key: str, options: dict):

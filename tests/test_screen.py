@@ -87,8 +87,8 @@ def test_left_out_rows_that_bind_are_added(shipped_problem, unscreened, monkeypa
     seen = []
     solve = screen.Screening.solve
 
-    def spy(self, solver, args):
-        result, stats = solve(self, solver, args)
+    def spy(self, solver, args, extra=None):
+        result, stats = solve(self, solver, args, extra)
         seen.append(stats)
         return result, stats
 
