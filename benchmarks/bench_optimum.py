@@ -36,6 +36,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import numpy as np
 from _common import uptime
 
+import optim._lexicographic as lexicographic
 from optim import reference_min_time, time_lower_bound
 from optim._lexicographic import _energy_starts
 from optim._solve import solve_rounds
@@ -98,6 +99,55 @@ def _curve(name: str, family: str) -> None:
               f"{'' if capped.success else ' ' + capped.status} |", flush=True)  # fmt: skip
 
 
+def _solve_counted(problem, skip: bool):
+    """(solve_min_time, its CPU s, the stage-1 point's sliver test), the continuation
+    skipped where the test allows it only when ``skip``."""
+    tests, test = [], lexicographic.sliver_test
+
+    def recorded(*args):
+        tests.append(test(*args))
+        return tests[-1]
+
+    lexicographic.SKIP_WHEN_UNIQUE, lexicographic.sliver_test = skip, recorded
+    try:
+        start = time.process_time()
+        fastest = problem.solve_min_time()
+        return fastest, time.process_time() - start, tests[0] if tests else None
+    finally:
+        lexicographic.SKIP_WHEN_UNIQUE, lexicographic.sliver_test = True, test
+
+
+def _starts_table(tasks, families) -> None:
+    """Two starts always (before) against the continuation skipped where stage 1's point
+    has a single stage-2 minimum (after), per task, family and torque limits on/off."""
+    print("| task | family | τ | stage 1's point | margin | E two starts | E after "
+          "| equal | iter before (T₁/T₂/all) | iter after | CPU s before/after |")  # fmt: skip
+    print("|---|---|---|---|---:|---:|---:|---|---:|---:|---:|")
+    cpu = [0.0, 0.0]
+    for name in tasks:
+        task = _task(name)
+        for family in families:
+            for torque in (True, False):
+                runs = []
+                for skip in (False, True):
+                    problem = task.problem(family=family, torque_limits=torque)
+                    problem.build_solver()
+                    runs.append(_solve_counted(problem, skip))
+                (before, cpu_b, test), (after, cpu_a, _) = runs
+                cpu[0], cpu[1] = cpu[0] + cpu_b, cpu[1] + cpu_a
+                counts = [f"{s.first_stage_iterations}/{s.iterations - s.first_stage_iterations}"
+                          f"/{s.iterations}" for s in (before, after)]  # fmt: skip
+                ratio = after.objective_energy / before.objective_energy - 1
+                same = "yes" if ratio == 0 else f"{ratio:+.1e}"
+                print(f"| {name} | {family} | {'on' if torque else 'off'} "
+                      f"| {test.kind if test else before.status} "
+                      f"| {test.margin if test else float('nan'):.3g} "
+                      f"| {before.objective_energy:.10g} | {after.objective_energy:.10g} "
+                      f"| {same} | {counts[0]} | {counts[1]} | {cpu_b:.1f}/{cpu_a:.1f} |",
+                      flush=True)  # fmt: skip
+    print(f"\nCPU total: {cpu[0]:.1f} s two starts, {cpu[1]:.1f} s after")
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = make_parser("python benchmarks/bench_optimum.py", __doc__)
     parser.add_argument("--tasks", nargs="+", default=["pick_and_place", "random_1", "random_2"],
@@ -108,8 +158,15 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--curve", nargs=2, metavar=("TASK", "FAMILY"),
                         help="print the energy near T_min instead of the table "
                              "(default: %(default)s, the table)")  # fmt: skip
+    parser.add_argument("--starts", action="store_true",
+                        help="print stage 2's starts before/after the single-minimum test "
+                             "instead of the table")  # fmt: skip
     args = parser.parse_args(argv)
     print(f"<!-- {uptime()} -->")
+    if args.starts:
+        _starts_table(args.tasks, args.families)
+        print(f"<!-- {uptime()} -->")
+        return
     if args.curve:
         _curve(*args.curve)
         print(f"<!-- {uptime()} -->")

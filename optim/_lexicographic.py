@@ -32,8 +32,20 @@ Minimum time (:func:`min_time`)
     tasks, torque limits on and off (+19 to +92; ``pick_and_place``'s septic 76 → 167,
     hybrid535 15 → 43), about twice its CPU time. The winner is kept only when its
     exact energy is not above stage 1's; the Solution records T₁, stage 1's energy and
-    δ (:attr:`optim.Solution.first_stage_time_s`, …), its message which start won and
-    each start's energy.
+    δ (:attr:`optim.Solution.first_stage_time_s`, …), its message which start won,
+    each start's energy and what :func:`optim._active_set.sliver_test` found.
+
+    The continuation is skipped where it cannot reach another minimum
+    (:data:`SKIP_WHEN_UNIQUE`; derivation in :mod:`optim._active_set`): where stage 1's
+    point is a strict vertex (the strongly active rows fix every free direction to first
+    order; the sliver is then O(δ) wide and its energy range is bounded below the tie),
+    or a strict minimum of T whose few flat directions the limits curve (second-order
+    sufficient condition: the sliver is an O(√δ) ellipsoid on which E, nearly linear,
+    has a single minimum). The 5-3-5 hybrid is the latter on every task measured (1–2
+    of its 7–9 directions flat, margin 22–96 against the 10 required), the quintic and
+    septic are neither: their free knot states leave dozens of directions along which
+    no limit binds (the minimum-time set is a manifold, where random_1's septic has two
+    minima 0.088 % apart), so both starts run there.
 
     What δ = 1e-9 can promise (``python benchmarks/bench_optimum.py --curve random_1
     septic``): near T₁ the least energy may fall *linearly* and steeply in the extra time.
@@ -64,6 +76,7 @@ import dataclasses
 
 import numpy as np
 
+from ._active_set import sliver_test
 from ._solve import solve_rounds
 from .lower_bound import stop_to_stop_time
 from .solution import Solution
@@ -76,6 +89,10 @@ CONTINUATION_SLACK = 1e-6
 # stage 2's starts tie when their exact energies are within this (stage 2's IPOPT tol is
 # 1e-8): the earlier start (stage 1's point) is kept
 ENERGY_TIE = 1e-8
+
+# whether the continuation is skipped where optim._active_set finds a single stage-2
+# minimum (False: both starts always, for benchmarks/bench_optimum.py --starts)
+SKIP_WHEN_UNIQUE = True
 
 # the starts of the minimum energy agree when their exact energies are within this
 ENERGY_AGREEMENT = 1e-6
@@ -92,7 +109,9 @@ def min_time(problem, warm_start, refinement=None) -> Solution:
         return first
     t1, e1 = first.total_time_s, first.objective_energy
     cap = t1 * (1.0 + TIME_SLACK)  # held exactly (optim._solve.solve_rounds)
-    runs = _second_stages(problem, t1, cap, first, problem.__dict__.get("_refinement"))
+    sliver = sliver_test(problem, first, TIME_SLACK, ENERGY_TIE)
+    runs = _second_stages(problem, t1, cap, first, problem.__dict__.get("_refinement"),
+                          sliver)  # fmt: skip
     stamp = {"first_stage_time_s": t1, "first_stage_energy": e1, "time_slack": TIME_SLACK,
              "first_stage_iterations": first.iterations}  # fmt: skip
     seconds = sum(s.solve_time_s for s, _, _ in runs)
@@ -110,7 +129,7 @@ def min_time(problem, warm_start, refinement=None) -> Solution:
         energies = ", ".join(f"{h} {_outcome(s, cap)}" for s, _, h in runs)
         message = (f"{second.message}; lexicographic: stage 1 T₁ = {t1:.12g} s, stage 2 "
                    f"least energy at T ≤ T₁·(1 + {TIME_SLACK:g}) saved {saved:.3%}, the start "
-                   f"{how} won (E: {energies})")  # fmt: skip
+                   f"{how} won (E: {energies}); stage 1's point: {sliver.describe()}")  # fmt: skip
         return dataclasses.replace(
             second, message=message, max_time_s=None, time_cap_ratio=float("nan"), **stamp, **total
         )
@@ -121,12 +140,14 @@ def min_time(problem, warm_start, refinement=None) -> Solution:
     return dataclasses.replace(first, message=message, **stamp, **total)
 
 
-def _second_stages(problem, t1: float, cap: float, first: Solution, state) -> list:
+def _second_stages(problem, t1: float, cap: float, first: Solution, state, sliver) -> list:
     """Stage 2 from each of its starts: [(Solution, its torque refinement state, label)].
 
     Directly from stage 1's point and torque nodes ``state``; and the continuation: first
     at T ≤ T₁·(1 + :data:`CONTINUATION_SLACK`), then at ``cap`` from that solution and
-    its nodes (its cost counted in the iterations either way).
+    its nodes (its cost counted in the iterations either way), unless ``sliver``
+    (:func:`optim._active_set.sliver_test`) found a single minimum and the first start
+    succeeded within the cap.
     """
 
     def stage(time_cap, start, nodes):
@@ -136,6 +157,8 @@ def _second_stages(problem, t1: float, cap: float, first: Solution, state) -> li
 
     direct, direct_state = stage(cap, first, state)
     runs = [(direct, direct_state, "from stage 1's point")]
+    if SKIP_WHEN_UNIQUE and sliver.unique and direct.success and direct.total_time_s <= cap:
+        return runs  # the continuation would meet it
     wider, wider_state = stage(t1 * (1.0 + CONTINUATION_SLACK), first, state)
     if wider.success:
         final, final_state = stage(cap, wider, wider_state)

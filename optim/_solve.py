@@ -78,6 +78,7 @@ def solve_rounds(problem, w, t_ref, e_ref, t_cap, warm_start, *, weight=None, ma
                     row_bound = bound[blocks[name].segment]
                     lbg[rows] *= row_bound
                     ubg[rows] *= row_bound
+            problem._round_bounds = (lbg, ubg)  # the last round's (optim._active_set)
             if "lam_g0" not in point:
                 solver = cold_solver(problem)
             else:

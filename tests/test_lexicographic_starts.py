@@ -10,10 +10,14 @@ piece of random_1 or ``pick_and_place`` was found where it wins by more than 3e-
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
+import casadi as ca
 import numpy as np
 
 import optim._lexicographic as lexicographic
 from optim import TimeEnergyProblem
+from optim._active_set import sliver_test
 from studies.tasks import load_task
 
 
@@ -49,3 +53,103 @@ def test_second_stage_from_stage_1_and_from_the_continuation_keeps_the_least(mon
     # the problem's warm start is the returned point (later warm solves start there)
     np.testing.assert_array_equal(problem._warm["x0"], solution.warm_start["x0"])
     assert " won (E: " in solution.message
+    assert "manifold" in solution.message  # the free knot states: both starts run
+
+
+def test_a_strict_minimum_skips_the_continuation_and_keeps_the_two_start_energy(monkeypatch):
+    # the 5-3-5 hybrid: its free directions are the durations, fixed to first order by the
+    # binding limits but for one, along which the limits curve (a strict minimum of T)
+    pick = load_task("pick_and_place")
+    energies, counts, messages = {}, {}, {}
+    for skip in (False, True):
+        monkeypatch.setattr(lexicographic, "SKIP_WHEN_UNIQUE", skip)
+        problem = TimeEnergyProblem(pick.robot, pick.waypoints_rad[:5], pick.limits,
+                                    torque_limits=False, family="hybrid535")  # fmt: skip
+        solution = problem.solve_min_time()
+        assert solution.success, solution.message
+        energies[skip], counts[skip] = solution.objective_energy, solution.iterations
+        messages[skip] = solution.message
+    assert "strict minimum" in messages[True] and "one stage-2 minimum" in messages[True]
+    assert "via T ≤ T₁" in messages[False] and "via T ≤ T₁" not in messages[True]
+    assert energies[True] == energies[False]  # the two starts met: the oracle
+    assert counts[True] < counts[False]
+
+
+# --- the test itself, on two-variable NLPs whose stage 2 is known ----------------------
+
+
+def _toy(rows, lbg, ubg, energy, slack):
+    """Stage 1 (min T = z₀ + z₁) of a two-variable NLP in the interface that
+    :func:`optim._active_set.sliver_test` reads; (problem, first, stage2(x0) -> z)."""
+    z, p = ca.SX.sym("z", 2), ca.SX.sym("p", 3)
+    total = z[0] + z[1]
+    nlp = {"x": z, "p": p, "f": p[0] * total / p[1] + (1 - p[0]) * energy(z) / p[2],
+           "g": rows(z)}  # fmt: skip
+    quiet = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes", "ipopt.tol": 1e-12}
+    solver = ca.nlpsol("toy", "ipopt", nlp, quiet)
+    lbx, ubx = np.zeros(2), np.full(2, 10.0)
+    result = solver(x0=[4.0, 4.0], p=[1.0, 1.0, 1.0], lbg=lbg, ubg=ubg, lbx=lbx, ubx=ubx)
+    assert solver.stats()["success"]
+    z1 = np.asarray(result["x"]).ravel()
+    point = {"x0": z1, "lam_x0": np.asarray(result["lam_x"]).ravel(),
+             "lam_g0": np.asarray(result["lam_g"]).ravel()}  # fmt: skip
+    problem = SimpleNamespace(_solver=solver, _refinement=(np.zeros(0),), _z_lower=lbx,
+                              _z_upper=ubx, _round_bounds=(np.array(lbg, float),
+                                                           np.array(ubg, float)),
+                              options=SimpleNamespace(ipopt_options={}))  # fmt: skip
+    t1 = float(z1.sum())
+    first = SimpleNamespace(warm_start=point, total_time_s=t1,
+                            nlp_objective_energy=float(energy(z1)))  # fmt: skip
+    capped = ca.nlpsol("toy2", "ipopt", {**nlp, "g": ca.vertcat(rows(z), total)}, quiet)
+
+    def stage2(x0):
+        out = capped(x0=x0, p=[0.0, 1.0, 1.0], lbg=[*lbg, -np.inf],
+                     ubg=[*ubg, t1 * (1 + slack)], lbx=lbx, ubx=ubx)  # fmt: skip
+        assert capped.stats()["success"]
+        return np.asarray(out["x"]).ravel()
+
+    return problem, first, stage2, z1
+
+
+def test_a_strict_vertex_is_unique():
+    # z₀ ≥ 1 and z₁ − z₀/2 ≥ 1 meet at (1, 1.5): both rows bind, the minimum time is a point
+    problem, first, stage2, z1 = _toy(lambda z: ca.vertcat(z[0], z[1] - 0.5 * z[0]),
+                                      [1.0, 1.0], [np.inf, np.inf],
+                                      lambda z: 10 + z[0] ** 2 + 3 * z[1] ** 2, 1e-9)  # fmt: skip
+    np.testing.assert_allclose(z1, [1.0, 1.5], atol=1e-7)
+    test = sliver_test(problem, first, 1e-9, 1e-8)
+    assert test.kind == "vertex" and test.unique and test.energy_range <= 1e-8
+    ends = [stage2(x0) for x0 in ([1.0, 1.5], [3.0, 0.5], [0.5, 3.0])]
+    assert max(np.abs(e - ends[0]).max() for e in ends) < 1e-7
+
+
+_DISK = (lambda z: (z[0] - 3) ** 2 + (z[1] - 3) ** 2, [-np.inf], [1.0])  # in a unit disk
+
+
+def test_a_strict_minimum_on_a_curved_limit_is_unique_for_a_tilted_energy():
+    # T is least at the disk's corner (3 - 1/√2)·(1, 1); the sliver T ≤ T₁(1 + 1e-5) is a
+    # small (convex) cap, flat to first order along (1, -1): a linear E has one minimum
+    problem, first, stage2, z1 = _toy(*_DISK, lambda z: 2 * z[0] + z[1], 1e-5)
+    test = sliver_test(problem, first, 1e-5, 1e-8)
+    assert test.kind == "strict minimum" and test.flat_directions == 1 and test.unique
+    ends = [stage2(z1 + offset * np.array([1.0, -1.0])) for offset in (-0.003, 0.0, 0.003)]
+    assert max(np.abs(e - ends[0]).max() for e in ends) < 1e-6
+
+
+def test_a_strict_minimum_with_two_stage_2_minima_is_not_unique():
+    # the same cap, but E falls away from the diagonal both ways: two minima, one at each
+    # end of the cap (E differs between them by the small tilt)
+    problem, first, stage2, z1 = _toy(*_DISK, lambda z: 5 - (z[0] - z[1]) ** 2
+                                      + 0.01 * (z[0] - z[1]), 1e-3)  # fmt: skip
+    test = sliver_test(problem, first, 1e-3, 1e-8)
+    assert test.kind == "strict minimum" and not test.unique
+    left, right = (stage2(z1 + offset * np.array([1.0, -1.0])) for offset in (-0.03, 0.03))
+    assert np.abs(left - right).max() > 0.05  # distinct local minima
+
+
+def test_a_flat_minimum_time_set_is_a_manifold():
+    # z₀ + z₁ ≥ 2: every point of that line has the minimum time
+    problem, first, _, _ = _toy(lambda z: z[0] + z[1], [2.0], [np.inf],
+                                lambda z: (z[0] - 1.5) ** 2 + z[1] ** 2, 1e-9)  # fmt: skip
+    test = sliver_test(problem, first, 1e-9, 1e-8)
+    assert test.kind == "manifold" and not test.unique
