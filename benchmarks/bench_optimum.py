@@ -1,7 +1,7 @@
 """How near the optimum the optimiser gets: lexicographic T_min, ε check, cold iterations.
 
 Run: ``PYTHONPATH=. python benchmarks/bench_optimum.py [--tasks pick_and_place random_1 random_2]
-[--families hybrid535 quintic septic] [--intervals 20]``
+[--families hybrid535 quintic septic] [--intervals 20] [--starts | --curve TASK FAMILY]``
 
 For each task (``random_<seed>``: the held-out :func:`studies.families.random_task`) and
 family it prints, in one run: the cold lexicographic minimum time
@@ -18,6 +18,12 @@ limits on and off, and the minimum energy from each of its starts (``energy_star
 min time, initial guess, stretched min time, stop-and-go): the spread of their exact
 energies, which start won, and the seconds and iterations of each start. The last lines
 give the worst ε saving and the worst cold total.
+
+``--starts`` prints instead, per task, family and torque limits on/off, two solves of the
+cold lexicographic minimum time: stage 2 from both starts always (before) and with the
+continuation skipped where :func:`optim._active_set.sliver_test` finds one stage-2
+minimum (after): the test's verdict and margin, both exact energies (equal?), the
+iterations (stage 1 / stage 2 / all) and CPU seconds of each.
 
 ``--curve TASK FAMILY`` prints instead the least energy at caps T₁·(1 + d) near the
 minimum time (torque limits on), each an ε solve warm from stage 1's point (independent

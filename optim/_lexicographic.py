@@ -44,8 +44,12 @@ Minimum time (:func:`min_time`)
     has a single minimum). The 5-3-5 hybrid is the latter on every task measured (1–2
     of its 7–9 directions flat, margin 22–96 against the 10 required), the quintic and
     septic are neither: their free knot states leave dozens of directions along which
-    no limit binds (the minimum-time set is a manifold, where random_1's septic has two
-    minima 0.088 % apart), so both starts run there.
+    no limit binds (49 of 79 and 82 of 127 on ``pick_and_place``: the minimum-time set
+    is a manifold, where random_1's septic has two minima 0.088 % apart), so both starts
+    run there. One run (``python benchmarks/bench_optimum.py --starts``: the three tasks
+    × three families × torque limits on/off) gave the same exact energy as both starts
+    on all 18 cases, the hybrid's stage 2 in 13–16 iterations instead of 32–43 (cold
+    totals 22–29 instead of 41–54) and half its CPU time.
 
     What δ = 1e-9 can promise (``python benchmarks/bench_optimum.py --curve random_1
     septic``): near T₁ the least energy may fall *linearly* and steeply in the extra time.
