@@ -19,7 +19,12 @@ Strict vertex (first order)
     direction: ∇T·d > 0 for each feasible d ≠ 0, the minimum-time set is locally the point
     z₁) the whole sliver lies within ρ = (T₁δ + 2C)/c of z₁, and two of its points differ
     in energy by at most ΔE = 2‖Nᵀ∇E‖ρ (+ O(ρ²)). Both stage-2 starts end in the sliver,
-    so when ΔE/E is below the starts' tie the continuation cannot win.
+    so when ΔE/E is below the starts' tie the continuation cannot win. Sharper where ρ is
+    small: stage 2's KKT point y* with multipliers ν has E(y) ≥ L(y) = E(y) + νᵀ(g(y) − b)
+    for every feasible y, L(y*) = E(y*) and ∇L(y*) = 0, so E(y*) − E(y) ≤ ½‖∇²L‖(2ρ)²:
+    every local minimum of stage 2 is within ΔE₂ = 2‖Nᵀ∇²(E + νᵀg)N‖ρ² of the least
+    (ν: the least-squares multipliers of ∇E on the equality and strongly active rows and
+    ∇T at z₁); min(ΔE, :data:`MARGIN`·ΔE₂)/E is compared with the tie.
 
 Strict minimum (second order)
     Otherwise let D be the directions (within N) along which Λ M_A rises no faster than
@@ -150,9 +155,22 @@ def _sliver_test(problem, first, slack: float, tie: float) -> SliverTest:
     flat = sigma <= max(RANK_TOL * (sigma[0] if sigma.size else 0.0), residual)
     sharpness = float(np.min(sigma[~flat], initial=np.inf) - residual)  # c on S
     energy, t_slack = float(first.nlp_objective_energy), float(first.total_time_s) * slack
+    on = np.concatenate([np.flatnonzero(equal), rows[chosen[chosen < rows.size]]])
+
+    def energy_hessian(*columns):
+        """∇²(E + νᵀg) over the free variables, ν the least-squares multipliers of ∇E on
+        the equality and strongly active rows (and ``columns``)."""
+        nu = np.zeros_like(lam_g)
+        system = np.column_stack([jac[on][:, free].toarray().T, *columns])
+        nu[on] = np.linalg.lstsq(system, -grad_e[free], rcond=None)[0][: on.size]
+        return _symmetric(hess_l(z, p_energy, 1.0, nu))[np.ix_(free, free)]
+
     if not flat.any():
         radius = (t_slack + 2.0 * float(slack_lam[chosen].sum())) / sharpness
-        spread = 2.0 * float(np.linalg.norm(grad_e_n)) * radius / energy
+        first_order = 2.0 * float(np.linalg.norm(grad_e_n)) * radius / energy
+        curved = basis.T @ energy_hessian(grad_t[free]) @ basis
+        second_order = 2.0 * float(np.linalg.norm(curved, 2)) * radius**2 / energy
+        spread = min(first_order, MARGIN * second_order)
         return SliverTest("vertex", bool(spread <= tie), n_free, 0, spread, float("nan"),
                           np.inf if spread <= tie else 0.0)  # fmt: skip
     flat_basis = basis @ vt[flat].T  # D in z's free coordinates
@@ -161,13 +179,9 @@ def _sliver_test(problem, first, slack: float, tie: float) -> SliverTest:
     h_norm = float(np.linalg.norm(h_d, 2))
     if curvature <= RANK_TOL * max(h_norm, np.finfo(float).tiny):
         return SliverTest("manifold", False, n_free, int(flat.sum()), np.inf, curvature, 0.0)
-    # E along the manifold of the equality and strongly active rows: ∇²(E + νᵀg), ν the
-    # least-squares multipliers of ∇E on those rows (their curvature bends the path)
-    on = np.flatnonzero(equal)
-    on = np.concatenate([on, rows[chosen[chosen < rows.size]]])
-    nu = np.zeros_like(lam_g)
-    nu[on] = np.linalg.lstsq(jac[on][:, free].toarray().T, -grad_e[free], rcond=None)[0]
-    hess_e = _symmetric(hess_l(z, p_energy, 1.0, nu))[np.ix_(free, free)]
+    # E along the manifold of the equality and strongly active rows (their curvature bends
+    # the path)
+    hess_e = energy_hessian()
     q_norm = float(np.linalg.norm(flat_basis.T @ hess_e @ flat_basis, 2))
     g_flat = float(np.linalg.norm(vt[flat] @ grad_e_n))
     g_sharp = float(np.linalg.norm(vt[~flat] @ grad_e_n))

@@ -41,8 +41,10 @@ Minimum time (:func:`min_time`)
     order; the sliver is then O(δ) wide and its energy range is bounded below the tie),
     or a strict minimum of T whose few flat directions the limits curve (second-order
     sufficient condition: the sliver is an O(√δ) ellipsoid on which E, nearly linear,
-    has a single minimum). The 5-3-5 hybrid is the latter on every task measured (1–2
-    of its 7–9 directions flat, margin 22–96 against the 10 required), the quintic and
+    has a single minimum). The 5-3-5 hybrid is the latter on the three tasks below (1–2
+    of its 7–9 directions flat, margin 22–96 against the 10 required) and a strict vertex
+    on ``long_path`` (its 25 segments: cold 322 → 35 iterations, 43 → 3 s CPU, the same
+    energy, the continuation had reached it after 287 iterations), the quintic and
     septic are neither: their free knot states leave dozens of directions along which
     no limit binds (49 of 79 and 82 of 127 on ``pick_and_place``: the minimum-time set
     is a manifold, where random_1's septic has two minima 0.088 % apart), so both starts

@@ -6,6 +6,12 @@ T ≤ T₁·(1 + δ) exactly, the least exact energy, stage 1's start on a tie w
 Where the continuation wins by more than noise (random_1's septic, −0.088 %; the
 ``pick_and_place`` septic, −2.9e-5) a solve takes 20–30 s of CPU; no 4- or 5-waypoint
 piece of random_1 or ``pick_and_place`` was found where it wins by more than 3e-8.
+
+Where :func:`optim._active_set.sliver_test` proves a single stage-2 minimum the
+continuation is skipped: on a small 5-3-5 case against both starts (the oracle: the same
+energy), and on two-variable NLPs whose stage 2 is known by construction (a strict vertex;
+a curved limit with a linear energy, one minimum; the same limit with an energy falling
+both ways, two minima found by IPOPT from either end; a flat minimum-time line).
 """
 
 from __future__ import annotations
