@@ -275,6 +275,7 @@ class TimeEnergyProblem:
             self.set_references(*options.references)
         self._warm: dict | None = None
         self._optima: tuple[Solution, Solution] | None = None
+        self._cold_min_time: tuple | None = None  # (Solution, its warm point, its nodes)
 
         start = time.perf_counter()
         self._build(options.ipopt_options)
@@ -443,9 +444,20 @@ class TimeEnergyProblem:
 
         Two stages (:func:`optim._lexicographic.min_time`): minimise T (T₁), then the
         energy subject to T ≤ T₁·(1 + 1e-9), warm; the Solution records T₁, stage 1's
-        energy and δ. ``warm_start`` None (default) or False: from the initial guess.
+        energy and δ. ``warm_start`` None (default) or False: from the initial guess; that
+        cold solve is a pure function of the problem, so it is solved once and kept (the
+        fronts' time anchor reuses it).
         """
-        return min_time(self, False if warm_start is None else warm_start)
+        if warm_start is not None and warm_start is not False:
+            return min_time(self, warm_start)
+        if self._cold_min_time is None:
+            solution = min_time(self, False)
+            nodes = self.__dict__.get("_refinement")  # later solves change it in place
+            self._cold_min_time = (solution, self._warm, _copied(nodes))
+        solution, self._warm, nodes = self._cold_min_time
+        if nodes is not None:  # what a history-dependent warm_start=True continues from
+            self._refinement = _copied(nodes)
+        return solution
 
     def solve_min_energy(
         self, max_time_s: float | None = None, *, warm_start: bool | Solution | None = None
@@ -536,3 +548,8 @@ class TimeEnergyProblem:
     def _failed(self, status, message, weight, max_time_s, start, iterations=0) -> Solution:
         """A failed Solution that says why (:func:`optim._verify.failed`)."""
         return failed(self, status, message, weight, max_time_s, start, iterations)
+
+
+def _copied(arrays):
+    """A copy of a tuple of arrays (None stays None)."""
+    return None if arrays is None else tuple(np.array(a) for a in arrays)
