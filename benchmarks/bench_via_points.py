@@ -9,7 +9,9 @@ family it prints, in one run: the lexicographic minimum time without via points 
 (:func:`optim.via_point_min_time`: via times fixed, then free; k = 2 from k = 1, a
 continuation, unless ``--from-zero``; ``--baseline``: the method before the
 continuation, torque seeds, released multipliers and the partial release of the via
-times, every k from k = 0), each
+times, every k from k = 0; ``--release-fraction 0``: every via time freed in phase 2;
+``--hull-subdivisions 8``: the via-point problems' Bernstein hull on 8 sub-intervals
+of every piece instead of 4), each
 with the task's torque limits, against the kinematic reference
 :func:`optim.reference_min_time` (piecewise-constant jerk, torque *not* limited: where
 torque binds, a family's T may exceed it) and the proven lower bound
@@ -64,6 +66,10 @@ def main(argv: list[str] | None = None) -> None:
                         help="every k from k = 0 (no continuation)")  # fmt: skip
     parser.add_argument("--baseline", action="store_true",
                         help="the method before: from k = 0, no seeds")  # fmt: skip
+    parser.add_argument("--hull-subdivisions", type=int, default=None,
+                        help="the via-point problems' hull_subdivisions (default 4)")  # fmt: skip
+    parser.add_argument("--release-fraction", type=float, default=None,
+                        help="via_point_min_time's (0: every via time freed)")  # fmt: skip
     args = parser.parse_args(argv)
     print(f"<!-- {uptime()} -->")
     print("| task | family | via/seg | T_min [s] | reference [s] | bound [s] | T/ref | T/bound "
@@ -73,6 +79,9 @@ def main(argv: list[str] | None = None) -> None:
     chain = not (args.from_zero or args.baseline)
     options = ({"seed_torque_nodes": False, "release_multipliers": False, "release_fraction": 0.0}
                if args.baseline else {})  # fmt: skip
+    if args.release_fraction is not None:
+        options["release_fraction"] = args.release_fraction
+    hull = {} if args.hull_subdivisions is None else {"hull_subdivisions": args.hull_subdivisions}
     for name in args.tasks:
         task = _task(name)
         bound = time_lower_bound(task.limits, task.waypoints_rad)
@@ -80,7 +89,8 @@ def main(argv: list[str] | None = None) -> None:
         for family in args.families:
             start, chain_cpu = None, 0.0
             for via in range(max(args.via) + 1) if chain else sorted(set(args.via) | {0}):
-                problem = task.problem(family=family, via_points_per_segment=via)
+                problem = task.problem(family=family, via_points_per_segment=via,
+                                       **(hull if via else {}))  # fmt: skip
                 problem.build_solver()  # not part of the solve time
                 wall, cpu = time.perf_counter(), time.process_time()
                 if via == 0:

@@ -22,10 +22,11 @@ inside every segment) it solves the minimum time T_min, the minimum energy and a
 
 The 5-3-5 minimum-time solve starts cold; the quintic and septic start from the 5-3-5
 optimum (the quintic contains it, so it cannot end slower); a via-point problem starts
-from its own family's optimum without via points by :func:`optim.via_point_min_time`
-(the via times fixed at equal fractions of each segment, then free; never slower than
-that start: docs/benchmarks.md, "Via points that converge"). Via points are off by
-default (``--via-points k``); with k = 1 and 2 they take minutes, not seconds.
+from its own family's optimum with one via point fewer by
+:func:`optim.via_point_min_time` (a continuation in the count from the optimum without
+via points: k = 2 from k = 1; the via times fixed at the start's, then free; never
+slower than that start: docs/benchmarks.md, "Via points that converge"). Via points are
+off by default (``--via-points k``); with k = 1 and 2 they take minutes, not seconds.
 
 Writes to ``DIR`` (default ``results/families/<task>/``): ``front.csv`` (every front
 point, a ``family`` column), ``families.csv`` (one row per family and reference),
@@ -141,6 +142,7 @@ def solve_family(task, family, via, points, torque_limits, seed, tick=lambda: No
     problem = build_problem(task, family=family, via_points_per_segment=via,
                             torque_limits=torque_limits)  # fmt: skip
     if via and seed is not None and seed.success:
+        seed = _fewer_via_points(task, family, via, torque_limits, seed)
         fastest = via_point_min_time(problem, seed)  # via times fixed, then free
     else:
         fastest = problem.solve_min_time(warm_start=seed if seed is not None else False)
@@ -161,6 +163,23 @@ def solve_family(task, family, via, points, torque_limits, seed, tick=lambda: No
     front.insert(0, "family", label)
     return FamilyResult(label, family, via, fastest, cheapest, front, problem.build_time_s,
                         time.perf_counter() - start, note)  # fmt: skip
+
+
+def _fewer_via_points(task, family, via, torque_limits, seed):
+    """The start of ``via`` via points per segment: the continuation in the count.
+
+    From ``seed`` (the family's optimum without via points) the minimum time with 1,
+    …, ``via`` − 1 via points, each from the one before (:func:`optim.via_point_min_time`
+    keeps the start's knots and halves its longest pieces); the last that succeeded.
+    """
+    for count in range(1, via):
+        problem = build_problem(task, family=family, via_points_per_segment=count,
+                                torque_limits=torque_limits)  # fmt: skip
+        step = via_point_min_time(problem, seed)
+        if not step.success:
+            break
+        seed = step
+    return seed
 
 
 def nonconvex_points(times_s, energies) -> np.ndarray:
@@ -227,7 +246,8 @@ def run_study(
 
     ``hybrid535`` is always solved (its optimum starts the other families). With
     ``via_points`` k > 0 the quintic and septic in ``families`` are also solved with k
-    via knots per segment, each from its own optimum without via points.
+    via knots per segment, each from its own optimum with k − 1 (a continuation in the
+    count from the optimum without via points).
     """
     from tqdm.auto import tqdm
 
