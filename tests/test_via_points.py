@@ -51,14 +51,16 @@ def with_via(via_problem, no_via):
 
 
 def _dense_worst(solution, robot, limits) -> float:
-    """Worst |q⁽ⁱ⁾| / limit (i = 1, 2, 3) and |τ| / τ_max on a 2 ms grid and the knots."""
+    """Worst |q⁽ⁱ⁾| / limit (i = 1, 2, 3) and |τ| / τ_max (unless ``limits.torque`` is
+    None) on a 2 ms grid and the knots."""
     traj = solution.trajectory
     t = np.union1d(np.arange(0.0, traj.duration, PERIOD_S), traj.breakpoints)
     q, qd, qdd = (traj.evaluate(t, k) for k in range(3))
     rates = ((1, limits.velocity), (2, limits.acceleration), (3, limits.jerk))
     ratios = [float(np.max(np.abs(traj.evaluate(t, k)) / lim)) for k, lim in rates]
-    tau = robot.rne(q, qd, qdd)  # the problem's friction default: on
-    ratios.append(float(np.max(np.abs(tau) / limits.torque)))
+    if limits.torque is not None:  # None: kinematic limits only
+        tau = robot.rne(q, qd, qdd)  # the problem's friction default: on
+        ratios.append(float(np.max(np.abs(tau) / limits.torque)))
     return max(ratios)
 
 
@@ -143,3 +145,63 @@ def test_a_start_with_fewer_via_points_is_reproduced_exactly(task, two_via_probl
     for k, scale in enumerate(scales):
         np.testing.assert_allclose(mapped.evaluate(t, k) / scale, start.evaluate(t, k) / scale,
                                    rtol=0, atol=1e-9)  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def chain(task):
+    """The continuation in the count on a small case: the first 4 waypoints of
+    pick_and_place (3 segments), kinematic limits only, quintic k = 0 → 1 → 2."""
+    waypoints = task.waypoints_rad[:4]
+    kinds = [Quintic(k) for k in range(3)]
+    problems = [TimeEnergyProblem(task.robot, waypoints, task.limits, family=f,
+                                  torque_limits=False) for f in kinds]  # fmt: skip
+    solutions = [problems[0].solve_min_time()]
+    for problem in problems[1:]:
+        solutions.append(via_point_min_time(problem, solutions[-1]))
+    return waypoints, solutions
+
+
+def test_two_via_points_from_one_converge_and_are_never_slower(task, chain):
+    """k = 2 from k = 1 from k = 0 converges (IPOPT and the dense check), lands in each
+    family and is never slower than its start (each family contains the one before)."""
+    waypoints, solutions = chain
+    for k, solution in enumerate(solutions):
+        assert solution.success, (k, solution.message)
+        assert solution.status in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+        assert solution.trajectory.n_pieces == (k + 1) * (len(waypoints) - 1)
+        limits = dataclasses.replace(task.limits, torque=None)
+        assert _dense_worst(solution, task.robot, limits) <= 1.0 + TOL
+    times = [s.total_time_s for s in solutions]
+    assert times[1] <= times[0] * (1.0 + 1e-12) and times[2] <= times[1] * (1.0 + 1e-12)
+
+
+def test_the_families_study_continues_in_the_count(monkeypatch, task):
+    """studies.families: k via points start from the optimum with k − 1 (1, …, k − 1 solved
+    in turn from the no-via seed), and a failed step leaves the last good start."""
+    import studies.families as families
+
+    calls = []
+
+    def step(problem, start):
+        calls.append((problem.family.via, start.message))
+        ok = problem.family.via != 2  # the k = 2 step fails
+        return dataclasses.replace(start, success=ok, message=f"k={problem.family.via}")
+
+    monkeypatch.setattr(families, "via_point_min_time", step)
+    seed = dataclasses.replace(_stub_solution(), message="k=0")
+    assert families._fewer_via_points(task, "quintic", 1, True, seed) is seed  # nothing to do
+    assert calls == []
+    two = families._fewer_via_points(task, "quintic", 2, True, seed)
+    assert calls == [(1, "k=0")] and two.message == "k=1"
+    calls.clear()
+    three = families._fewer_via_points(task, "quintic", 3, True, seed)
+    assert calls == [(1, "k=0"), (2, "k=1")]
+    assert three.message == "k=1"  # k = 2 failed: the last good start
+
+
+def _stub_solution():
+    """A successful Solution to hand around (its values are not read by the stub step)."""
+    from optim.solution import Solution
+
+    fields = {f.name: None for f in dataclasses.fields(Solution)}
+    return Solution(**{**fields, "success": True, "message": ""})
