@@ -74,6 +74,34 @@ solves: 2.7 of phase 1's 4.9 s), the NLP functions 17 %. Tried and not kept: a w
 phase 2a (w = 1 − 1e-3) before the minimum time (slower than phase 2 itself); phase 1
 from :func:`optim.reference_min_time` mapped into the family (held-out ``random_1``,
 septic, k = 1: 1.0142× the reference against 1.0128× from k = 0).
+
+What limits T and the solve time (septic, torque limits on; CPU s at load 5–7; scratch
+runs of this function with its solves logged):
+
+* The held-out tasks' torque does not bind (peaks 0.03–0.64 of the limit on
+  ``random_1`` and ``random_2``), so their gap to the kinematic reference is kinematic.
+* The Bernstein hull's conservatism costs 0.15–0.2 % of T at k = 1: phase 1 on
+  ``random_2`` ends at 6.188664 s with ``hull_subdivisions`` 4 (the default), 6.176395 s
+  with 8 (within 1e-4 of phase 2's 6.175410 s with 4) and 6.228996 s with 2; on
+  ``random_1``, with 8 and every via time freed (``release_fraction=0``), 5.420889 s =
+  1.0114× the reference (with 4: 1.0128× all freed, 1.0155× partly, the last
+  session's runs), 148 s CPU. No setting
+  tried reaches 1 % there with one via point per segment: the via fractions of that
+  optimum spread over 0.31–0.67 of their segments, and every velocity or acceleration
+  limit that binds is at 1.00000 exactly, so the rest is the two septic pieces'
+  shape. Two via points per segment do (``random_1``, from that k = 1 optimum, the
+  defaults): phase 1 5.389503 s (1.0055×, 65 iterations, 44 s CPU), phase 2
+  5.375621 s (1.0029×), 389 iterations and 193 s CPU in all.
+* An iteration costs 0.3–0.7 s CPU at k = 1 (9199 rows: 7560 hull, 1188 torque; 390
+  variables): IPOPT's linear algebra (MUMPS, in the adaptive barrier's update, 8 of
+  11 s of phase 1), the NLP's functions 13 %; no inertia correction in phase 1.
+  ``mu_strategy`` monotone (72 instead of 34 iterations), SPRAL (threads: 69 s CPU
+  instead of 15), MUMPS orderings AMD/METIS (within the load's noise) and 6 torque
+  nodes per piece instead of 12 (52 iterations: more refinement rounds) were not
+  better. Of k = 1's 312 iterations on ``random_2`` (155 s CPU), 129 were stage 1
+  (phase 1 34, the partial releases 47 + 45 + 3) and 183 the lexicographic stage 2
+  from its two starts (77 s CPU), so a minute needs a cheaper stage 2 and a cheaper
+  iteration, not only fewer phase-2 iterations.
 """
 
 from __future__ import annotations
