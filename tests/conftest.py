@@ -10,9 +10,16 @@ try:
 except ImportError:  # pragma: no cover - Windows
     fcntl = None
 
-import numpy as np
-import pytest
-from hypothesis import settings
+from studies import BLAS_THREAD_VARIABLES  # first, before numpy: one BLAS thread per process
+
+# (studies/__init__.py): the pytest-xdist workers are the parallelism; a BLAS pool per
+# worker would oversubscribe the cores with threads spinning in sched_yield. Subprocesses
+# (studies.sweep's workers, the notebook's kernel) inherit it.
+assert all(os.environ.get(name) for name in BLAS_THREAD_VARIABLES)
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+from hypothesis import settings  # noqa: E402
 
 os.environ.setdefault("MPLBACKEND", "Agg")
 # Compiled node derivatives (the default where a C compiler is found) at -O0: on a fresh

@@ -230,3 +230,35 @@ def test_editing_the_task_file_recomputes_and_results_follow_the_current_plan(tm
     assert len(edited) == 3 and CountingProblem.calls > calls  # recomputed, not reused
     assert edited["fingerprint"].nunique() == 1
     assert edited["fingerprint"].iloc[0] != first["fingerprint"].iloc[0]
+
+
+_BLAS_THREADS = """
+import ctypes, glob, os, sys
+import studies  # first, as `python -m studies.<name>` does
+import numpy
+libs = glob.glob(os.path.join(os.path.dirname(numpy.__file__), os.pardir, "numpy.libs",
+                              "*openblas*"))
+get = getattr(ctypes.CDLL(libs[0]), "scipy_openblas_get_num_threads64_", None) if libs else None
+print(*(os.environ[name] for name in studies.BLAS_THREAD_VARIABLES), get() if get else "n/a")
+"""
+
+
+@pytest.mark.parametrize("told", [None, "3"])
+def test_studies_run_one_blas_thread_per_process_unless_told_otherwise(told):
+    """studies/__init__.py: one BLAS/OpenMP thread per process (the sweep's workers are the
+    parallelism; an idle OpenBLAS pool spins in sched_yield), unless the environment
+    already says how many; numpy's own OpenBLAS, where it says, runs that many."""
+    import subprocess
+    import sys
+
+    from studies import BLAS_THREAD_VARIABLES
+
+    env = {k: v for k, v in os.environ.items() if k not in BLAS_THREAD_VARIABLES}
+    if told is not None:
+        env["OPENBLAS_NUM_THREADS"] = told
+    root = Path(__file__).resolve().parents[1]
+    said = subprocess.run([sys.executable, "-c", _BLAS_THREADS], env=env, cwd=root,
+                          capture_output=True, text=True, check=True).stdout.split()  # fmt: skip
+    expected = told or "1"
+    assert said[:3] == [expected, "1", "1"]
+    assert said[3] in (str(min(int(expected), os.cpu_count())), "n/a")  # at most one per core
