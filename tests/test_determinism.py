@@ -125,9 +125,10 @@ def test_sweep_rows_identical_serial_parallel_methods_and_killed(tmp_path):
     stored = pd.read_csv(tmp_path / "e" / NAME / "front.csv")
     _same_rows(stored, resumed)
 
-    # and optim.pareto_front, in this process, computes the very same rows
-    # (the sweep solves the even grid of ε caps: pareto_front's spacing="even")
-    front = pareto_front(load_task(TASK).problem(), points=4, method="both", spacing="even")
+    # and optim.pareto_front, in this process, computes the very same rows (the sweep
+    # solves the even grid of ε caps: pareto_front's spacing="even"), on the problem that
+    # solved the anchors and two points above (its optima are not solved again)
+    front = pareto_front(problem, points=4, method="both", spacing="even")
     columns = [c for c in front.columns if c in both.columns and c not in CLOCKS]
     ordered = both.sort_values(["method", "parameter"]).reset_index(drop=True)
     mine = front.sort_values(["method", "parameter"]).reset_index(drop=True)

@@ -116,14 +116,15 @@ def test_every_study_command_in_the_readme_uses_real_options(capsys):
             assert option in help_text, f"{module}: {option}"
 
 
-@pytest.mark.slow  # a small study and an export, as pasted (16 s of CPU, VM)
+@pytest.mark.slow  # a small study and an export, as pasted (15 s of CPU, 2-core machine)
 def test_the_guide_s_robot_and_export_commands_run_as_pasted(
     tmp_path, monkeypatch, capsys, small_pareto_study
 ):
     from studies import export, pareto
 
     monkeypatch.chdir(tmp_path)
-    monkeypatch.setenv("TIME_ENERGY_COMPILE", "0")  # a few solves: not worth compiling
+    # compiled, as the command runs by default: the study took 15.1 s of CPU against
+    # 22.9 s uncompiled (cache warm; a cold one adds about 1.3 s for the arm, conftest.py)
     commands = {words[0]: words[1:] for words in _study_commands()}
     robot = next(c for m, *c in _study_commands() if m == "studies.pareto" and "--robot" in c)
     assert pareto.main(robot) == 0

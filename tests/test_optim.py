@@ -21,8 +21,13 @@ def _problem(name: str, **options) -> TimeEnergyProblem:
 
 
 @pytest.fixture(scope="module")
-def pick() -> TimeEnergyProblem:
-    return _problem("pick_and_place")
+def pick(shipped_problem) -> TimeEnergyProblem:
+    """pick_and_place's default problem, shared with its golden tests: optima solved once
+    (the tests that use only it go with them, ``SHIPPED_PICK``)."""
+    return shipped_problem("pick_and_place")
+
+
+SHIPPED_PICK = pytest.mark.xdist_group("shipped_pick_and_place")  # tests/conftest.py
 
 
 @pytest.fixture(scope="module")
@@ -155,9 +160,10 @@ def test_limits_hold_densely_on_shipped_tasks(task, shipped_problem):
     assert solutions[0.5].energy_N2m2s == pytest.approx(e_half, rel=1e-9, abs=0)
 
 
+@SHIPPED_PICK
 def test_time_optimal_solution_touches_a_limit(pick):
     # w = 1 drives T down until some limit is active: the worst ratio is 1 (not < 1)
-    solution = pick.solve_min_time()
+    solution = pick.single_objective_optima()[0]  # pick.solve_min_time(), solved once
     assert solution.worst_limit_ratio == pytest.approx(1.0, abs=1e-5)
 
 
@@ -174,6 +180,7 @@ def _dense_energy(solution: Solution, robot) -> float:
     return total
 
 
+@SHIPPED_PICK
 def test_reported_energy_matches_dense_rne_quadrature(pick):
     for weight in (1.0, 0.0):
         solution = pick.solve(weight)
@@ -249,6 +256,7 @@ def test_no_feasible_perturbation_improves_the_objective(wide, rng):
     assert np.min(objective(ev)[feasible]) >= best - 1e-9
 
 
+@SHIPPED_PICK
 def test_warm_and_cold_starts_agree(pick):
     warm = pick.solve(0.3)
     cold = pick.solve(0.3, warm_start=False)
@@ -257,6 +265,7 @@ def test_warm_and_cold_starts_agree(pick):
     assert pick.solve(0.3).iterations <= cold.iterations
 
 
+@SHIPPED_PICK
 def test_evaluate_is_vectorised_and_matches_solution(pick):
     solution = pick.solve(0.5)
     x = pick.decision_vector(solution)
@@ -289,6 +298,7 @@ def test_torque_limits_hold_densely():
     assert solution.total_time_s > unconstrained.total_time_s
 
 
+@SHIPPED_PICK
 def test_failures_are_data(pick):
     t_min = pick.references[0]
     capped = pick.solve_min_energy(0.5 * t_min)
@@ -336,6 +346,7 @@ def test_bad_input_raises_before_building(rb08a3):
         problem.solve_min_energy(-1.0)
 
 
+@SHIPPED_PICK
 def test_warm_start_from_a_solution_is_order_independent(pick):
     fastest, cheapest = pick.single_objective_optima()
     assert fastest.total_time_s == pytest.approx(pick.references[0], rel=1e-12)

@@ -12,13 +12,24 @@ import pytest
 
 from studies.tasks import load_task
 
+#: The lifted problem is the task's default one (formulation "auto" is lifted, asserted
+#: below), shared with the golden tests of pick_and_place: its optima are solved once.
+pytestmark = pytest.mark.xdist_group("shipped_pick_and_place")  # tests/conftest.py
+
 
 @pytest.fixture(scope="module")
-def pair():
-    task = load_task("pick_and_place")
-    dense, lifted = task.problem(formulation="dense"), task.problem(formulation="lifted")
+def pair(shipped_problem):
+    dense = load_task("pick_and_place").problem(formulation="dense")
+    lifted = shipped_problem("pick_and_place")
+    assert lifted.formulation == "lifted"
     assert dense._n_nlp == dense.n_var and lifted._n_nlp > lifted.n_var
     return dense, lifted
+
+
+@pytest.fixture(scope="module")
+def lifted_half(pair):
+    """The lifted problem's w = 0.5 point (both Hessian cases read it)."""
+    return pair[1].solve(0.5)
 
 
 def test_same_single_objective_optima(pair):
@@ -52,9 +63,9 @@ def test_evaluate_is_the_same_function(pair, rng):
 
 
 @pytest.mark.parametrize("weight", [0.5, 1.0])  # 1.0: the energy Hessian is skipped
-def test_hand_assembled_hessian_matches_finite_differences(pair, rng, weight):
+def test_hand_assembled_hessian_matches_finite_differences(pair, lifted_half, rng, weight):
     _, lifted = pair
-    solution = lifted.solve(0.5)
+    solution = lifted_half
     z, lam_g = solution.warm_start["x0"], solution.warm_start["lam_g0"].copy()
     # the extra torque nodes too: anywhere in their segments, with non-zero multipliers
     n_extra = lifted.n_segments * lifted._slots

@@ -16,6 +16,9 @@ from studies.sweep import PointKey, collect, point_path, run_sweep
 from studies.tasks import load_task
 
 TASK = "paper_joints123"
+#: For the tests with the real optimiser: 4 of paper_joints123's waypoints (tests/data);
+#: Dask equals serial bit for bit whatever the task's size, at half the 7 waypoints' cost.
+SMALL_TASK = str(Path(__file__).resolve().parent / "data" / "paper_joints123_first4.toml")
 
 
 class CountingProblem:
@@ -187,10 +190,11 @@ def test_point_keys_and_paths():
 
 def test_dask_in_process_cluster_equals_serial_with_the_real_optimiser(tmp_path):
     distributed = pytest.importorskip("dask.distributed")
-    serial = run_sweep([TASK], points=3, out=tmp_path / "serial", progress=False)
+    serial = run_sweep([SMALL_TASK], points=3, out=tmp_path / "serial", progress=False)
     assert serial["success"].all() and len(serial) == 6
     with distributed.Client(processes=False, n_workers=1, threads_per_worker=2) as client:
-        dask = run_sweep([TASK], points=3, out=tmp_path / "dask", client=client, progress=False)
+        dask = run_sweep([SMALL_TASK], points=3, out=tmp_path / "dask", client=client,
+                         progress=False)  # fmt: skip
     columns = [c for c in serial.columns if c not in ("wall_time_s", "solve_time_s")]
     pd.testing.assert_frame_equal(serial[columns], dask[columns])
 

@@ -29,10 +29,11 @@ def pick():
     return load_task("pick_and_place")
 
 
-def test_torque_limits_are_on_by_default_and_reported_when_off(pick):
-    on = pick.problem()
+@pytest.mark.xdist_group("shipped_pick_and_place")  # tests/conftest.py
+def test_torque_limits_are_on_by_default_and_reported_when_off(pick, shipped_problem):
+    on = shipped_problem("pick_and_place")  # pick.problem(): the task's defaults
     assert on.torque_limits and pick.torque_limits
-    fastest = on.solve_min_time()
+    fastest = on.single_objective_optima()[0]  # on.solve_min_time(), solved once per run
     assert fastest.success and fastest.torque_limits_enforced
     assert _dense_torque_ratio(pick.robot, fastest.trajectory, on.limits) <= 1 + 1e-6
     row = fastest.to_dict()
@@ -51,9 +52,11 @@ def test_torque_limits_are_on_by_default_and_reported_when_off(pick):
 def test_torque_between_nodes_is_refined_until_it_holds(pick):
     """Few nodes and a tight torque limit: the dense check finds violations between the
     nodes, the solve adds nodes there (and, once they run out, tightens the nodal bound)
-    until an independent 0.5 ms check holds to 1 + 1e-6."""
+    until an independent 0.5 ms check holds to 1 + 1e-6. The first 4 waypoints (3.2 s of
+    CPU against 11.6 s for all 8): 3 nodes added, and without them the bound tightened."""
     tight = dataclasses.replace(pick.limits, torque=0.6 * pick.limits.torque)
-    problem = TimeEnergyProblem(pick.robot, pick.waypoints_rad, tight, torque_nodes=2,
+    waypoints = pick.waypoints_rad[:4]
+    problem = TimeEnergyProblem(pick.robot, waypoints, tight, torque_nodes=2,
                                 **pick.boundary_kwargs())  # fmt: skip
     solution = problem.solve_min_time()
     assert solution.success, solution.message
@@ -63,7 +66,7 @@ def test_torque_between_nodes_is_refined_until_it_holds(pick):
     assert np.max(solution.peak_torque_ratio) == pytest.approx(1.0, abs=1e-6)
 
     # no extra nodes allowed: the nodal bound alone is tightened, still feasible
-    strict = TimeEnergyProblem(pick.robot, pick.waypoints_rad, tight, torque_nodes=2,
+    strict = TimeEnergyProblem(pick.robot, waypoints, tight, torque_nodes=2,
                                torque_refinement_nodes=0, **pick.boundary_kwargs())  # fmt: skip
     tightened = strict.solve_min_time()
     assert tightened.success, tightened.message
