@@ -180,7 +180,8 @@ def main(argv: list[str] | None = None) -> None:
     from studies._cli import make_parser
 
     parser = make_parser("python benchmarks/bench_screen.py", __doc__)
-    parser.add_argument("--tasks", nargs="+", default=["pick_and_place", "random_1", "random_2"])
+    parser.add_argument("--tasks", nargs="+", default=["pick_and_place", "random_1", "random_2"],
+                        help="task names; random_<seed>: studies.families.random_task")  # fmt: skip
     parser.add_argument("--points", type=int, default=21, help="points per front")
     parser.add_argument("--caps", type=int, default=5, help="warm ε solves per round")
     parser.add_argument("--long", type=int, default=200, help="long path waypoints (0: skip)")

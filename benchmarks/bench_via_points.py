@@ -31,7 +31,8 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 from _common import uptime
 
-from optim import reference_min_time, time_lower_bound, via_point_min_time
+from optim import ProblemOptions, reference_min_time, time_lower_bound, via_point_min_time
+from optim.via_points import RELEASE_FRACTION
 from studies._cli import make_parser
 from studies.families import random_task
 from studies.tasks import load_task
@@ -66,10 +67,12 @@ def main(argv: list[str] | None = None) -> None:
                         help="every k from k = 0 (no continuation)")  # fmt: skip
     parser.add_argument("--baseline", action="store_true",
                         help="the method before: from k = 0, no seeds")  # fmt: skip
-    parser.add_argument("--hull-subdivisions", type=int, default=None,
-                        help="the via-point problems' hull_subdivisions (default 4)")  # fmt: skip
-    parser.add_argument("--release-fraction", type=float, default=None,
-                        help="via_point_min_time's (0: every via time freed)")  # fmt: skip
+    parser.add_argument("--hull-subdivisions", type=int,
+                        default=ProblemOptions().hull_subdivisions,
+                        help="the via-point problems' hull_subdivisions")  # fmt: skip  # fmt: skip
+    parser.add_argument("--release-fraction", type=float, default=RELEASE_FRACTION,
+                        help="via_point_min_time's release_fraction (0: every via time "
+                             "freed; --baseline: 0)")  # fmt: skip  # fmt: skip
     args = parser.parse_args(argv)
     print(f"<!-- {uptime()} -->")
     print("| task | family | via/seg | T_min [s] | reference [s] | bound [s] | T/ref | T/bound "
@@ -78,10 +81,8 @@ def main(argv: list[str] | None = None) -> None:
     print("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---|")
     chain = not (args.from_zero or args.baseline)
     options = ({"seed_torque_nodes": False, "release_multipliers": False, "release_fraction": 0.0}
-               if args.baseline else {})  # fmt: skip
-    if args.release_fraction is not None:
-        options["release_fraction"] = args.release_fraction
-    hull = {} if args.hull_subdivisions is None else {"hull_subdivisions": args.hull_subdivisions}
+               if args.baseline else {"release_fraction": args.release_fraction})  # fmt: skip
+    hull = {"hull_subdivisions": args.hull_subdivisions}
     for name in args.tasks:
         task = _task(name)
         bound = time_lower_bound(task.limits, task.waypoints_rad)

@@ -32,6 +32,7 @@ SCRIPTS = ("benchmarks",)  # above every package; nothing imports them
 #: kinematics/ from the ground up; a module may import only modules of lower layers.
 KINEMATICS_LAYERS: tuple[tuple[str, ...], ...] = (
     ("errors", "_validation", "tomlfile"),  # checks, exceptions, typed TOML access
+    ("_tape", "_root_finding"),  # straight-line code recording; bracketed root finders
     ("dh", "limits"),  # data: a DH table, joint limits
     ("chain",),  # the one kinematic model and its FK / Jacobian
     ("dynamics",),  # inertial data and mechanical drive terms, RNEA
