@@ -27,7 +27,8 @@ from kinematics.dynamics import friction_casadi
 from ._path_check import sample_rows
 from .options import DEFAULT_IPOPT_OPTIONS
 
-__all__ = ["JERK_OFF_FACTOR", "bounds", "build", "initial_guess", "rates", "solver", "torque_rows"]
+__all__ = ["JERK_OFF_FACTOR", "bounds", "build", "initial_guess", "parts", "rates", "solver",
+           "torque_rows"]
 
 #: With ``jerk_limits=False`` the path jerk |s⃛| of a piece is still bounded, by this factor
 #: times the path jerk the joint jerk limits allow at rest at its knots (min_j J_j/|q'_j|):
@@ -75,14 +76,39 @@ def torque_rows(p, v, a, qd):
     return tau
 
 
+def _options(p, strategy: str) -> dict:
+    return {**DEFAULT_IPOPT_OPTIONS, **_PATH_IPOPT_OPTIONS, "ipopt.mu_strategy": strategy,
+            **(p.options.ipopt_options or {})}  # fmt: skip
+
+
 def solver(p, strategy: str):
     """IPOPT on the NLP of :func:`build` with the barrier ``strategy`` ("monotone", the
     default, or "adaptive": the fallback of a failed cold start), built once each."""
     if strategy not in p._solvers:
-        opts = {**DEFAULT_IPOPT_OPTIONS, **_PATH_IPOPT_OPTIONS, "ipopt.mu_strategy": strategy,
-                **(p.options.ipopt_options or {})}  # fmt: skip
-        p._solvers[strategy] = ca.nlpsol(f"path_{strategy}", "ipopt", p._nlp, opts)
+        p._solvers[strategy] = ca.nlpsol(f"path_{strategy}", "ipopt", p._nlp,
+                                         _options(p, strategy))  # fmt: skip
     return p._solvers[strategy]
+
+
+def parts(p) -> tuple[dict, dict, dict]:
+    """(NLP, IPOPT options of the warm solver, its exact ``grad_f``, ``jac_g``, ``hess_lag``):
+    what the row screening of warm front solves (:mod:`optim._screen`) builds its reduced
+    solvers from. The derivatives are the warm solver's own (``nlp_grad_f``, ``nlp_jac_g``,
+    ``nlp_hess_l`` of the same SX graph; taking them anew cost 1.3 s on the 12-point contour)."""
+    full = solver(p, "monotone")
+    x, par = ca.MX.sym("x", p._nlp["x"].shape[0]), ca.MX.sym("p", p._nlp["p"].shape[0])
+    sigma, lam = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", p._nlp["g"].shape[0])
+    names = (["x", "p"], ["x", "p", "lam_f", "lam_g"])
+    derivatives = {
+        "grad_f": ca.Function("grad_f", [x, par], full.get_function("nlp_grad_f")(x, par),
+                              names[0], ["f", "grad_f_x"]),
+        "jac_g": ca.Function("jac_g", [x, par], full.get_function("nlp_jac_g")(x, par),
+                             names[0], ["g", "jac_g_x"]),
+        "hess_lag": ca.Function("hess_lag", [x, par, sigma, lam],
+                                [full.get_function("nlp_hess_l")(x, par, sigma, lam)], names[1],
+                                ["triu_hess"]),
+    }  # fmt: skip
+    return p._nlp, _options(p, "monotone"), derivatives
 
 
 def build(p) -> None:

@@ -166,10 +166,11 @@ class Screening:
         return result, stats
 
 
-def screening(problem) -> Screening | None:
+def screening(problem, parts=None) -> Screening | None:
     """``problem``'s :class:`Screening` (made once), or None when its NLP has no
-    piece-assembled derivatives (the dense 5-3-5)."""
+    piece-assembled derivatives (the dense 5-3-5). ``parts``: the ``BuiltNLP.parts``
+    callable of a problem that has no ``_nlp.parts`` (``optim.PathProblem``)."""
     if "_screening" not in problem.__dict__:
-        parts = problem._nlp.parts
+        parts = problem._nlp.parts if parts is None else parts
         problem.__dict__["_screening"] = None if parts is None else Screening(parts)
     return problem.__dict__["_screening"]

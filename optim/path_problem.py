@@ -77,6 +77,7 @@ from kinematics.energy_models import energy_metrics_and_values
 from planning import JointPath, TimedJointPath, TimeLaw, dense_joint_path, joint_path
 
 from . import _path_nlp as _nlp
+from . import _screen
 from ._lexicographic import TIME_SLACK
 from ._path_check import (
     default_grid_points,
@@ -330,7 +331,8 @@ class PathProblem:
                 span = max(cheapest.total_time_s - fastest.total_time_s, 0.0)
                 fraction = (cap - fastest.total_time_s) / span if span > 0 else 1.0
                 warm_start = nearest_anchor("epsilon", fraction, (fastest, cheapest))
-        return self._solve(0.0, 1.0, self._energy_scale, cap, warm_start, max_time_s=max_time_s)
+        return self._solve(0.0, 1.0, self._energy_scale, cap, warm_start, max_time_s=max_time_s,
+                           screened=max_time_s is not None)  # fmt: skip
 
     def solve(self, weight: float, *, warm_start=None) -> Solution:
         """Minimise w·T/T_ref + (1 − w)·E/E_ref."""
@@ -340,7 +342,8 @@ class PathProblem:
         t_ref, e_ref = self.references
         if warm_start is None:
             warm_start = nearest_anchor("weighted", weight, self.single_objective_optima())
-        return self._solve(weight, t_ref, e_ref, _T_CAP_NONE, warm_start, weight=weight)
+        return self._solve(weight, t_ref, e_ref, _T_CAP_NONE, warm_start, weight=weight,
+                           screened=0.0 < weight < 1.0)  # fmt: skip
 
     def single_objective_optima(self) -> tuple[Solution, Solution]:
         """(minimum-time, minimum-energy) solutions, cached: the ends of every front."""
@@ -368,7 +371,9 @@ class PathProblem:
         return point, tighten
 
     def _solve(self, w, t_ref, e_ref, cap, warm_start, *, weight=None, max_time_s=None,
-               t_cap_label=None, exact=True) -> Solution:  # fmt: skip
+               t_cap_label=None, exact=True, screened=False) -> Solution:  # fmt: skip
+        """One solve with its refinement rounds; ``screened``: a front point's (an ε cap or
+        0 < w < 1), whose warm IPOPT calls are screened (:meth:`_ipopt`)."""
         if self._solver is None:
             self._build()
         start = time.perf_counter()
@@ -380,10 +385,9 @@ class PathProblem:
         for _ in range(self.refinement_rounds + 1 + len(retries)):
             dense = None
             lbg, ubg = self._bounds(cap, tighten)
-            result = solver(
-                p=[w, t_ref, e_ref], lbx=self._lbx, ubx=self._ubx, lbg=lbg, ubg=ubg, **point
-            )
-            stats = solver.stats()
+            args = {"p": [w, t_ref, e_ref], "lbx": self._lbx, "ubx": self._ubx, "lbg": lbg,
+                    "ubg": ubg, **point}  # fmt: skip
+            result, stats = self._ipopt(solver, args, screened)
             solver = self._solver  # every round after the first: warm, monotone
             iterations += int(stats.get("iter_count", 0))
             x = np.asarray(result["x"]).ravel()
@@ -411,6 +415,27 @@ class PathProblem:
         cap_label = cap if t_cap_label is None else t_cap_label
         return self._verified(x, converged, status, iterations, weight, max_time_s, cap_label,
                               start, point, exact, dense)  # fmt: skip
+
+    def _ipopt(self, solver, args: dict, screened: bool) -> tuple[dict, dict]:
+        """(result, stats) of one IPOPT call ``solver(**args)``.
+
+        A front point's warm call (``screened``, a start with multipliers, the warm
+        solver) is screened when :data:`optim._screen.ENABLED`: IPOPT on the rows within
+        :data:`optim._screen.MARGIN` of a bound at the warm start only (the equalities
+        always), then every row checked at the result and the left-out rows near or over
+        a bound added and re-solved until none is, else the full solver from the same
+        start (:meth:`optim._screen.Screening.solve`). The result is then a KKT point of
+        the full NLP (the left-out rows hold with room to spare, zero multipliers), so
+        the optimum is the full problem's, and it goes through the same dense check and
+        refinement as any other. Why: at a warm front point of the 12-point contour
+        (129 knots, 5 139 rows with the middle rows) IPOPT's own work (the augmented
+        system's factorisations) was ~90 % of the solve and grows with the rows, of
+        which only a few hundred are near a bound.
+        """
+        if screened and _screen.ENABLED and "lam_g0" in args and solver is self._solver:
+            return _screen.screening(self, lambda: _nlp.parts(self)).solve(solver, args)
+        result = solver(**args)
+        return result, solver.stats()
 
     # --- the independent check ------------------------------------------------------
 
