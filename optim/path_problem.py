@@ -350,7 +350,8 @@ class PathProblem:
         if self._optima is None:
             fastest = self.solve_min_time()
             cheapest = self._solve(0.0, 1.0, self._energy_scale, _T_CAP_NONE,
-                                   fastest if fastest.success else None)  # fmt: skip
+                                   fastest if fastest.success else None,
+                                   screened=True)  # fmt: skip
             self._optima = (fastest, cheapest)
         return self._optima
 
