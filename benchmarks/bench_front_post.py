@@ -1,11 +1,19 @@
 """Where a front point's time goes, before vs after: the solver against the post-processing.
 
 Run:  PYTHONPATH=. python benchmarks/bench_front_post.py [--before REV] [--cases ...]
+          [--screening off,on]
 
 For each case the 21-point ε front (``optim.pareto_front(problem, 21, "epsilon")``, after
 the problem's build and its minimum time, which are not counted) is solved in a fresh
-process on the code of ``--before`` (a temporary git worktree, default ``main``) and on
-this tree, the two interleaved per case so that they share the machine's load. Cases:
+process on the code of ``--before`` (a temporary git worktree, default ``main``; ``''``:
+none) and on this tree once per ``--screening`` setting (``off``: every warm solve on
+all rows, ``optim._screen.ENABLED = False``; ``on``: the row screening of the warm front
+solves, the default of the code), all interleaved per case so that they share the
+machine's load. The path fronts with screening off and on::
+
+    PYTHONPATH=. python benchmarks/bench_front_post.py --before '' --cases contour12,seam,weld_seam
+
+Cases:
 
 * ``seam``: ``PathProblem`` along the five-corner seam of ``bench_cartesian.py`` (5 mm,
   septic G2 blends, 120 grid points, jerk limits on);
@@ -13,15 +21,17 @@ this tree, the two interleaved per case so that they share the machine's load. C
   ``bench_cartesian.py --front-tasks`` builds them;
 * ``pick_and_place``: the joint-space ``TimeEnergyProblem`` of the shipped task.
 
-Printed per case and tree: the front's CPU time (process time) and, per solved point
+Printed per case and tree: the front's CPU and wall time, the cold minimum time's CPU
+time (before the front) and the two together, and, per solved point
 (every call of the exact-energy pass), the CPU seconds in CasADi calls (IPOPT and the
 NLP's own evaluations), in the exact energies and peaks
 (``kinematics.energy_metrics_and_values``), in the dense limit check
 (``PathProblem.check``; for a ``TimeEnergyProblem`` the rest of ``optim._verify.verified``,
 its exact limit ratios), and the remainder; the ``rne`` calls of one energy pass; and
 the largest relative difference between the two trees of the front's T, exact E, W,
-every exact energy model and peak torque ratio, point by point. The load (``uptime``)
-is printed before and after.
+every exact energy model and peak torque ratio, point by point (a peak of round-off size,
+e.g. 1e-18 on a joint without load, makes that large), and of T and E alone. The load
+(``uptime``) is printed before and after.
 """
 
 from __future__ import annotations
@@ -43,8 +53,9 @@ from studies._cli import make_parser  # noqa: E402
 CASES = ("seam", "weld_seam", "contour12", "pick_and_place")
 
 
-def _problem(case: str):
-    """The problem of ``case``, built, with its minimum time solved (not timed)."""
+def _problem(case: str, timing: dict | None = None):
+    """The problem of ``case``, built, with its minimum time solved (its CPU time in
+    ``timing["min_time_cpu_s"]``, not in the front's)."""
     sys.path.insert(0, str(Path.cwd() / "benchmarks"))
     import kinematics
     import planning
@@ -72,7 +83,10 @@ def _problem(case: str):
         joints = planning.joint_path(robot, path, robot.ik_nearest(path.pose(0.0)[0], bc.READY))
         problem = PathProblem(robot, joints, tool_speed_m_s=task.tool_speed_m_s,
                               grid_points=task.grid_points)  # fmt: skip
+    start = time.process_time()
     problem.solve_min_time()
+    if timing is not None:
+        timing["min_time_cpu_s"] = time.process_time() - start
     return problem
 
 
@@ -92,17 +106,21 @@ def _timed(owner, name: str, clock: dict, key: str, count: bool = False):
     setattr(owner, name, wrapper)
 
 
-def front_worker(case: str):
-    """One row: the front's CPU time, its per-point split and its (T, E) values."""
+def front_worker(case: str, screening: str = "on"):
+    """One row: the front's CPU time, its per-point split and its (T, E) values;
+    ``screening="off"``: :data:`optim._screen.ENABLED` off."""
     import casadi
 
     import kinematics.energy as energy
+    import optim._screen as screen
     import optim._solve as solve
     import optim._verify as verify
     import optim.path_problem as path_problem
     from optim import pareto_front
 
-    problem = _problem(case)
+    screen.ENABLED = screening == "on"
+    timing = {}
+    problem = _problem(case, timing)
     clock = dict.fromkeys(("casadi", "energy", "energy_calls", "check", "verified", "rne"), 0)
     _timed(path_problem, "energy_metrics_and_values", clock, "energy", count=True)
     _timed(verify, "energy_metrics_and_values", clock, "energy", count=True)
@@ -116,15 +134,17 @@ def front_worker(case: str):
         return rne(*args, **kwargs)
 
     energy.rne = counted
-    start = time.process_time()
+    start, wall = time.process_time(), time.perf_counter()
     front = pareto_front(problem, 21, "epsilon")
-    total = time.process_time() - start
+    total, wall = time.process_time() - start, time.perf_counter() - wall
     points = max(clock["energy_calls"], 1)
     # the joint-space verification's exact limit ratios: verified less its energy pass
     check = clock["check"] if case != "pick_and_place" else clock["verified"] - clock["energy"]
     yield {
         "case": case,
         "front_cpu_s": total,
+        "front_wall_s": wall,
+        "min_time_cpu_s": timing["min_time_cpu_s"],
         "points": int(clock["energy_calls"]),
         "casadi_s": clock["casadi"] / points,
         "energy_s": clock["energy"] / points,
@@ -141,11 +161,13 @@ def front_worker(case: str):
     }
 
 
-def _difference(a: dict, b: dict) -> float:
+def _difference(a: dict, b: dict, keys=None) -> float:
     import numpy as np
 
     out = 0.0
     for key, y in b["values"].items():
+        if keys is not None and key not in keys:
+            continue
         x, y = np.asarray(a["values"].get(key, np.nan)), np.asarray(y)
         if x.shape != y.shape:
             return float("nan")
@@ -157,34 +179,45 @@ def main(argv: list[str] | None = None) -> None:
     parser = make_parser("python benchmarks/bench_front_post.py", __doc__)
     parser.add_argument("--before", default="main", help="git revision of the 'before' rows")
     parser.add_argument("--cases", default=",".join(CASES), help="comma-separated cases")
+    parser.add_argument("--screening", default="off,on",
+                        help="comma-separated row-screening settings of this tree's rows "
+                        "(off, on)")  # fmt: skip
     args = parser.parse_args(argv)
     cases = [c for c in args.cases.split(",") if c]
     for c in cases:
         if c not in CASES:
             parser.error(f"unknown case {c!r}; expected some of {', '.join(CASES)}")
+    settings = [c for c in args.screening.split(",") if c]
+    if not settings or any(c not in ("off", "on") for c in settings):
+        parser.error(f"--screening: expected off and/or on, got {args.screening!r}")
     print(f"load before: {uptime()}")
     rows = []
     with checkout(args.before) if args.before else nullcontext(None) as before_tree:
         for case in cases:
-            for label, tree in ((args.before, before_tree), ("this tree", ROOT)):
-                if tree is None:
-                    continue
-                (row,) = run_worker(tree, front_worker, case=case)
+            runs = [(args.before, before_tree, "on")] if before_tree is not None else []
+            runs += [(f"this tree, screening {c}", ROOT, c) for c in settings]
+            for label, tree, setting in runs:
+                (row,) = run_worker(tree, front_worker, case=case, screening=setting)
                 rows.append((label, row))
                 print(f"{case} ({label}): front CPU {row['front_cpu_s']:.2f} s", file=sys.stderr)
     print(
-        "| case | code | front CPU s | points | per point: CasADi s | energy s | "
-        "dense check s | rest s | rne calls / energy pass | success | max rel. diff |"
+        "| case | code | front CPU s | front wall s | min time CPU s | min time + front CPU s | "
+        "points | per point: CasADi s | energy s | dense check s | rest s | "
+        "rne calls / energy pass | success | max rel. diff | max rel. diff T, E |"
     )
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     first = {}
     for label, r in rows:
         first.setdefault(r["case"], r)
         diff = _difference(r, first[r["case"]])
+        diff_te = _difference(r, first[r["case"]], ("total_time_s", "energy_N2m2s"))
         print(
-            f"| {r['case']} | {label} | {r['front_cpu_s']:.2f} | {r['points']} | "
+            f"| {r['case']} | {label} | {r['front_cpu_s']:.2f} | {r['front_wall_s']:.2f} | "
+            f"{r['min_time_cpu_s']:.2f} | {r['min_time_cpu_s'] + r['front_cpu_s']:.2f} | "
+            f"{r['points']} | "
             f"{r['casadi_s']:.3f} | {r['energy_s']:.3f} | {r['check_s']:.3f} | "
-            f"{r['rest_s']:.3f} | {r['rne_per_pass']:.1f} | {r['success']}/21 | {diff:.1e} |"
+            f"{r['rest_s']:.3f} | {r['rne_per_pass']:.1f} | {r['success']}/21 | {diff:.1e} | "
+            f"{diff_te:.1e} |"
         )
     print(f"load after: {uptime()}")
 

@@ -27,8 +27,16 @@ from kinematics.dynamics import friction_casadi
 from ._path_check import sample_rows
 from .options import DEFAULT_IPOPT_OPTIONS
 
-__all__ = ["JERK_OFF_FACTOR", "bounds", "build", "initial_guess", "parts", "rates", "solver",
-           "torque_rows"]
+__all__ = [
+    "JERK_OFF_FACTOR",
+    "bounds",
+    "build",
+    "initial_guess",
+    "parts",
+    "rates",
+    "solver",
+    "torque_rows",
+]
 
 #: With ``jerk_limits=False`` the path jerk |s⃛| of a piece is still bounded, by this factor
 #: times the path jerk the joint jerk limits allow at rest at its knots (min_j J_j/|q'_j|):

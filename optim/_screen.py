@@ -6,8 +6,11 @@ Which solves
 front's ε points; the lexicographic stage 2 from :data:`STAGE_TWO_ROWS` rows on) or at
 0 < w < 1 (weighted points), of the 5-3-5 lifted NLP; the anchors' other solves (w = 1
 stage 1, the uncapped minimum energy) and every cold start use all rows, and so do the
-Hermite families (screened, their warm solves took more iterations). ``ENABLED = False``
-turns it off (benchmarks, tests).
+Hermite families (screened, their warm solves took more iterations). :class:`optim.PathProblem`
+screens its warm front solves the same way (:meth:`optim.PathProblem._ipopt`: an ε cap,
+0 < w < 1, and its minimum-energy anchor, warm from the minimum time), every refinement
+round included, with the reduced solvers made from its warm solver's own derivatives
+(:func:`optim._path_nlp.parts`). ``ENABLED = False`` turns it off (benchmarks, tests).
 
 Why
 ---
@@ -18,7 +21,10 @@ IPOPT's own work (the factorisations and back-solves of the augmented system) an
 0.13 s the CasADi evaluations. On the rows within :data:`MARGIN` of a bound at the
 start (about 250) IPOPT's own work drops to about 0.05 s. On a 200-waypoint path
 (37 399 rows, 6 170 kept) the stage 2 of the minimum time took 9.5 s CPU instead of
-about 27 s (``benchmarks/bench_screen.py``).
+about 27 s (``benchmarks/bench_screen.py``). Along a Cartesian path (``PathProblem``, the
+12-point contour: 129 knots, 5 139 rows with the middle rows, about 1 415 kept) IPOPT's
+own work was ~90 % of a warm front solve; the 21-point ε front took 8.1 s CPU instead of
+14.2 s (``benchmarks/bench_front_post.py --screening off,on``).
 
 How (the result is the full problem's)
 --------------------------------------

@@ -52,6 +52,15 @@ and the problem is re-solved warm, up to ``refinement_rounds`` times; a trajecto
 that still violates is a failed :class:`optim.Solution` (``Limit_Violation``) that
 says which limit and by how much.
 
+Warm front solves
+-----------------
+A front's warm solves (an ε cap, 0 < w < 1, the minimum-energy anchor from the minimum
+time) give IPOPT only the rows near a bound at the warm start, then check every row at
+the result and add and re-solve any left-out row near or over its bound, else fall back
+to all rows (:mod:`optim._screen`, :meth:`PathProblem._ipopt`): the result is a KKT
+point of the full NLP, so the optimum is unchanged (the 12-point contour's 21-point ε
+front 14.2 -> 8.1 s CPU, every T and E within 8e-10 of the unscreened front).
+
 Objective
 ---------
 :math:`w\\,T/T_{ref} + (1 - w)\\,E/E_{ref}` with :math:`T = \\sum h_k` and

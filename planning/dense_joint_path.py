@@ -106,11 +106,12 @@ class DenseJointPath:
         nodes = self.grid.s_m
         k = np.clip(np.searchsorted(nodes, s, side=side) - 1, 0, nodes.size - 2)
         u = (s - nodes[k]) / (nodes[k + 1] - nodes[k])
-        out = []
+        out, column = [], u[:, None]
         for c in self.coefficients:  # q, q', q'', q''': degree 7, 5, 3, 1 in u
-            value = c[k, -1]
+            ck = c[k]  # one gather of the intervals' coefficients, (M, 2m, n)
+            value = ck[:, -1]
             for p in range(c.shape[1] - 2, -1, -1):  # Horner
-                value = value * u[:, None] + c[k, p]
+                value = value * column + ck[:, p]
             out.append(value)
         sigma = self.grid.min_singular_value
         return JointPathSample(s, *out, (1 - u) * sigma[k] + u * sigma[k + 1])
