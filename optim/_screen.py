@@ -23,8 +23,8 @@ start (about 250) IPOPT's own work drops to about 0.05 s. On a 200-waypoint path
 (37 399 rows, 6 170 kept) the stage 2 of the minimum time took 9.5 s CPU instead of
 about 27 s (``benchmarks/bench_screen.py``). Along a Cartesian path (``PathProblem``, the
 12-point contour: 129 knots, 5 139 rows with the middle rows, about 1 415 kept) IPOPT's
-own work was ~90 % of a warm front solve; the 21-point ε front took 8.1 s CPU instead of
-14.2 s (``benchmarks/bench_front_post.py --screening off,on``).
+own work was ~90 % of a warm front solve; the 21-point ε front took 6.4 s CPU instead of
+11.2 s (8.1 instead of 14.2 at another load; ``benchmarks/bench_front_post.py``).
 
 How (the result is the full problem's)
 --------------------------------------

@@ -59,7 +59,7 @@ time) give IPOPT only the rows near a bound at the warm start, then check every 
 the result and add and re-solve any left-out row near or over its bound, else fall back
 to all rows (:mod:`optim._screen`, :meth:`PathProblem._ipopt`): the result is a KKT
 point of the full NLP, so the optimum is unchanged (the 12-point contour's 21-point ε
-front 14.2 -> 8.1 s CPU, every T and E within 8e-10 of the unscreened front).
+front 11.2 -> 6.4 s CPU, every T and E within 8e-10 of the unscreened front).
 
 Objective
 ---------
