@@ -108,17 +108,22 @@ def _timed(owner, name: str, clock: dict, key: str, count: bool = False):
 
 def front_worker(case: str, screening: str = "on"):
     """One row: the front's CPU time, its per-point split and its (T, E) values;
-    ``screening="off"``: :data:`optim._screen.ENABLED` off."""
+    ``screening="off"``: :data:`optim._screen.ENABLED` off (a tree from before the
+    screening has no ``optim._screen``: it runs unscreened whatever the setting)."""
+    import importlib.util
+
     import casadi
 
     import kinematics.energy as energy
-    import optim._screen as screen
     import optim._solve as solve
     import optim._verify as verify
     import optim.path_problem as path_problem
     from optim import pareto_front
 
-    screen.ENABLED = screening == "on"
+    if importlib.util.find_spec("optim._screen") is not None:
+        import optim._screen as screen
+
+        screen.ENABLED = screening == "on"
     timing = {}
     problem = _problem(case, timing)
     clock = dict.fromkeys(("casadi", "energy", "energy_calls", "check", "verified", "rne"), 0)
