@@ -6,6 +6,7 @@ from ._hv_bound import front_hypervolume_bound as front_hypervolume_bound
 from .constraints import DerivativeLimit as DerivativeLimit
 from .constraints import PositionLimit as PositionLimit
 from .constraints import TorqueLimit as TorqueLimit
+from .corner_blends import QUINTIC_AS_SEPTIC as QUINTIC_AS_SEPTIC
 from .corner_blends import BlendChoice as BlendChoice
 from .corner_blends import choose_corner_blends as choose_corner_blends
 from .families import Hybrid535 as Hybrid535

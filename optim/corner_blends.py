@@ -25,13 +25,35 @@ together (a shared shape), then each corner's own. Each inner solve is a cheap
 PathProblem: ``coarse_grid`` knots, its dense check every ``coarse_check_s``, the
 first (minimum-time) stage only and no exact energies; a solve that fails (or a blend
 that cannot be built) counts as +inf. The result is a local optimum of the
-coarse-grid time, found by a budgeted search; nothing claims it is global. The winner
-and the start are then re-solved on the fine grid (``fine_grid``, the lexicographic
-:meth:`~optim.PathProblem.solve_min_time`, the dense check of every limit at
-``check_period_s``); if the winner is not faster there than the start, the start is
-returned (``improved`` is False). Every candidate path is a
-:func:`planning.smooth_corners` path, so the tolerance holds by construction (and is
-checked densely by the tests).
+coarse-grid time, found by a budgeted search; nothing claims it is global. Every
+candidate path is a :func:`planning.smooth_corners` path, so the tolerance holds by
+construction (and is checked densely by the tests).
+
+Candidate starts, and what is guaranteed
+----------------------------------------
+Before the search, every *candidate start* is solved on the grid the choice is judged
+on (``fine_grid``, the lexicographic :meth:`~optim.PathProblem.solve_min_time`, the
+dense check of every limit at ``check_period_s``): ``start`` first, then
+``candidates``; by default (septic blends with ``reach`` and ``spread`` varied) the
+quintic Hermite blend of the issue's reference, which *is* the septic of ``reach``
+13/14 and ``spread`` 10/13 (:mod:`planning._polynomial_blend`, the same curve), at
+full size. The search starts from the fastest of them there, and its winner is
+re-solved on ``fine_grid``; the choice is the fastest successful one of the winner and
+all candidate starts on ``fine_grid`` (ties: the earlier, ``start`` first). So, by
+construction,
+
+    T_fine(choice) ≤ T_fine(every successfully solved candidate start),
+
+in particular never slower than the default blend nor than the quintic reference on
+the grid it is judged on, whatever the search does. The search's coarse grid only
+steers it: T_min is ranked differently on a coarse and a fine grid (a finer grid
+tightens its knot rows less between the knots, more for some shapes than others: on
+the benchmark's contour the default septic beats the quintic at 60 to 300 knots and
+loses at 400), so a coarse winner may not be faster on ``fine_grid`` (it then is not
+chosen); ``coarse_grid = fine_grid`` ranks the search's trials exactly as the choice is
+judged (up to the lexicographic stage's 1e-9 slack), at the fine solve's cost per
+trial. Everything is deterministic: a fixed trial order, first improvement, ties to
+the earlier, IPOPT cold-started.
 """
 
 from __future__ import annotations
@@ -53,10 +75,13 @@ from planning import (
 from .path_problem import PathProblem
 from .solution import Solution
 
-__all__ = ["BlendChoice", "choose_corner_blends"]
+__all__ = ["QUINTIC_AS_SEPTIC", "BlendChoice", "choose_corner_blends"]
 
 #: Name of the blend size in ``vary`` (``smooth_corners``'s ``blend_fraction``).
 SIZE = "fraction"
+#: The septic parameters of the quintic Hermite blend (its degree raised twice:
+#: :mod:`planning._polynomial_blend`; tests/test_corners.py checks it is the same curve).
+QUINTIC_AS_SEPTIC = {"reach": 13 / 14, "spread": 10 / 13}
 
 
 @dataclass(frozen=True, eq=False)
@@ -80,7 +105,23 @@ class BlendChoice:
     history_s : ndarray (evaluations,)
         Coarse-grid T_min of every evaluation in order (inf: failed).
     search_time_s : float
-        Wall time of the search and the two fine solves, s.
+        Wall time of the search and the fine solves, s.
+    candidates : tuple of dict
+        The varied parameters' values (as ``values``) of every candidate start:
+        ``start`` first, then ``candidates`` (module docstring).
+    candidate_solutions : tuple of optim.Solution
+        Each candidate start's minimum time on the fine grid (the first is
+        ``start_solution``; a candidate that cannot be built: None).
+    search_start : int
+        Index in ``candidates`` of the one the search started from (the fastest on the
+        fine grid).
+    fine_evaluations : int
+        Fine-grid solves used (every candidate's, and the search winner's unless it is
+        one of them).
+    search_cpu_s : float
+        CPU time (``time.process_time``) of the whole call, s.
+    fine_grid : int
+        ``grid_points`` of every fine solve (the grid the choice is judged on).
     """
 
     path: SmoothPath
@@ -92,10 +133,25 @@ class BlendChoice:
     evaluations: int
     history_s: np.ndarray
     search_time_s: float
+    candidates: tuple = ()
+    candidate_solutions: tuple = ()
+    search_start: int = 0
+    fine_evaluations: int = 2
+    search_cpu_s: float = float("nan")
+    fine_grid: int = 0
+
+    @property
+    def candidate_gains_s(self) -> np.ndarray:
+        """T_min of each candidate start minus T_min of the choice, fine grid, s (≥ 0 for
+        every successful candidate; NaN for one that failed or could not be built)."""
+        t = self.solution.total_time_s
+        return np.array([sol.total_time_s - t if sol is not None and sol.success else np.nan
+                         for sol in self.candidate_solutions])  # fmt: skip
 
     @property
     def gain_s(self) -> float:
-        """T_min of the start minus T_min of the choice, fine grid, s (≥ 0)."""
+        """T_min of the start minus T_min of the choice, fine grid, s (≥ 0 when the start's
+        fine solve succeeded)."""
         return self.start_solution.total_time_s - self.solution.total_time_s
 
 
@@ -113,6 +169,21 @@ def _check_vary(shape: str, vary, start) -> tuple[tuple[str, ...], dict]:
     if bad:
         raise ValueError(f"start has {bad}, not parameters of shape {shape!r} ({list(known)})")
     return names, start
+
+
+def _check_candidates(shape: str, names: tuple[str, ...], candidates) -> list[dict]:
+    if candidates is None:
+        if shape != "septic" or not set(QUINTIC_AS_SEPTIC) <= set(names):
+            return []
+        return [{**QUINTIC_AS_SEPTIC, **({SIZE: 1.0} if SIZE in names else {})}]
+    out = []
+    for candidate in candidates:
+        candidate = dict(candidate)
+        bad = sorted(set(candidate) - set(names))
+        if bad:
+            raise ValueError(f"candidate {candidate} sets {bad}, not varied ({list(names)})")
+        out.append(candidate)
+    return out
 
 
 def _positive(value, name: str, upper: float = np.inf) -> float:
@@ -141,6 +212,7 @@ def choose_corner_blends(
     coarse_check_s: float = 5e-4,
     fine_grid: int | None = None,
     measure: str = "polyline",
+    candidates=None,
     **problem_kwargs,
 ) -> BlendChoice:
     """Per-corner blend parameters minimising the jerk-limited T_min (module docstring).
@@ -173,11 +245,22 @@ def choose_corner_blends(
         Search first with each parameter moved at every corner together (False: each
         corner's own from the start).
     coarse_grid, fine_grid : int
-        ``grid_points`` of the search's PathProblems and of the final verification
-        (``fine_grid`` None: PathProblem's default, by the path).
+        ``grid_points`` of the search's PathProblems and of the grid the choice is judged
+        on (the candidate starts' and the final solves; ``fine_grid`` None: PathProblem's
+        default for the start's path, then the same for every path). ``coarse_grid`` equal
+        to ``fine_grid`` ranks the search's trials as the choice is judged (module
+        docstring); a coarser one is cheaper but may rank them otherwise.
     coarse_check_s : float
         ``check_period_s`` of the search's PathProblems, s (the final ones: 0.5 ms or
         ``problem_kwargs["check_period_s"]``).
+    candidates : sequence of mapping, optional
+        More candidate starts, each as ``start`` (values of varied parameters only, the
+        rest as ``start``; clipped to [``lower``, 1]), solved on ``fine_grid`` with
+        ``start``: the search starts from the fastest, and the choice is never slower
+        there than any of them (module docstring). Default: for ``shape="septic"`` with
+        ``reach`` and ``spread`` varied, the quintic Hermite blend
+        (:data:`QUINTIC_AS_SEPTIC`, at full size if ``fraction`` is varied); else none.
+        ``()``: ``start`` alone.
     **problem_kwargs
         Passed to every :class:`optim.PathProblem` (``jerk_limits``, ``torque_limits``,
         ``tool_speed_m_s``, ``energy``, ``options``, ...).
@@ -189,8 +272,10 @@ def choose_corner_blends(
     Raises
     ------
     ValueError
-        An unknown parameter name, a bound or step out of range, or a start whose
-        path cannot be built or solved (with the reason).
+        An unknown parameter name, a bound or step out of range, a candidate with a
+        parameter not varied, or a start whose path cannot be built or solved (with
+        the reason). A candidate (not ``start``) that cannot be built or solved is
+        kept with no solution (None, or its failed one) and is never chosen.
     """
     names, start = _check_vary(shape, vary, start)
     lower = _positive(lower, "lower", 1.0)
@@ -204,8 +289,9 @@ def choose_corner_blends(
         raise ValueError(f"max_evaluations must be an int >= 1, got {max_evaluations!r}")
     if "grid_points" in problem_kwargs:
         raise ValueError("pass coarse_grid and fine_grid, not grid_points")
+    extra = _check_candidates(shape, names, candidates)
     coarse = {**problem_kwargs, "grid_points": coarse_grid, "check_period_s": coarse_check_s}
-    clock = time.perf_counter()
+    clock, cpu = time.perf_counter(), time.process_time()
 
     def build(values: dict) -> SmoothPath:
         params = {key: values[key] for key in values if key != SIZE}
@@ -213,9 +299,14 @@ def choose_corner_blends(
                               blend_fraction=values.get(SIZE, 1.0), shape=shape,
                               shape_params=params)  # fmt: skip
 
+    fine: list[int | None] = [fine_grid]  # None: the start's default, then for every path
+    fine_solves: list[int] = [0]
+
     def solve(path: SmoothPath) -> Solution:
         joints = joint_path(robot, path, q_start, rotation=rotation)
-        return PathProblem(robot, joints, grid_points=fine_grid, **problem_kwargs).solve_min_time()
+        problem = PathProblem(robot, joints, grid_points=fine[0], **problem_kwargs)
+        fine[0], fine_solves[0] = problem.grid_points, fine_solves[0] + 1
+        return problem.solve_min_time()
 
     try:
         start_path = build(start)
@@ -226,15 +317,43 @@ def choose_corner_blends(
     defaults = {**BLEND_SHAPES[shape], SIZE: 1.0}
     base = {key: np.broadcast_to(np.asarray(start.get(key, defaults[key]), float), (n,)).copy()
             for key in names}  # fmt: skip
-    x = x0 = np.array([base[key][c] for c in corners for key in names])
-    if np.any((x < lower) | (x > 1.0)):
-        raise ValueError(f"start values must be in [lower, 1] = [{lower:g}, 1], got {x}")
+
+    def vector_of(values: dict) -> np.ndarray:
+        full = {key: np.broadcast_to(np.asarray(values.get(key, base[key]), float), (n,))
+                for key in names}  # fmt: skip
+        return np.array([full[key][c] for c in corners for key in names])
 
     def values_of(vector: np.ndarray) -> dict:
         out = {key: v.copy() for key, v in base.items()}
         for k, value in enumerate(vector):
             out[names[k % len(names)]][corners[k // len(names)]] = value
         return {**start, **out}
+
+    starts = [vector_of(base)]
+    if np.any((starts[0] < lower) | (starts[0] > 1.0)):
+        raise ValueError(f"start values must be in [lower, 1] = [{lower:g}, 1], got {starts[0]}")
+    for values in extra:
+        vector = np.clip(vector_of(values), lower, 1.0)
+        if not any(np.array_equal(vector, seen) for seen in starts):
+            starts.append(vector)
+    # every candidate start on the grid the choice is judged on; the fastest starts the search
+    start_solution = solve(start_path)
+    judged: list[tuple[np.ndarray, SmoothPath, Solution | None]] = [
+        (starts[0], start_path, start_solution)
+    ]
+    for vector in starts[1:]:
+        try:
+            path = build(values_of(vector))
+            judged.append((vector, path, solve(path)))
+        except (CornerSmoothingError, JointPathError):
+            judged.append((vector, None, None))
+
+    def fine_time(entry) -> float:
+        sol = entry[2]
+        return sol.total_time_s if sol is not None and sol.success else np.inf
+
+    search_start = int(np.argmin([fine_time(entry) for entry in judged]))  # ties: the first
+    x = judged[search_start][0]
 
     history: list[float] = []
     cache: dict[tuple, float] = {}
@@ -283,19 +402,16 @@ def choose_corner_blends(
                         break
             if not moved:
                 h *= 0.5
-    chosen_values = values_of(x)
-    chosen = build(chosen_values)
-    start_solution = solve(start_path)
-    solution = solve(chosen)
-    improved = (
-        solution.success
-        and start_solution.success
-        and solution.total_time_s < start_solution.total_time_s
-    )
-    if not improved:
-        chosen, solution = start_path, start_solution
-        chosen_values = values_of(x0)
+    if not any(np.array_equal(x, entry[0]) for entry in judged):
+        path = build(values_of(x))
+        judged.append((x, path, solve(path)))
+    # the fastest on the fine grid of the winner and every candidate start (ties: the first)
+    pick = int(np.argmin([fine_time(entry) for entry in judged]))
+    chosen_vector, chosen, solution = judged[pick]
+    chosen_values = values_of(chosen_vector)
+    improved = pick != 0 and solution.success  # faster than the start, or it failed
     values = {key: np.asarray(chosen_values[key], float) for key in names}
+    n_candidates = len(starts)
     return BlendChoice(
         path=chosen,
         start_path=start_path,
@@ -306,4 +422,13 @@ def choose_corner_blends(
         evaluations=len(history),
         history_s=np.array(history),
         search_time_s=time.perf_counter() - clock,
+        candidates=tuple(
+            {key: np.asarray(values_of(v)[key], float) for key in names}
+            for v, _, _ in judged[:n_candidates]
+        ),
+        candidate_solutions=tuple(sol for _, _, sol in judged[:n_candidates]),
+        search_start=search_start,
+        fine_evaluations=fine_solves[0],
+        search_cpu_s=time.process_time() - cpu,
+        fine_grid=int(fine[0]),
     )

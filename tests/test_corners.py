@@ -490,6 +490,44 @@ def test_chosen_blend_stays_in_tolerance_and_is_no_slower_than_its_start(rb08a3)
     assert choice.gain_s >= 0.0 and choice.improved == (choice.gain_s > 0)
 
 
+def test_chosen_blend_is_no_slower_than_any_candidate_start_on_the_judged_grid(rb08a3):
+    # the guarantee of choose_corner_blends: every candidate start (the default septic,
+    # then the quintic Hermite blend as the septic of reach 13/14, spread 10/13) is solved
+    # on the fine grid, and the choice is the fastest there of them and the search winner
+    from optim import QUINTIC_AS_SEPTIC, PathProblem, choose_corner_blends
+    from planning import joint_path
+
+    q0 = _q_start(rb08a3, ONE_CORNER_M[0])
+    settings = {"check_period_s": 5e-3}  # the dense check: IK per sample
+    choice = choose_corner_blends(rb08a3, ONE_CORNER_M, 5 * MM, q0, rotation=DOWN,
+                                  max_evaluations=2, step=0.3, coarse_grid=10,
+                                  coarse_check_s=5e-3, fine_grid=12, **settings)  # fmt: skip
+    assert choice.fine_grid == 12 and len(choice.candidate_solutions) == 2
+    assert choice.candidate_solutions[0] is choice.start_solution
+    corner = choice.path.blend_length_m > 0
+    quintic_values = choice.candidates[1]
+    for key, value in QUINTIC_AS_SEPTIC.items():
+        np.testing.assert_array_equal(quintic_values[key][corner], value)
+    np.testing.assert_array_equal(quintic_values["fraction"][corner], 1.0)
+    times = [sol.total_time_s for sol in choice.candidate_solutions]
+    assert all(sol.success for sol in choice.candidate_solutions)
+    for t in times:
+        assert choice.solution.total_time_s <= t
+    np.testing.assert_array_equal(choice.candidate_gains_s,
+                                  np.array(times) - choice.solution.total_time_s)  # fmt: skip
+    assert np.all(choice.candidate_gains_s >= 0.0)
+    assert choice.search_start == int(np.argmin(times))
+    # the quintic candidate is the quintic Hermite blend itself, re-solved here
+    # independently on the same (judged) grid (the septic start: the test above)
+    quintic = smooth_corners(ONE_CORNER_M, 5 * MM, shape="quintic")
+    reference = PathProblem(rb08a3, joint_path(rb08a3, quintic, q0, rotation=DOWN),
+                            grid_points=12, **settings).solve_min_time()  # fmt: skip
+    assert reference.success
+    assert times[1] == pytest.approx(reference.total_time_s, rel=1e-6)
+    assert choice.solution.total_time_s <= reference.total_time_s * (1 + 1e-6)
+    assert choice.improved == (choice.gain_s > 0)
+
+
 def test_blend_search_rejects_bad_options(rb08a3):
     from optim import choose_corner_blends
 
@@ -502,6 +540,7 @@ def test_blend_search_rejects_bad_options(rb08a3):
         ({"max_evaluations": 0}, r"max_evaluations must be an int >= 1"),
         ({"shape": "spline"}, r"shape must be one of"),
         ({"start": {"spread": 0.1}}, r"start values must be in \[lower, 1\]"),
+        ({"candidates": [{"reach": 0.5}], "vary": ("spread",)}, r"sets \['reach'\], not varied"),
     ):
         with pytest.raises(ValueError, match=match):
             choose_corner_blends(rb08a3, ONE_CORNER_M, 5 * MM, q0, rotation=DOWN, **kwargs)
