@@ -11,9 +11,13 @@ within a 5 mm tolerance, tool pointing down):
   its solve time and worst dense limit ratio (0.5 ms, every enforced limit);
 * the optimiser-chosen blends (:func:`optim.choose_corner_blends`: a compass search,
   step 0.1, over the septic ``reach``, ``spread`` and the size of every corner together,
-  then of each corner, from the default, ``--search-evaluations`` coarse PathProblems of
-  ``--search-grid`` knots inside), re-solved at ``--grid``, and their gain over the
-  default blends they started from;
+  then of each corner, ``--search-evaluations`` PathProblems of ``--search-grid`` knots
+  inside, default the judged grid), judged at ``--search-fine-grid`` (default
+  ``--grid``): its two candidate starts, the default septic and the quintic Hermite
+  blend (the septic of reach 13/14, spread 10/13) at full size, are solved there first,
+  the search starts from the faster, and the choice is the fastest there of the search's
+  winner and both starts, so never slower than either on that grid; their rows, and the
+  gain of the chosen over both;
 * TOPP-RA 0.6 (``toppra``, a benchmark dependency only) with v, a, τ on the *same*
   joint path (``--toppra-grid`` grid points, torque without friction: TOPP-RA's torque
   model is τ = a(s)s̈ + b(s)ṡ² + c(s)), timed densely by the chain rule every 0.5 ms:
@@ -250,32 +254,53 @@ def task_rows(robot, name: str, points: int) -> list[tuple]:
 
 
 def blend_search_rows(robot, case: str, args, reference_s: float) -> list[tuple]:
-    """Rows of the optimiser-chosen blends: time, tolerance (dense), gain."""
+    """Rows of the optimiser-chosen blends: time, tolerance (dense), its candidate starts
+    (the default septic and the quintic as a septic) on the grid it is judged on, gains."""
     points = case_points(case)
     q0 = start_configuration(robot, points[0], DOWN)
+    fine_grid = args.search_fine_grid or args.grid or None
     choice = choose_corner_blends(robot, points, TOLERANCE_M, q0, rotation=DOWN,
                                   vary=("reach", "spread", "fraction"), step=0.1,
                                   min_step=0.05,
                                   max_evaluations=args.search_evaluations,
-                                  coarse_grid=args.search_grid,
-                                  fine_grid=args.grid or None)  # fmt: skip
-    sol, path = choice.solution, choice.path
-    _log(f"  chosen blends: T = {sol.total_time_s:.4f} s ({choice.evaluations} solves)")
+                                  coarse_grid=args.search_grid or None,
+                                  fine_grid=fine_grid)  # fmt: skip
+    sol, path, grid = choice.solution, choice.path, choice.fine_grid
+    search_grid = args.search_grid or grid
+    _log(f"  chosen blends: T = {sol.total_time_s:.4f} s at grid {grid} ({choice.evaluations} "
+         f"solves at grid {search_grid}, {choice.fine_evaluations} at {grid}; CPU "
+         f"{choice.search_cpu_s:.0f} s)")  # fmt: skip
     s = np.linspace(0.0, path.length_m, 20_001)
     worst_error = _distance_to_polyline(path.position(s), points).max()
     values = "; ".join(f"{k} {np.round(v[path.blend_length_m > 0], 2).tolist()}"
                        for k, v in choice.values.items())  # fmt: skip
-    return [
+    names = ("default septic", "quintic (septic reach 13/14, spread 10/13)")
+    rows = [
         (case, "optimiser-chosen septic blends, v,a,j,τ", sol.total_time_s,
          choice.search_time_s, sol.worst_limit_ratio,
-         f"{choice.evaluations} coarse solves (grid {args.search_grid}); improved="
-         f"{choice.improved}; dense corner error {worst_error * 1e3:.4f} mm; {values}; "
-         f"success={sol.success}"),
-        (case, "gain of the chosen blends (default − chosen; chosen / quintic)", choice.gain_s,
-         np.nan, np.nan, f"{choice.gain_s / choice.start_solution.total_time_s:.2%} of the "
-         f"default's {choice.start_solution.total_time_s:.4f} s; "
-         f"{sol.total_time_s / reference_s:.4f}"),
+         f"grid {grid}; {choice.evaluations} search solves (grid {search_grid}) + "
+         f"{choice.fine_evaluations} at grid {grid}, CPU {choice.search_cpu_s:.1f} s; from the "
+         f"{names[choice.search_start]}; improved={choice.improved}; dense corner error "
+         f"{worst_error * 1e3:.4f} mm; {values}; success={sol.success}"),
     ]  # fmt: skip
+    for name, start in zip(names, choice.candidate_solutions, strict=False):
+        if start is None:
+            continue
+        rows.append((case, f"candidate start of the search: {name}, v,a,j,τ",
+                     start.total_time_s, start.solve_time_s, start.worst_limit_ratio,
+                     f"grid {grid}; success={start.success}"))  # fmt: skip
+    gains = choice.candidate_gains_s
+    quintic = ""
+    if gains.size > 1:
+        share = gains[1] / (gains[1] + sol.total_time_s)
+        quintic = f"; quintic − chosen {gains[1]:.4f} s ({share:.2%} of the quintic's)"
+    rows.append(
+        (case, "gain of the chosen blends (default − chosen; chosen / quintic)", choice.gain_s,
+         np.nan, np.nan, f"grid {grid}: {choice.gain_s / choice.start_solution.total_time_s:.2%} "
+         f"of the default's {choice.start_solution.total_time_s:.4f} s{quintic}; chosen / "
+         f"quintic reference (grid {args.reference_grid}) {sol.total_time_s / reference_s:.4f}"),
+    )  # fmt: skip
+    return rows
 
 
 def _distance_to_polyline(p: np.ndarray, points: np.ndarray) -> np.ndarray:
@@ -306,9 +331,13 @@ def main(argv=None) -> None:
     parser.add_argument("--front-tasks", default="weld_seam,contour12",
                         help="comma-separated study task files whose front is timed")  # fmt: skip
     parser.add_argument("--search-evaluations", type=int, default=30,
-                        help="coarse solves of the blend search (0: no search)")  # fmt: skip
-    parser.add_argument("--search-grid", type=int, default=60,
-                        help="grid_points of the blend search's coarse solves")  # fmt: skip
+                        help="trial solves of the blend search (0: no search)")  # fmt: skip
+    parser.add_argument("--search-grid", type=int, default=0,
+                        help="grid_points of the blend search's trial solves (0: the grid it "
+                             "is judged on, whose ranking it then follows exactly)")  # fmt: skip
+    parser.add_argument("--search-fine-grid", type=int, default=0,
+                        help="grid_points the blend search is judged on, its candidate starts "
+                             "(default septic, quintic) included (0: --grid)")  # fmt: skip
     parser.add_argument("--search-only", action="store_true",
                         help="only the blend search rows (no reference ratio)")  # fmt: skip
     args = parser.parse_args(argv)
