@@ -208,7 +208,7 @@ def choose_corner_blends(
     min_step: float = 0.05,
     max_evaluations: int = 60,
     shared: bool = True,
-    coarse_grid: int = 60,
+    coarse_grid: int | None = 60,
     coarse_check_s: float = 5e-4,
     fine_grid: int | None = None,
     measure: str = "polyline",
@@ -247,9 +247,10 @@ def choose_corner_blends(
     coarse_grid, fine_grid : int
         ``grid_points`` of the search's PathProblems and of the grid the choice is judged
         on (the candidate starts' and the final solves; ``fine_grid`` None: PathProblem's
-        default for the start's path, then the same for every path). ``coarse_grid`` equal
-        to ``fine_grid`` ranks the search's trials as the choice is judged (module
-        docstring); a coarser one is cheaper but may rank them otherwise.
+        default for the start's path, then the same for every path; ``coarse_grid`` None:
+        ``fine_grid``). ``coarse_grid`` equal to ``fine_grid`` ranks the search's trials
+        as the choice is judged (module docstring); a coarser one is cheaper but may rank
+        them otherwise.
     coarse_check_s : float
         ``check_period_s`` of the search's PathProblems, s (the final ones: 0.5 ms or
         ``problem_kwargs["check_period_s"]``).
@@ -290,7 +291,6 @@ def choose_corner_blends(
     if "grid_points" in problem_kwargs:
         raise ValueError("pass coarse_grid and fine_grid, not grid_points")
     extra = _check_candidates(shape, names, candidates)
-    coarse = {**problem_kwargs, "grid_points": coarse_grid, "check_period_s": coarse_check_s}
     clock, cpu = time.perf_counter(), time.process_time()
 
     def build(values: dict) -> SmoothPath:
@@ -355,6 +355,8 @@ def choose_corner_blends(
     search_start = int(np.argmin([fine_time(entry) for entry in judged]))  # ties: the first
     x = judged[search_start][0]
 
+    coarse_grid = fine[0] if coarse_grid is None else coarse_grid
+    coarse = {**problem_kwargs, "grid_points": coarse_grid, "check_period_s": coarse_check_s}
     history: list[float] = []
     cache: dict[tuple, float] = {}
     failures: dict[tuple, str] = {}
