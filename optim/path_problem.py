@@ -320,16 +320,39 @@ class PathProblem:
         return self._lexicographic_min_time(warm_start)
 
     def _lexicographic_min_time(self, warm_start) -> Solution:
+        """Stage 1 (min T), then stage 2 (min E at T ≤ T₁(1 + δ)) from its optimum; the
+        result says so (``first_stage_time_s``, ``first_stage_iterations``,
+        ``time_slack``, its message) and counts both stages' iterations and solve time,
+        as :func:`optim._lexicographic.min_time` does for joint waypoints. Stage 1 skips
+        the exact energies (``first_stage_energy`` is NaN; the message gives its NLP
+        energy)."""
         fastest = self._solve(1.0, 1.0, 1.0, _T_CAP_NONE, warm_start, weight=1.0, exact=False)
         if not fastest.success:
             return fastest
-        cap = fastest.total_time_s * (1.0 + TIME_SLACK)
+        t1, e1 = fastest.total_time_s, fastest.nlp_objective_energy
+        cap = t1 * (1.0 + TIME_SLACK)
         second = self._solve(0.0, 1.0, self._energy_scale, cap, fastest, weight=1.0,
                              t_cap_label=cap)  # fmt: skip
-        if second.success and second.nlp_objective_energy <= fastest.nlp_objective_energy:
-            return second
-        # the first stage's optimum, now with its exact energies
-        return self._solve(1.0, 1.0, 1.0, _T_CAP_NONE, fastest, weight=1.0)
+        kept = second.success and second.nlp_objective_energy <= e1
+        # else the first stage's optimum, now with its exact energies
+        final = second if kept else self._solve(1.0, 1.0, 1.0, _T_CAP_NONE, fastest, weight=1.0)
+        runs = (fastest, second) if kept else (fastest, second, final)
+        if kept:
+            saved = 1.0 - second.nlp_objective_energy / e1
+            how = (f"stage 2 least energy at T ≤ T₁·(1 + {TIME_SLACK:g}) saved {saved:.3%} of "
+                   f"the NLP energy")  # fmt: skip
+        else:
+            why = "gained nothing" if second.success else f"failed ({second.status})"
+            how = f"stage 2 {why}: stage 1 kept"
+        return replace(
+            final,
+            message=f"{final.message}; lexicographic: stage 1 T₁ = {t1:.12g} s, {how}",
+            first_stage_time_s=t1,
+            first_stage_iterations=fastest.iterations,
+            time_slack=TIME_SLACK,
+            iterations=sum(run.iterations for run in runs),
+            solve_time_s=sum(run.solve_time_s for run in runs),
+        )
 
     def solve_min_energy(self, max_time_s: float | None = None, *, warm_start=None) -> Solution:
         """Minimise E subject to T ≤ ``max_time_s`` (None: no cap)."""

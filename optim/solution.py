@@ -106,7 +106,8 @@ class Solution:
     subject to T ≤ this·(1 + :attr:`time_slack`). NaN for every other solve."""
     first_stage_energy: float = float("nan")
     """The exact minimised energy (:attr:`objective_energy`) of the first stage's
-    minimum-time trajectory (NaN but for ``solve_min_time``)."""
+    minimum-time trajectory (NaN but for ``solve_min_time``; NaN for
+    :class:`optim.PathProblem`'s, whose first stage skips the exact energies)."""
     first_stage_iterations: int = 0
     """IPOPT iterations of the first stage (:attr:`iterations` counts both; 0 but for
     ``solve_min_time``)."""

@@ -150,6 +150,12 @@ def test_min_time_is_lexicographic(problem, fastest):
     assert plain.success, plain.message
     assert fastest.total_time_s <= plain.total_time_s * (1 + 1e-8)
     assert fastest.energy_N2m2s <= plain.energy_N2m2s * (1 + 1e-9)
+    # and the result says how it got there, counting both stages' work
+    assert fastest.first_stage_time_s == pytest.approx(plain.total_time_s, rel=1e-12)
+    assert fastest.total_time_s <= fastest.first_stage_time_s * (1 + fastest.time_slack)
+    assert fastest.first_stage_iterations == plain.iterations
+    assert fastest.iterations > fastest.first_stage_iterations
+    assert "lexicographic: stage 1 T₁ = " in fastest.message
 
 
 def test_bad_inputs_raise_clear_errors(rb, path, q_start, problem):
