@@ -40,27 +40,33 @@ def simpson_energy_and_work(trajectory, robot, cuts, points: int = 2001, *, fric
     )  # fmt: skip
 
 
-def power_sign_changes(trajectory, robot, *, friction: bool, samples: int = 20001) -> np.ndarray:
-    """Times inside (0, T) where some joint power τ_j q̇_j changes sign: the kinks of
-    |τ q̇|, where Simpson's rule would lose its order.
+def sign_changes(trajectory, robot, kinked, t, *, friction: bool = True) -> np.ndarray:
+    """Sorted times where some column of ``kinked(q̇, τ)`` changes sign between
+    consecutive samples ``t``, each bracket then halved 60 times (to the round-off of t):
+    plain bisection on the trajectory and ``robot.rne``, nothing of
+    :mod:`kinematics.energy`'s root finder. ``kinked`` maps (K, n) arrays to (K, m);
+    a root shared by two columns appears twice."""
 
-    Found on ``samples`` equally spaced times (the breakpoints added), each bracket then
-    halved 60 times (to the round-off of t): plain bisection on the trajectory and
-    ``robot.rne``, nothing of :mod:`kinematics.energy`'s root finder.
-    """
-    b = np.asarray(trajectory.breakpoints, dtype=float)
-    t = np.union1d(np.linspace(b[0], b[-1], samples), b)
-
-    def power(x: np.ndarray) -> np.ndarray:
+    def f(x: np.ndarray) -> np.ndarray:
         q, qd, qdd = (trajectory.evaluate(x, d) for d in (0, 1, 2))
-        return robot.rne(q, qd, qdd, friction=friction) * qd
+        return kinked(qd, robot.rne(q, qd, qdd, friction=friction))
 
-    p = power(t)
-    k, j = np.nonzero(p[:-1] * p[1:] < 0.0)  # strict sign changes (a joint at rest has none)
-    lo, hi, sign_lo = t[k], t[k + 1], np.sign(p[k, j])
+    v = f(t)
+    k, j = np.nonzero(v[:-1] * v[1:] < 0.0)  # strict sign changes (a joint at rest has none)
+    lo, hi, sign_lo = t[k], t[k + 1], np.sign(v[k, j])
     rows = np.arange(j.size)
     for _ in range(60):
         mid = 0.5 * (lo + hi)
-        same = np.sign(power(mid)[rows, j]) == sign_lo
+        same = np.sign(f(mid)[rows, j]) == sign_lo
         lo, hi = np.where(same, mid, lo), np.where(same, hi, mid)
-    return np.unique(0.5 * (lo + hi))
+    return np.sort(0.5 * (lo + hi))
+
+
+def power_sign_changes(trajectory, robot, *, friction: bool, samples: int = 20001) -> np.ndarray:
+    """Times inside (0, T) where some joint power τ_j q̇_j changes sign: the kinks of
+    |τ q̇|, where Simpson's rule would lose its order (:func:`sign_changes` on
+    ``samples`` equally spaced times, the breakpoints added)."""
+    b = np.asarray(trajectory.breakpoints, dtype=float)
+    t = np.union1d(np.linspace(b[0], b[-1], samples), b)
+    return np.unique(sign_changes(trajectory, robot, lambda qd, tau: tau * qd, t,
+                                  friction=friction))  # fmt: skip

@@ -13,7 +13,7 @@ import itertools
 
 import numpy as np
 import pytest
-from quadrature_reference import simpson_on_pieces
+from quadrature_reference import sign_changes, simpson_on_pieces
 from scipy.interpolate import make_interp_spline
 from test_energy import QuinticTrajectory
 
@@ -139,22 +139,12 @@ def test_the_pass_on_a_spline_that_needs_the_probes_finds_every_kink(rb08a3, rne
                       kink_columns=electrical, rules=(16, 32))  # fmt: skip
     assert len(rne_calls) > 4  # the probes ran (the quartic alone needs 4 calls)
 
-    def kinked(t):
-        q, qd, qdd = (traj.evaluate(t, k) for k in (0, 1, 2))
-        tau = rb08a3.rne(q, qd, qdd)
+    def kinked(qd, tau):
         return np.column_stack([tau * qd, electrical(qd, tau)])
 
     cuts = np.unique(np.concatenate([traj.breakpoints, traj.knots]))
     t = np.concatenate([np.linspace(a, b, 401)[:-1] for a, b in itertools.pairwise(cuts)])
-    v = kinked(t)
-    k, j = np.nonzero(v[1:] * v[:-1] < 0)
-    a, b, f_a = t[k], t[k + 1], v[k, j]
-    for _ in range(60):
-        mid = 0.5 * (a + b)
-        f_mid = kinked(mid)[np.arange(mid.size), j]
-        left = np.sign(f_mid) == np.sign(f_a)
-        a, f_a, b = np.where(left, mid, a), np.where(left, f_mid, f_a), np.where(left, b, mid)
-    changes = np.sort(0.5 * (a + b))
+    changes = sign_changes(traj, rb08a3, kinked, t)  # the test's own scan and bisection
     kinks = found.cuts[1:-1]
     assert kinks.size > 50
     at = np.clip(np.searchsorted(changes, kinks), 1, changes.size - 1)

@@ -7,7 +7,7 @@ import itertools
 
 import numpy as np
 import pytest
-from quadrature_reference import simpson_on_pieces
+from quadrature_reference import sign_changes, simpson_on_pieces
 from test_energy import reversing_sine
 
 from kinematics import energy_metrics, energy_metrics_and_values, energy_values
@@ -21,22 +21,9 @@ def _drive(steps, fun):
 
 def _sign_changes(traj, robot, kinked, cuts, scan: int = 2001) -> np.ndarray:
     """Zeros of every column of kinked(q̇, τ) between ``cuts``: a fine scan, then 60
-    bisection steps (the test's own root finder)."""
-
-    def f(t):
-        q, qd, qdd = (traj.evaluate(t, d) for d in (0, 1, 2))
-        return kinked(qd, robot.rne(q, qd, qdd))
-
+    bisection steps (the test's own root finder, :func:`quadrature_reference.sign_changes`)."""
     t = np.concatenate([np.linspace(a, b, scan)[1:-1] for a, b in itertools.pairwise(cuts)])
-    v = f(t)
-    k, j = np.nonzero(v[1:] * v[:-1] < 0)
-    lo, hi, f_lo = t[k], t[k + 1], v[k, j]
-    for _ in range(60):
-        mid = 0.5 * (lo + hi)
-        f_mid = f(mid)[np.arange(mid.size), j]
-        left = np.sign(f_mid) == np.sign(f_lo)
-        lo, f_lo, hi = np.where(left, mid, lo), np.where(left, f_mid, f_lo), np.where(left, hi, mid)
-    return 0.5 * (lo + hi)
+    return sign_changes(traj, robot, kinked, t)
 
 
 def test_every_model_matches_simpson_split_at_its_own_kinks_with_coulomb_friction(puma560):
