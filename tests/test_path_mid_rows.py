@@ -14,18 +14,12 @@ import numpy as np
 import pytest
 from test_corners import _distance_to_polyline
 
-import kinematics
 from optim import PathProblem
 from planning import joint_path, smooth_corners
 from studies.cartesian import TASKS, load_cartesian_task
 
 GRID = 30
 SLACK = 1 + 1e-6
-
-
-@pytest.fixture(scope="module")
-def rb():
-    return kinematics.load_robot("rb08a3")
 
 
 @pytest.fixture(scope="module")
@@ -48,18 +42,18 @@ def _min_time(rb, task, shape: str, mid_rows: bool):
 
 
 @pytest.fixture(scope="module")
-def solved(rb, task):
-    return {key: _min_time(rb, task, *key) for key in
+def solved(rb08a3, task):
+    return {key: _min_time(rb08a3, task, *key) for key in
             (("septic", True), ("quintic", True), ("septic", False))}  # fmt: skip
 
 
-def test_weld_seam_septic_is_not_slower_than_its_quintic_baseline(rb, task, solved):
+def test_weld_seam_septic_is_not_slower_than_its_quintic_baseline(rb08a3, task, solved):
     # measured: septic 2.6365 s, quintic 2.6386 s (without the middle rows 2.7985, 2.7391)
     (septic, points), (quintic, _) = solved["septic", True], solved["quintic", True]
     assert septic.total_time_s <= quintic.total_time_s
     traj = septic.trajectory
     t = np.linspace(0.0, traj.duration, 4001)
-    tool = rb.fk(traj.evaluate(t, 0))[:, :3, 3]
+    tool = rb08a3.fk(traj.evaluate(t, 0))[:, :3, 3]
     assert _distance_to_polyline(tool, points).max() <= task.tolerance_m + 1e-9
 
 
