@@ -152,11 +152,13 @@ def long_path(n: int) -> list[str]:
 
     task = load_task("long_path")
     waypoints = random_walk(task.waypoints_rad[0], task.limits.position, n, 0)
-    problem = optim.TimeEnergyProblem(task.robot, waypoints, task.limits, torque_limits=True,
-                                      formulation="lifted", **task.boundary_kwargs())  # fmt: skip
-    problem.build_solver()
     lines, results = [], {}
     for enabled in (False, True):
+        # a problem per setting: its cold minimum time is solved once and kept
+        problem = optim.TimeEnergyProblem(task.robot, waypoints, task.limits,
+                                          torque_limits=True, formulation="lifted",
+                                          **task.boundary_kwargs())  # fmt: skip
+        problem.build_solver()
         screen.ENABLED = enabled
         try:
             wall = time.perf_counter()
