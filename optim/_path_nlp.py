@@ -28,6 +28,7 @@ from ._path_check import sample_rows
 from .options import DEFAULT_IPOPT_OPTIONS
 
 __all__ = [
+    "INSIDE_FRACTIONS",
     "JERK_OFF_FACTOR",
     "bounds",
     "build",
@@ -35,6 +36,7 @@ __all__ = [
     "parts",
     "rates",
     "solver",
+    "torque_rate_coefficients",
     "torque_rows",
 ]
 
@@ -42,6 +44,13 @@ __all__ = [
 #: times the path jerk the joint jerk limits allow at rest at its knots (min_j J_j/|q'_j|):
 #: without a bound IPOPT found the cubic's equations infeasible (the seam, 78 pieces).
 JERK_OFF_FACTOR = 30.0
+#: Where inside each piece the middle rows (``mid_rows``) bound the joint jerk, as fractions
+#: of its s-interval (the time law's ṡ, s̈ at the same fractions of its duration). At the
+#: middle alone the refinement had to tighten the rows more, and the motion was slower:
+#: T_min of the shipped tasks' glue_contour 5.99078 -> 5.94350 s, contour12 4.08294 ->
+#: 4.08026 s, weld_seam 5.13925 -> 5.13794 s with the quarters, the cold minimum time's
+#: CPU time +40 % (8.9 -> 12.4 s on contour12).
+INSIDE_FRACTIONS = (0.25, 0.5, 0.75)
 _MAX_PIECE_S = 100.0  # s
 # IPOPT on the s-grid: the monotone barrier from a small μ took 31 iterations, 1.4 s
 # (adaptive: 64, 4.2 s) for the 5-corner seam's cold minimum time (78 pieces, jerk on);
@@ -71,17 +80,98 @@ def _scaled(rows, limit):
 
 def torque_rows(p, v, a, qd):
     """τ at every knot (n × dof), affine in (ṡ², s̈) plus friction (module docstring)."""
-    r = p._right
-    zero = np.zeros_like(r.q_rad)
-    g = p.robot.rne(r.q_rad, zero, zero, friction=False)
-    m = p.robot.rne(r.q_rad, zero, r.dq_rad_m, friction=False) - g
-    c = p.robot.rne(r.q_rad, r.dq_rad_m, r.d2q_rad_m2, friction=False) - g
+    m, c, g = _torque_coefficients(p, p._right)
     v, a = ca.repmat(v, 1, p.dof), ca.repmat(a, 1, p.dof)
     tau = ca.DM(m) * a + ca.DM(c) * v * v + ca.DM(g)
     if p.options.friction:
         friction = friction_casadi(p.robot)
         tau = tau + ca.horzcat(*(friction(qd[k, :].T) for k in range(qd.shape[0]))).T
     return tau
+
+
+def torque_rate_coefficients(p, sample) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(m', c', g') at the samples, each M × dof: the s-derivatives of the coefficients of
+    :func:`torque_rows` along the path, on the side of ``sample`` (q‴ may jump at a knot,
+    and so may c').
+
+    Exact, by forward differentiation of :func:`kinematics.dynamics.rne_casadi` (friction
+    off) along the path: with :math:`D(q, \\dot q, \\ddot q; \\delta)` the directional
+    derivative of rne, :math:`g' = D(q, 0, 0; q', 0, 0)`,
+    :math:`m' = D(q, 0, q'; q', 0, q'') - g'`, :math:`c' = D(q, q', q''; q', q'', q''') - g'`.
+    """
+    syms = [ca.SX.sym(name, p.dof) for name in ("q", "qd", "qdd", "dq", "dqd", "dqdd")]
+    tau = p.robot.rne_casadi(friction=False)(*syms[:3])
+    derivative = ca.jtimes(tau, ca.vertcat(*syms[:3]), ca.vertcat(*syms[3:]))
+    rate = ca.Function("rne_rate", syms, [derivative]).map(sample.q_rad.shape[0])
+
+    def along(*columns):
+        return np.asarray(rate(*(c.T for c in columns))).T
+
+    q, dq, d2q, d3q = sample.q_rad, sample.dq_rad_m, sample.d2q_rad_m2, sample.d3q_rad_m3
+    zero = np.zeros_like(q)
+    g1 = along(q, zero, zero, dq, zero, zero)
+    return along(q, zero, dq, dq, zero, d2q) - g1, along(q, dq, d2q, dq, d2q, d3q) - g1, g1
+
+
+def _torque_coefficients(p, sample) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(m, c, g) of :func:`torque_rows` at the samples (M × dof each, N·m per unit)."""
+    zero = np.zeros_like(sample.q_rad)
+    g = p.robot.rne(sample.q_rad, zero, zero, friction=False)
+    m = p.robot.rne(sample.q_rad, zero, sample.dq_rad_m, friction=False) - g
+    c = p.robot.rne(sample.q_rad, sample.dq_rad_m, sample.d2q_rad_m2, friction=False) - g
+    return m, c, g
+
+
+def _energy(p, v, a, j, h, qd, tau):
+    """E: the model's integrand e(t) over each piece by the trapezoidal rule with its
+    Euler–Maclaurin end correction,
+
+    .. math::
+
+        \\int_{t_k}^{t_k + h_k} e\\,dt \\approx \\frac{h_k}{2}(e_k + e_{k+1})
+        - \\frac{h_k^2}{12}\\left(\\dot e_{k+1}^- - \\dot e_k^+\\right),
+
+    exact for cubics in t, error :math:`O(h^5)` per piece (the trapezoid's :math:`O(h^3)`)
+    where e is smooth, as it is within a piece (the time law is a cubic, the joint path
+    smooth between knots). :math:`\\dot e^\\pm` are the rates inside the piece (its jerk
+    :math:`j_k`, the path's q‴ on that side), by the chain rule
+    :math:`\\dot e = e_q \\dot q + e_{\\dot q} \\ddot q + e_\\tau \\dot\\tau`, with
+    :math:`\\dot\\tau = m'\\dot s\\ddot s + m\\dddot s + c'\\dot s^3 + 2c\\dot s\\ddot s
+    + g'\\dot s + \\tau_f'(\\dot q)\\,\\ddot q` (:func:`torque_rate_coefficients`).
+    Why: on the 12-point contour task (129 knots) the trapezoid alone was 0.59 % above the
+    exact energy of the minimum-time motion, more than the whole front's energy span
+    (7e-6 relative): the front ordered quadrature error. With the correction: 6e-5.
+    """
+    q = ca.DM(p._right.q_rad.T)
+    e = ca.horzcat(*(p.energy_objective.function(q[:, k], qd[k, :].T, tau[:, k])
+                     for k in range(p._n)))  # fmt: skip  # 1 × n: the integrand per knot
+    starts = _integrand_rates(p, p._right, slice(0, -1), v[:-1], a[:-1], j, tau[:, :-1])
+    ends = _integrand_rates(p, p._left, slice(1, None), v[1:], a[1:], j, tau[:, 1:])
+    return ca.sum1(h * (e[:-1].T + e[1:].T) / 2 - h**2 * (ends - starts) / 12)
+
+
+def _integrand_rates(p, sample, rows, v, a, j, tau):
+    """ė at the knots ``rows`` of ``sample`` (a side), inside the pieces of jerk j (m × 1)."""
+    r = sample_rows(sample, rows)
+    m, c, _ = _torque_coefficients(p, r)
+    m1, c1, g1 = torque_rate_coefficients(p, r)
+    qd, qdd, _ = rates(p, v, a, None, r)
+    vv, aa, jj = (ca.repmat(x, 1, p.dof) for x in (v, a, j))
+    tau_rate = (ca.DM(m1) * vv * aa + ca.DM(m) * jj + ca.DM(c1) * vv**3
+                + 2 * ca.DM(c) * vv * aa + ca.DM(g1) * vv)  # fmt: skip
+    syms = [ca.SX.sym(name, p.dof) for name in ("q", "qd", "tau", "dq", "dqd", "dtau")]
+    e = p.energy_objective.function(*syms[:3])
+    rate = ca.Function("energy_rate", syms,
+                       [ca.jtimes(e, ca.vertcat(*syms[:3]), ca.vertcat(*syms[3:]))])  # fmt: skip
+    if p.options.friction:
+        speed, change = ca.SX.sym("qd", p.dof), ca.SX.sym("qdd", p.dof)
+        rate_of_friction = ca.jtimes(friction_casadi(p.robot)(speed), speed, change)
+        friction = ca.Function("friction_rate", [speed, change], [rate_of_friction])
+        tau_rate = tau_rate + ca.horzcat(*(friction(qd[k, :].T, qdd[k, :].T)
+                                           for k in range(qd.shape[0]))).T  # fmt: skip
+    q = ca.DM(r.q_rad.T)
+    return ca.vertcat(*(rate(q[:, k], qd[k, :].T, tau[:, k], qd[k, :].T, qdd[k, :].T,
+                             tau_rate[k, :].T) for k in range(qd.shape[0])))  # fmt: skip
 
 
 def _options(p, strategy: str) -> dict:
@@ -134,22 +224,23 @@ def build(p) -> None:
     add((v0 * h + a0 * h**2 / 2 + j * h**3 / 6 - ds) / ds, "eq_s")
     add(v0 + a0 * h + j * h**2 / 2 - v1, "eq_v")
     add(a0 + j * h - a1, "eq_a")
-    add(v0 + a0 * h / 2 + j * h**2 / 8, "monotone")
+    v_mid = v0 + a0 * h / 2 + j * h**2 / 8  # ṡ at each piece's middle time
+    add(v_mid, "monotone")
     qd, qdd, _ = rates(p, v, a, None, p._right)
     lim = p.limits
     add(_scaled(qd, lim.velocity), "velocity")
     add(_scaled(qdd, lim.acceleration), "acceleration")
-    # the law's ṡ and s̈ at each piece's middle time (the joint path at the middle of its s)
-    v_mid, a_mid = v0 + a0 * h / 2 + j * h**2 / 8, a0 + j * h / 2
     if p.jerk_limits:
         # piece k's jerk at its start knot (right side) and its end knot (left side)
         _, _, start = rates(p, v0, a0, j, sample_rows(p._right, slice(0, -1)))
         _, _, end = rates(p, v1, a1, j, sample_rows(p._left, slice(1, None)))
         add(_scaled(ca.vertcat(start, end), lim.jerk), "jerk")
         if p.mid_rows:
-            _, _, middle = rates(p, v_mid, a_mid, j, p._middle)
-            add(_scaled(middle, lim.jerk), "jerk_mid")
-    q = ca.DM(p._right.q_rad.T)
+            inside = []  # the law at a fraction of the piece's time, the path at that of its s
+            for fraction, sample in p._inside:
+                t = fraction * h
+                inside.append(rates(p, v0 + a0 * t + j * t**2 / 2, a0 + j * t, j, sample)[2])
+            add(_scaled(ca.vertcat(*inside), lim.jerk), "jerk_mid")
     tau = torque_rows(p, v, a, qd).T  # dof × n
     if p.torque_limits:
         add(_scaled(tau.T, lim.torque), "torque")
@@ -157,14 +248,12 @@ def build(p) -> None:
         speed = np.linalg.norm(p.joints.path.derivative(p.knots_m, 1), axis=1)
         add(v * ca.DM(speed / p.tool_speed_m_s), "tool_speed")
         if p.mid_rows:
-            mid_speed = np.linalg.norm(p.joints.path.derivative(p._middle.s_m, 1), axis=1)
+            middle = 0.5 * (p.knots_m[:-1] + p.knots_m[1:])
+            mid_speed = np.linalg.norm(p.joints.path.derivative(middle, 1), axis=1)
             add(v_mid * ca.DM(mid_speed / p.tool_speed_m_s), "tool_speed_mid")
     total = ca.sum1(h)
     add(total, "total_time")
-    e = ca.horzcat(
-        *(p.energy_objective.function(q[:, k], qd[k, :].T, tau[:, k]) for k in range(n))
-    )  # 1 × n, the model's integrand per knot
-    energy = ca.sum1(h * (e[:-1].T + e[1:].T) / 2)
+    energy = _energy(p, v, a, j, h, qd, tau)
     par = ca.SX.sym("p", 3)  # w, T_ref, E_ref
     f = par[0] * total / par[1] + (1 - par[0]) * energy / par[2]
     g = ca.vertcat(*rows)
@@ -205,12 +294,12 @@ def bounds(p, cap: float, tighten: dict) -> tuple[np.ndarray, np.ndarray]:
             lo.append(np.zeros(size)), hi.append(np.full(size, np.inf))
         elif kind == "total_time":
             lo.append(np.zeros(1)), hi.append(np.array([cap]))
-        else:
+        else:  # the rows are vec(m × columns): column (joint) by column
             factor = _mid_factor(tighten, kind)
-            cols = size // factor.size
-            f = np.tile(factor, cols)
-            lo.append(-f) if kind != "tool_speed" else lo.append(np.full(size, -np.inf))
+            blocks = size // factor.size  # the middle jerk rows: one block per inside point
+            f = np.tile(factor, (blocks, 1)).ravel(order="F")
             hi.append(f)
+            lo.append(np.full(size, -np.inf) if kind.startswith("tool_speed") else -f)
     return np.concatenate(lo), np.concatenate(hi)
 
 
@@ -224,7 +313,7 @@ def _mid_factor(tighten: dict, kind: str) -> np.ndarray:
     if kind not in MID_ROWS:
         return tighten[kind]
     factor = tighten[MID_ROWS[kind]]
-    half = factor.size // 2 if kind == "jerk_mid" else factor.size - 1
+    half = factor.shape[0] // 2 if kind == "jerk_mid" else factor.shape[0] - 1
     return np.minimum(factor[:half], factor[-half:])
 
 

@@ -30,10 +30,11 @@ and acceleration are linear in (ṡ², s̈) at fixed s, torque
 
 Between the knots
 -----------------
-The rows hold at the knots and (``mid_rows``, default) the joint jerk and the tool speed
-also at each piece's middle: the law's ṡ, s̈ at the piece's middle time
-(:math:`v_k + a_k h_k/2 + j_k h_k^2/8`, :math:`a_k + j_k h_k/2`) with the joint path's
-q', q'', q''' at the middle of its s-interval (no new variables). With knot rows alone
+The rows hold at the knots and (``mid_rows``, default) the joint jerk also at a quarter,
+the middle and three quarters of each piece, the tool speed at its middle: the law's ṡ,
+s̈ at that fraction f of the piece's time (:math:`v_k + a_k f h_k + j_k (f h_k)^2/2`,
+:math:`a_k + j_k f h_k`) with the joint path's q', q'', q''' at the same fraction of its
+s-interval (no new variables; :data:`optim._path_nlp.INSIDE_FRACTIONS`). With knot rows alone
 the optimum chattered between the knots (s̈ alternating in sign from knot to knot at the
 tool-speed limit of the weld_seam task), the refinement then tightened the rows and the
 motion was slower: weld_seam's T_min 5.2370 -> 5.1393 s with the middle rows (100
@@ -46,8 +47,8 @@ of every knot, torque by
 parameters at most 0.1 mm apart, solved once per problem; the samples in between,
 where the motion is slow, screened by their Hermite interpolant with its error bound
 and solved by IK wherever a ratio comes within 1e-3 of its limit).
-Where a limit is exceeded by more than 1e-6 relative, the rows of that limit at the
-two knots of the piece are tightened by the ratio found (NLP bounds, nothing rebuilt)
+Where a limit is exceeded by more than 1e-6 relative, the rows of that limit and joint in
+the piece are tightened by the ratio found (NLP bounds, nothing rebuilt)
 and the problem is re-solved warm, up to ``refinement_rounds`` times; a trajectory
 that still violates is a failed :class:`optim.Solution` (``Limit_Violation``) that
 says which limit and by how much.
@@ -65,7 +66,10 @@ Objective
 ---------
 :math:`w\\,T/T_{ref} + (1 - w)\\,E/E_{ref}` with :math:`T = \\sum h_k` and
 :math:`E = \\int e_m(q, \\dot q, \\tau)\\,dt` of the energy model's integrand
-(:class:`optim.EnergyObjective`), by the trapezoidal rule over the knots in time;
+(:class:`optim.EnergyObjective`), by the trapezoidal rule over the knots in time with its
+Euler–Maclaurin end correction (the integrand's rates inside both ends of each piece,
+:func:`optim._path_nlp.torque_rate_coefficients`: 6e-5 from the exact energy of the
+12-point contour's minimum time, where the trapezoid alone was 0.59 % off);
 the Solution's energies are the exact ones (:func:`kinematics.energy_values`) of the
 motion along the Hermite interpolant of the fine IK samples
 (:class:`planning.DenseJointPath`: q, q', q'' within its measured error bound, ~1e-8
@@ -153,7 +157,8 @@ class PathProblem:
     refinement_rounds : int
         Re-solves with tightened rows at most, per solve.
     mid_rows : bool
-        Also bound the jerk and the tool speed at each piece's middle (module docstring).
+        Also bound the jerk inside each piece and the tool speed at its middle (module
+        docstring).
     """
 
     def __init__(
@@ -236,7 +241,11 @@ class PathProblem:
         self._right = joints.evaluate(self.knots_m, "right")
         self._left = joints.evaluate(self.knots_m, "left")
         self.mid_rows = bool(mid_rows)
-        self._middle = joints.evaluate(0.5 * (self.knots_m[:-1] + self.knots_m[1:]), "right")
+        # the joint path inside each piece, where the middle rows bound the jerk
+        self._inside = tuple(
+            (f, joints.evaluate((1 - f) * self.knots_m[:-1] + f * self.knots_m[1:], "right"))
+            for f in (_nlp.INSIDE_FRACTIONS if self.mid_rows else ())
+        )
         self._check_static()
         self._fine = fine_samples(joints, limits, self.knots_m, self.check_period_s,
                                   self.tool_speed_m_s)  # fmt: skip
@@ -391,8 +400,9 @@ class PathProblem:
         """(IPOPT start, row tightening factors) of a warm start: a Solution of this
         problem or its ``warm_start`` dict (the primal-dual point and the factors it was
         solved with, ``tighten_<limit>``), else the initial guess and no tightening."""
-        tighten = {k: np.ones(2 * (self._n - 1) if k == "jerk" else self._n)
-                   for k, _ in self._kinds
+        rows = {"jerk": 2 * (self._n - 1)}  # the start and end jerk row of every piece
+        tighten = {k: np.ones((rows.get(k, self._n), size // rows.get(k, self._n)))
+                   for k, size in self._kinds
                    if k not in _STRUCTURAL and k not in _nlp.MID_ROWS}  # fmt: skip
         if isinstance(warm_start, Solution):
             warm_start = warm_start.warm_start
@@ -414,7 +424,7 @@ class PathProblem:
         cold = point.get("x0") is self._x_init
         retries = [(strategy, {"x0": self._initial_guess(f)}) for strategy, f in _COLD_RETRIES]
         retries = retries if cold else []
-        iterations, solver = 0, self._solver
+        iterations, solver, found = 0, self._solver, {}
         for _ in range(self.refinement_rounds + 1 + len(retries)):
             dense = None
             lbg, ubg = self._bounds(cap, tighten)
@@ -444,10 +454,19 @@ class PathProblem:
                 break
             for kind, factor in worst.items():  # tighten the rows of the violating pieces
                 tighten[kind] = tighten[kind] * factor
+            found = {k: float(np.max(dense[k][1])) for k in worst}
         point.update({f"tighten_{k}": f for k, f in tighten.items()})
         cap_label = cap if t_cap_label is None else t_cap_label
-        return self._verified(x, converged, status, iterations, weight, max_time_s, cap_label,
-                              start, point, exact, dense)  # fmt: skip
+        solution = self._verified(x, converged, status, iterations, weight, max_time_s,
+                                  cap_label, start, point, exact, dense)  # fmt: skip
+        if found and not converged:  # say why a re-solve after a tightening failed
+            seen = ", ".join(f"{k} {r:.6f}" for k, r in found.items())
+            at = f" at T ≤ {cap:.9g} s" if cap < _T_CAP_NONE else ""
+            message = (f"{solution.message}, after the dense check found peak/limit {seen} "
+                       f"between the knots and the rows there were tightened: the tightened "
+                       f"NLP{at} may have no solution")  # fmt: skip
+            solution = replace(solution, message=message)
+        return solution
 
     def _ipopt(self, solver, args: dict, screened: bool) -> tuple[dict, dict]:
         """(result, stats) of one IPOPT call ``solver(**args)``.
