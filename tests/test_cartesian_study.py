@@ -2,10 +2,22 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pandas as pd
 import pytest
 
-from studies.cartesian import CartesianTaskError, load_cartesian_task, main, trade_off
+import kinematics
+from studies.cartesian import (
+    CartesianTaskError,
+    _joint_path,
+    _problem,
+    load_cartesian_task,
+    main,
+    trade_off,
+)
+
+TASKS = Path(__file__).resolve().parents[1] / "studies" / "tasks" / "cartesian"
 
 TASK = """
 [cartesian]
@@ -79,3 +91,23 @@ def test_bad_task_files_name_the_key(tmp_path, edit, key):
     task.write_text(TASK.replace(*edit))
     with pytest.raises(CartesianTaskError, match=key):
         load_cartesian_task(task)
+
+
+# T_min (s) and exact E (N²·m²·s) of the shipped weld seam, as studies.cartesian solves
+# it (its task file's 100 knots and tool speed; measured when the path NLP got its
+# corrected energy quadrature, quarter-piece jerk rows and per-joint refinement). A
+# change that makes either worse fails; one that makes it better fails too, to be
+# pinned anew with its commit saying why.
+WELD_SEAM_GOLDEN = (5.137935636056756, 452173.8188164059)
+
+
+def test_shipped_weld_seam_minimum_time_is_pinned():
+    task = load_cartesian_task(TASKS / "weld_seam.toml")
+    robot = kinematics.load_robot(task.robot)
+    _, joints = _joint_path(robot, task)
+    fastest = _problem(robot, joints, task).solve_min_time()
+    assert fastest.success, fastest.message
+    assert max(fastest.worst_limit_ratio, 1.0) <= 1 + 1e-6
+    t_golden, e_golden = WELD_SEAM_GOLDEN
+    assert fastest.total_time_s == pytest.approx(t_golden, rel=1e-7)
+    assert fastest.energy_N2m2s == pytest.approx(e_golden, rel=1e-6)
