@@ -1,7 +1,8 @@
 """How near the optimum the optimiser gets: lexicographic T_min, ε check, cold iterations.
 
 Run: ``PYTHONPATH=. python benchmarks/bench_optimum.py [--tasks pick_and_place random_1 random_2]
-[--families hybrid535 quintic septic] [--intervals 20] [--starts | --curve TASK FAMILY]``
+[--families hybrid535 quintic septic] [--intervals 20] [--starts | --profile | --curve TASK
+FAMILY]``
 
 For each task (``random_<seed>``: the held-out :func:`studies.families.random_task`) and
 family it prints, in one run: the cold lexicographic minimum time
@@ -24,6 +25,13 @@ cold lexicographic minimum time: stage 2 from both starts always (before) and wi
 continuation skipped where :func:`optim._active_set.sliver_test` finds one stage-2
 minimum (after): the test's verdict and margin, both exact energies (equal?), the
 iterations (stage 1 / stage 2 / all) and CPU seconds of each.
+
+``--profile`` prints instead, per task, family and torque limits on/off, where the cold
+lexicographic minimum time's IPOPT iterations go: stage 1, stage 2 from stage 1's point
+and the continuation (T ≤ T₁·(1 + 1e-6), then the cap), each solve's iterations per
+torque refinement round (``a+b``: a second round of b iterations after a new node), each
+stage-2 start's exact energy (a start above the cap by any amount does not count), the
+winner, the returned T and exact E and the CPU seconds.
 
 ``--curve TASK FAMILY`` prints instead the least energy at caps T₁·(1 + d) near the
 minimum time (torque limits on), each an ε solve warm from stage 1's point (independent
@@ -154,6 +162,62 @@ def _starts_table(tasks, families) -> None:
     print(f"\nCPU total: {cpu[0]:.1f} s two starts, {cpu[1]:.1f} s after")
 
 
+def _profiled(problem):
+    """(solve_min_time, its CPU s, [(cap, [iterations of each round], Solution)]) of a
+    cold solve, every :func:`optim._solve.solve_rounds` call of it traced."""
+    import optim._solve as solve
+
+    calls, rounds = [], []
+    run, check = lexicographic.solve_rounds, solve.verified
+
+    def traced_run(problem, w, t_ref, e_ref, t_cap, warm_start, **kwargs):
+        rounds.append([])
+        solution = run(problem, w, t_ref, e_ref, t_cap, warm_start, **kwargs)
+        counts = rounds.pop()
+        calls.append((t_cap, list(np.diff(counts, prepend=0)), solution))
+        return solution
+
+    def traced_check(problem, x, converged, status, iterations, *args):
+        rounds[-1].append(iterations)  # the iterations so far of this solve_rounds call
+        return check(problem, x, converged, status, iterations, *args)
+
+    lexicographic.solve_rounds, solve.verified = traced_run, traced_check
+    try:
+        start = time.process_time()
+        fastest = problem.solve_min_time()
+        return fastest, time.process_time() - start, calls
+    finally:
+        lexicographic.solve_rounds, solve.verified = run, check
+
+
+def _profile_table(tasks, families) -> None:
+    """Where the cold minimum time's iterations go, per task, family and torque on/off."""
+    print("| task | family | τ | T_min [s] | E [(N·m)²·s] | stage 1 | from stage 1's point "
+          "| continuation: T₁(1+1e-6) | then the cap | total | E direct | E continuation "
+          "| won | CPU s |")  # fmt: skip
+    print("|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|")
+    for name in tasks:
+        task = _task(name)
+        for family in families:
+            for torque in (True, False):
+                problem = task.problem(family=family, torque_limits=torque)
+                problem.build_solver()
+                fastest, cpu, calls = _profiled(problem)
+                cells = ["+".join(str(int(i)) for i in rounds) for _, rounds, _ in calls]
+                cells += ["–"] * (4 - len(cells))
+                cap = fastest.first_stage_time_s * (1 + lexicographic.TIME_SLACK)
+                energies = [lexicographic._outcome(s, cap) for c, _, s in calls[1:] if c == cap]
+                energies += ["–"] * (2 - len(energies))
+                won = "stage 1"  # stage 2 gained nothing
+                if " won (E: " in fastest.message:
+                    direct = "from stage 1's point won" in fastest.message
+                    won = "stage 1's point" if direct else "continuation"
+                print(f"| {name} | {family} | {'on' if torque else 'off'} "
+                      f"| {fastest.total_time_s:.12g} | {fastest.objective_energy:.10g} "
+                      f"| {' | '.join(cells)} | {fastest.iterations} | {' | '.join(energies)} "
+                      f"| {won} | {cpu:.1f} |", flush=True)  # fmt: skip
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = make_parser("python benchmarks/bench_optimum.py", __doc__)
     parser.add_argument("--tasks", nargs="+", default=["pick_and_place", "random_1", "random_2"],
@@ -167,10 +231,17 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--starts", action="store_true",
                         help="print stage 2's starts before/after the single-minimum test "
                              "instead of the table")  # fmt: skip
+    parser.add_argument("--profile", action="store_true",
+                        help="print where the cold minimum time's iterations go (each "
+                             "stage, start and refinement round) instead of the table")  # fmt: skip
     args = parser.parse_args(argv)
     print(f"<!-- {uptime()} -->")
     if args.starts:
         _starts_table(args.tasks, args.families)
+        print(f"<!-- {uptime()} -->")
+        return
+    if args.profile:
+        _profile_table(args.tasks, args.families)
         print(f"<!-- {uptime()} -->")
         return
     if args.curve:
