@@ -48,6 +48,10 @@ def test_second_stage_from_stage_1_and_from_the_continuation_keeps_the_least(mon
     assert start is first and start_w is first and start_f is wider
     assert solution.total_time_s <= cap  # exactly, not to a tolerance
     assert solution.iterations == sum(s.iterations for _, _, s in calls)
+    # a budget (what this case took: 19 in stage 1, 17 from stage 1's point, 16 + 21 in the
+    # continuation's two legs), not a target: issue 23 asks for at most 40 in all, which
+    # the two stage-2 starts alone exceed here (docs/benchmarks.md)
+    assert first.iterations <= 19 and solution.iterations <= 73
     counted = [s for s in (direct, final) if s.success and s.total_time_s <= cap]
     assert counted, (direct.message, final.message)
     least = min(s.objective_energy for s in counted)
