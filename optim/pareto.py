@@ -346,6 +346,8 @@ def _solve_row(problem, method, parameter, warm_start, anchors) -> tuple[dict[st
                 t_min = fastest.total_time_s
                 t_max = max(cheapest.total_time_s, t_min)
                 cap = t_min + parameter * (t_max - t_min)
+                if end is None and t_max == t_min:  # every cap is T_min: the minimum time
+                    end = 0  # is the least energy there (lexicographic, solve_min_time)
                 solution = ((fastest, cheapest)[end] if end is not None
                             else problem.solve_min_energy(cap, warm_start=warm_start))  # fmt: skip
                 row = solution.to_dict()

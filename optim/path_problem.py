@@ -387,12 +387,27 @@ class PathProblem:
                            screened=0.0 < weight < 1.0)  # fmt: skip
 
     def single_objective_optima(self) -> tuple[Solution, Solution]:
-        """(minimum-time, minimum-energy) solutions, cached: the ends of every front."""
+        """(minimum-time, minimum-energy) solutions, cached: the ends of every front.
+
+        The minimum energy is solved from the minimum time. Where it ends with no less
+        exact energy than the minimum-time motion itself (after its refinement rounds, a
+        local minimum of a differently tightened NLP), the minimum-time motion is the
+        least-energy one found and is both ends (its message says so): the front is that
+        one point (:func:`optim.pareto_front`). On glue_contour the minimum-energy solve
+        ended 0.003 % above the fastest motion's exact energy, and the ε points between
+        were all dominated by it or failed in their refinement.
+        """
         if self._optima is None:
             fastest = self.solve_min_time()
             cheapest = self._solve(0.0, 1.0, self._energy_scale, _T_CAP_NONE,
                                    fastest if fastest.success else None,
                                    screened=True)  # fmt: skip
+            if (fastest.success and cheapest.success
+                    and cheapest.objective_energy >= fastest.objective_energy):  # fmt: skip
+                note = (f"; also the least-energy motion found: the minimum-energy solve from "
+                        f"it ended at exact E = {cheapest.objective_energy:.12g} "
+                        f"{self.energy_objective.unit}, no less than this motion's")  # fmt: skip
+                cheapest = replace(fastest, message=fastest.message + note)
             self._optima = (fastest, cheapest)
         return self._optima
 

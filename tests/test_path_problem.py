@@ -8,13 +8,15 @@ the robot's FK against the polyline (the corner tolerance); kinematics' rne for 
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from robot_variants import rb08a3_urdf
 from test_corners import _distance_to_polyline
 
 import kinematics
-from optim import PathProblem
+from optim import PathProblem, pareto_front
 from planning import JointPathError, joint_path, smooth_corners
 
 MM = 1e-3
@@ -264,3 +266,30 @@ def test_fill_splits_every_long_gap_as_linspace():
     )
     np.testing.assert_allclose(_fill(t, PERIOD), reference, rtol=0, atol=1e-15)
     assert _fill(np.array([0.0, 1e-4, 2e-4]), PERIOD).size == 0
+
+
+def test_a_min_energy_solve_above_the_fastest_makes_the_front_that_one_point(
+    rb, path, q_start, fastest, monkeypatch
+):
+    # the minimum-energy solve ending with more exact energy than the fastest motion (a
+    # local minimum after its refinement rounds; measured on glue_contour) is replaced by
+    # the fastest motion, and a front between identical ends solves nothing: every ε cap
+    # is T_min, where solve_min_time is already the least energy
+    problem = PathProblem(rb, path, q_start=q_start, grid_points=GRID)
+    problem._build()
+    problem._min_time = fastest  # the cold minimum time of the same problem
+    worse = replace(fastest, energy_values={k: 1.01 * v for k, v in fastest.energy_values.items()},
+                    energy_N2m2s=1.01 * fastest.energy_N2m2s,
+                    total_time_s=1.1 * fastest.total_time_s)  # fmt: skip
+    assert worse.objective_energy > fastest.objective_energy
+    solves = []
+    monkeypatch.setattr(problem, "_solve", lambda *a, **k: solves.append(a) or worse)
+    fast, cheap = problem.single_objective_optima()
+    assert fast is fastest and len(solves) == 1
+    assert cheap.total_time_s == fastest.total_time_s
+    assert cheap.energy_N2m2s == fastest.energy_N2m2s
+    assert "also the least-energy motion found" in cheap.message
+    front = pareto_front(problem, 5, "epsilon")
+    assert len(solves) == 1  # no ε solve
+    assert front["success"].all() and (front["total_time_s"] == fastest.total_time_s).all()
+    assert (front["energy_N2m2s"] == fastest.energy_N2m2s).all()
