@@ -422,8 +422,7 @@ class PathProblem:
         start = time.perf_counter()
         point, tighten = self._start_point(warm_start)
         cold = point.get("x0") is self._x_init
-        retries = [(strategy, {"x0": self._initial_guess(f)}) for strategy, f in _COLD_RETRIES]
-        retries = retries if cold else []
+        retries = list(_COLD_RETRIES) if cold else []  # (barrier, slowdown of the guess)
         iterations, solver, found = 0, self._solver, {}
         for _ in range(self.refinement_rounds + 1 + len(retries)):
             dense = None
@@ -442,13 +441,15 @@ class PathProblem:
                        float(np.sum(self._split(x)[2])),
                        int(stats.get("iter_count", 0)))  # fmt: skip
             if not converged and retries and not np.any(tighten_used(tighten)):
-                strategy, point = retries.pop(0)  # a cold start failed: retried
+                strategy, slowdown = retries.pop(0)  # a cold start failed: retried
+                point = {"x0": self._initial_guess(slowdown)}
                 solver = _nlp.solver(self, strategy)
                 continue
             if not converged or np.any(self._split(x)[2] <= 0):
                 break
-            dense = self.check(self.trajectory(x))
-            worst = tightening(self.trajectory(x), dense, self._enforced())
+            trajectory = self.trajectory(x)
+            dense = self.check(trajectory)
+            worst = tightening(trajectory, dense, self._enforced())
             _log.debug("violations: %s", {k: float(1 / np.min(f)) for k, f in worst.items()})
             if not worst:
                 break
@@ -458,7 +459,8 @@ class PathProblem:
         point.update({f"tighten_{k}": f for k, f in tighten.items()})
         cap_label = cap if t_cap_label is None else t_cap_label
         solution = self._verified(x, converged, status, iterations, weight, max_time_s,
-                                  cap_label, start, point, exact, dense)  # fmt: skip
+                                  cap_label, start, point, exact, dense,
+                                  trajectory if dense is not None else None)  # fmt: skip
         if found and not converged:  # say why a re-solve after a tightening failed
             seen = ", ".join(f"{k} {r:.6f}" for k, r in found.items())
             at = f" at T ≤ {cap:.9g} s" if cap < _T_CAP_NONE else ""
@@ -520,16 +522,17 @@ class PathProblem:
         return names
 
     def _verified(self, x, converged, status, iterations, weight, max_time_s, cap, start, warm,
-                  exact=True, dense=None):  # fmt: skip
+                  exact=True, dense=None, trajectory=None):  # fmt: skip
         """The Solution of one NLP result, checked densely (:meth:`check`) and with the
         exact energies (:func:`kinematics.energy_metrics_and_values`; NaN unless ``exact``:
-        the first stage of :meth:`solve_min_time` compares NLP energies only)."""
+        the first stage of :meth:`solve_min_time` compares NLP energies only). ``dense``
+        and ``trajectory``: those of ``x`` from the last refinement round, if checked."""
         nan = np.full(self.dof, np.nan)
         if not np.all(np.isfinite(x)) or np.any(self._split(x)[2] <= 0):
             return self._failed(status, "the solver returned no usable time law", weight,
                                 max_time_s,
                                 start, iterations)  # fmt: skip
-        trajectory = self.trajectory(x)
+        trajectory = self.trajectory(x) if trajectory is None else trajectory
         dense = self.check(trajectory) if dense is None else dense  # that of the last round
         metrics, values = None, None
         if exact:  # on the interpolant of the exact fine samples (planning.DenseJointPath)
