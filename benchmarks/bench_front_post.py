@@ -1,7 +1,7 @@
 """Where a front point's time goes, before vs after: the solver against the post-processing.
 
 Run:  PYTHONPATH=. python benchmarks/bench_front_post.py [--before REV] [--cases ...]
-          [--screening off,on]
+          [--screening off,on] [--build bench|study]
 
 For each case the 21-point ε front (``optim.pareto_front(problem, 21, "epsilon")``, after
 the problem's build and its minimum time, which are not counted) is solved in a fresh
@@ -13,12 +13,20 @@ machine's load. The path fronts with screening off and on::
 
     PYTHONPATH=. python benchmarks/bench_front_post.py --before '' --cases contour12,seam,weld_seam
 
+The minimum time and the front of the shipped Cartesian tasks as ``studies.cartesian``
+builds them (issue 22: both together within 10 s), against ``main``::
+
+    PYTHONPATH=. python benchmarks/bench_front_post.py --build study --screening on \
+        --cases contour12,weld_seam,glue_contour
+
 Cases:
 
 * ``seam``: ``PathProblem`` along the five-corner seam of ``bench_cartesian.py`` (5 mm,
   septic G2 blends, 120 grid points, jerk limits on);
-* ``weld_seam``, ``contour12``: the Cartesian study task files, as
-  ``bench_cartesian.py --front-tasks`` builds them;
+* ``weld_seam``, ``contour12``, ``glue_contour``: the Cartesian study task files, as
+  ``bench_cartesian.py --front-tasks`` builds them (``--build bench``: the default
+  corner blends, IK from ``bench_cartesian.READY``) or as ``studies.cartesian`` does
+  (``--build study``: its ``_joint_path`` and ``_problem``, the robot of the task file);
 * ``pick_and_place``: the joint-space ``TimeEnergyProblem`` of the shipped task.
 
 Printed per case and tree: the front's CPU and wall time, the cold minimum time's CPU
@@ -28,7 +36,8 @@ NLP's own evaluations), in the exact energies and peaks
 (``kinematics.energy_metrics_and_values``), in the dense limit check
 (``PathProblem.check``; for a ``TimeEnergyProblem`` the rest of ``optim._verify.verified``,
 its exact limit ratios), and the remainder; the ``rne`` calls of one energy pass; and
-the largest relative difference between the two trees of the front's T, exact E, W,
+the largest relative difference between the two trees of the minimum time's T and E and
+the front's T, exact E, W,
 every exact energy model and peak torque ratio, point by point (a peak of round-off size,
 e.g. 1e-18 on a joint without load, makes that large), and of T and E alone. The load
 (``uptime``) is printed before and after.
@@ -50,12 +59,14 @@ from _common import ROOT, checkout, run_worker, uptime  # noqa: E402
 
 from studies._cli import make_parser  # noqa: E402
 
-CASES = ("seam", "weld_seam", "contour12", "pick_and_place")
+CASES = ("seam", "weld_seam", "contour12", "glue_contour", "pick_and_place")
+BUILDS = ("bench", "study")
 
 
-def _problem(case: str, timing: dict | None = None):
-    """The problem of ``case``, built, with its minimum time solved (its CPU time in
-    ``timing["min_time_cpu_s"]``, not in the front's)."""
+def _problem(case: str, timing: dict | None = None, build: str = "bench"):
+    """The problem of ``case``, built (``build``: a Cartesian task as this benchmark or
+    as ``studies.cartesian`` builds it), with its minimum time solved (its CPU time in
+    ``timing["min_time_cpu_s"]``, not in the front's; its T and E in ``timing``)."""
     sys.path.insert(0, str(Path.cwd() / "benchmarks"))
     import kinematics
     import planning
@@ -72,6 +83,14 @@ def _problem(case: str, timing: dict | None = None):
         path, rotation = bc.case_paths("seam")
         problem = PathProblem(robot, bc.joints_of(robot, path, rotation), jerk_limits=True,
                               grid_points=120)  # fmt: skip
+    elif build == "study":
+        from studies.cartesian import TASKS, _joint_path, load_cartesian_task
+        from studies.cartesian import _problem as study_problem
+
+        task = load_cartesian_task(TASKS / f"{case}.toml")
+        robot = kinematics.load_robot(task.robot)
+        _, joints = _joint_path(robot, task)
+        problem = study_problem(robot, joints, task)
     else:
         import bench_cartesian as bc
 
@@ -84,9 +103,10 @@ def _problem(case: str, timing: dict | None = None):
         problem = PathProblem(robot, joints, tool_speed_m_s=task.tool_speed_m_s,
                               grid_points=task.grid_points)  # fmt: skip
     start = time.process_time()
-    problem.solve_min_time()
+    fastest = problem.solve_min_time()
     if timing is not None:
         timing["min_time_cpu_s"] = time.process_time() - start
+        timing["min_time"] = [float(fastest.total_time_s), float(fastest.energy_N2m2s)]
     return problem
 
 
@@ -106,7 +126,7 @@ def _timed(owner, name: str, clock: dict, key: str, count: bool = False):
     setattr(owner, name, wrapper)
 
 
-def front_worker(case: str, screening: str = "on"):
+def front_worker(case: str, screening: str = "on", build: str = "bench"):
     """One row: the front's CPU time, its per-point split and its (T, E) values;
     ``screening="off"``: :data:`optim._screen.ENABLED` off (a tree from before the
     screening has no ``optim._screen``: it runs unscreened whatever the setting)."""
@@ -125,7 +145,7 @@ def front_worker(case: str, screening: str = "on"):
 
         screen.ENABLED = screening == "on"
     timing = {}
-    problem = _problem(case, timing)
+    problem = _problem(case, timing, build)
     clock = dict.fromkeys(("casadi", "energy", "energy_calls", "check", "verified", "rne"), 0)
     _timed(path_problem, "energy_metrics_and_values", clock, "energy", count=True)
     _timed(verify, "energy_metrics_and_values", clock, "energy", count=True)
@@ -158,10 +178,13 @@ def front_worker(case: str, screening: str = "on"):
         "rne_per_pass": clock["rne"] / points,
         "success": int(front["success"].sum()),
         "values": {  # T, the exact E and W, every exact energy model, the peak torques
-            c: [float(x) for x in front[c]]
-            for c in front.columns
-            if c in ("total_time_s", "energy_N2m2s", "mechanical_work_J")
-            or (c.startswith(("energy_", "peak_torque_ratio")) and front[c].dtype.kind == "f")
+            "min_time_T_E": timing["min_time"],
+            **{
+                c: [float(x) for x in front[c]]
+                for c in front.columns
+                if c in ("total_time_s", "energy_N2m2s", "mechanical_work_J")
+                or (c.startswith(("energy_", "peak_torque_ratio")) and front[c].dtype.kind == "f")
+            },
         },
     }
 
@@ -187,6 +210,9 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--screening", default="off,on",
                         help="comma-separated row-screening settings of this tree's rows "
                         "(off, on)")  # fmt: skip
+    parser.add_argument("--build", default="bench", choices=BUILDS,
+                        help="how the Cartesian task cases are built: as this benchmark "
+                        "(bench) or as studies.cartesian (study)")  # fmt: skip
     args = parser.parse_args(argv)
     cases = [c for c in args.cases.split(",") if c]
     for c in cases:
@@ -202,7 +228,8 @@ def main(argv: list[str] | None = None) -> None:
             runs = [(args.before, before_tree, "on")] if before_tree is not None else []
             runs += [(f"this tree, screening {c}", ROOT, c) for c in settings]
             for label, tree, setting in runs:
-                (row,) = run_worker(tree, front_worker, case=case, screening=setting)
+                (row,) = run_worker(tree, front_worker, case=case, screening=setting,
+                                    build=args.build)  # fmt: skip
                 rows.append((label, row))
                 print(f"{case} ({label}): front CPU {row['front_cpu_s']:.2f} s", file=sys.stderr)
     print(
@@ -215,7 +242,8 @@ def main(argv: list[str] | None = None) -> None:
     for label, r in rows:
         first.setdefault(r["case"], r)
         diff = _difference(r, first[r["case"]])
-        diff_te = _difference(r, first[r["case"]], ("total_time_s", "energy_N2m2s"))
+        diff_te = _difference(r, first[r["case"]],
+                              ("min_time_T_E", "total_time_s", "energy_N2m2s"))  # fmt: skip
         print(
             f"| {r['case']} | {label} | {r['front_cpu_s']:.2f} | {r['front_wall_s']:.2f} | "
             f"{r['min_time_cpu_s']:.2f} | {r['min_time_cpu_s'] + r['front_cpu_s']:.2f} | "
