@@ -102,19 +102,34 @@ class DenseJointPath:
     def evaluate(self, s, side: str = "right") -> JointPathSample:
         """q, q', q'', q''' at ``s`` (M,) by the interpolants (``side`` at a node); the
         smallest singular value interpolated linearly between the nodes' exact ones."""
+        s, k, u = self._locate(s, side)
+        sigma = self.grid.min_singular_value
+        return JointPathSample(s, *self._horner(k, u, range(4)),
+                               (1 - u) * sigma[k] + u * sigma[k + 1])  # fmt: skip
+
+    def derivatives(self, s, orders, side: str = "right") -> list[np.ndarray]:
+        """q^(k) (M, n) for each k in ``orders`` (0…3) at ``s`` (M,): those of
+        :meth:`evaluate`, bit for bit, without the orders not asked for (the energy
+        pass needs q, q', q'' or q' alone, and q, degree 7, is most of the work)."""
+        _, k, u = self._locate(s, side)
+        return self._horner(k, u, orders)
+
+    def _locate(self, s, side):
         s = np.clip(np.atleast_1d(np.asarray(s, dtype=float)), 0.0, self.length_m)
         nodes = self.grid.s_m
         k = np.clip(np.searchsorted(nodes, s, side=side) - 1, 0, nodes.size - 2)
-        u = (s - nodes[k]) / (nodes[k + 1] - nodes[k])
+        return s, k, (s - nodes[k]) / (nodes[k + 1] - nodes[k])
+
+    def _horner(self, k, u, orders) -> list[np.ndarray]:
         out, column = [], u[:, None]
-        for c in self.coefficients:  # q, q', q'', q''': degree 7, 5, 3, 1 in u
+        for order in orders:  # q, q', q'', q''': degree 7, 5, 3, 1 in u
+            c = self.coefficients[order]
             ck = c[k]  # one gather of the intervals' coefficients, (M, 2m, n)
             value = ck[:, -1]
             for p in range(c.shape[1] - 2, -1, -1):  # Horner
                 value = value * column + ck[:, p]
             out.append(value)
-        sigma = self.grid.min_singular_value
-        return JointPathSample(s, *out, (1 - u) * sigma[k] + u * sigma[k + 1])
+        return out
 
 
 def _coefficients(right: JointPathSample, left: JointPathSample) -> tuple:

@@ -149,9 +149,29 @@ class TimedJointPath:
 
     def evaluate_many(self, t, derivatives=(0, 1, 2)) -> tuple[np.ndarray, ...]:
         """The joint derivatives ``derivatives`` (each 0…3) at ``t``, (M, n) each."""
+        if 3 not in derivatives and hasattr(self.joints, "derivatives"):
+            return self._interpolated(t, derivatives)
         m = self.motion(t)
         table = (m.q_rad, m.qd_rad_s, m.qdd_rad_s2, m.qddd_rad_s3)
         return tuple(table[d] for d in derivatives)
+
+    def _interpolated(self, t, derivatives) -> tuple[np.ndarray, ...]:
+        """:meth:`evaluate_many` (orders 0…2) along a :class:`planning.DenseJointPath`:
+        the chain rule of :meth:`motion` on the s-derivatives it needs only, the same bits
+        (the energy pass's q̇ alone in its root finding, q, q̇, q̈ elsewhere: no q‴, q⃛)."""
+        t = np.clip(np.atleast_1d(np.asarray(t, float)), 0.0, self.duration)
+        s, v, a = (self.law.derivative(t, k) for k in range(3))
+        orders = sorted(set().union(*({0: {0}, 1: {1}, 2: {1, 2}}[d] for d in derivatives)))
+        g = dict(zip(orders, self.joints.derivatives(s, orders), strict=True))
+        v_, a_ = v[:, None], a[:, None]
+        table = {0: lambda: g[0], 1: lambda: g[1] * v_,
+                 2: lambda: g[2] * v_**2 + g[1] * a_}  # fmt: skip  # as planning.chain_rule
+        out = tuple(table[d]() for d in derivatives)
+        if np.any(self._held):
+            for d, rates in zip(derivatives, out, strict=True):
+                if d > 0:
+                    rates[:, self._held] = 0.0
+        return out
 
     def evaluate(self, t, derivative: int = 0) -> np.ndarray:
         """d^derivative q / dt^derivative at ``t`` (M,), (M, n), rad/s^k (0…3)."""
