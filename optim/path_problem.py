@@ -389,14 +389,10 @@ class PathProblem:
     def single_objective_optima(self) -> tuple[Solution, Solution]:
         """(minimum-time, minimum-energy) solutions, cached: the ends of every front.
 
-        The minimum energy is solved from the minimum time. Where it ends with no less
-        exact energy than the minimum-time motion itself (after its refinement rounds, a
-        local minimum of a differently tightened NLP), the minimum-time motion is the
-        least-energy one found and is both ends (its message says so): the front is that
-        one point (:func:`optim.pareto_front`). On glue_contour the minimum-energy solve
-        ended 0.003 % above the fastest motion's exact energy, and the ε points between
-        were all dominated by it or failed in their refinement.
-        """
+        Where the minimum-energy solve (from the minimum time) ends with no less exact
+        energy than the fastest motion (a local minimum of its own refined NLP: 0.003 %
+        above on glue_contour), the fastest motion is both ends, its message says so, and
+        the front is that one point (:func:`optim.pareto_front`)."""
         if self._optima is None:
             fastest = self.solve_min_time()
             cheapest = self._solve(0.0, 1.0, self._energy_scale, _T_CAP_NONE,
@@ -453,8 +449,7 @@ class PathProblem:
             point = {"x0": x, "lam_x0": np.asarray(result["lam_x"]).ravel(),
                      "lam_g0": np.asarray(result["lam_g"]).ravel()}  # fmt: skip
             _log.debug("round: %s, T = %.9g, iterations %d", status,
-                       float(np.sum(self._split(x)[2])),
-                       int(stats.get("iter_count", 0)))  # fmt: skip
+                       float(np.sum(self._split(x)[2])), int(stats.get("iter_count", 0)))
             if not converged and retries and not np.any(tighten_used(tighten)):
                 strategy, slowdown = retries.pop(0)  # a cold start failed: retried
                 point = {"x0": self._initial_guess(slowdown)}
@@ -479,10 +474,9 @@ class PathProblem:
         if found and not converged:  # say why a re-solve after a tightening failed
             seen = ", ".join(f"{k} {r:.6f}" for k, r in found.items())
             at = f" at T ≤ {cap:.9g} s" if cap < _T_CAP_NONE else ""
-            message = (f"{solution.message}, after the dense check found peak/limit {seen} "
-                       f"between the knots and the rows there were tightened: the tightened "
-                       f"NLP{at} may have no solution")  # fmt: skip
-            solution = replace(solution, message=message)
+            solution = replace(solution, message=f"{solution.message}, after the dense check "
+                               f"found peak/limit {seen} between the knots and the rows there "
+                               f"were tightened: the tightened NLP{at} may have no solution")
         return solution
 
     def _ipopt(self, solver, args: dict, screened: bool) -> tuple[dict, dict]:
