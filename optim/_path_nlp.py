@@ -58,8 +58,12 @@ _MAX_PIECE_S = 100.0  # s
 # 84 iterations, then 141 from the third), the adaptive one took 28 from the first
 # MUMPS without its (permuting) scaling: the same 42 iterations and optimum (to 1e-15) on
 # the seam's cold minimum time, IPOPT's CPU time 0.83 -> 0.53 s
+# MUMPS's AMF ordering (pivot order 2) instead of its default: the cold minimum time of the
+# task files contour12 9.78/9.04 -> 8.13/8.05 s CPU, weld_seam 11.90/10.89 -> 8.79/9.86 s
+# (two runs each, alternated), T the same to 1 ulp and E to 1e-14
 _PATH_IPOPT_OPTIONS = {"ipopt.mu_strategy": "monotone", "ipopt.mu_init": 1e-3,
-                       "ipopt.mumps_permuting_scaling": 0, "ipopt.mumps_scaling": 0}  # fmt: skip
+                       "ipopt.mumps_permuting_scaling": 0, "ipopt.mumps_scaling": 0,
+                       "ipopt.mumps_pivot_order": 2}  # fmt: skip
 
 
 def rates(p, v, a, j, sample):
