@@ -361,8 +361,21 @@ def choose_corner_blends(
     cache: dict[tuple, float] = {}
     failures: dict[tuple, str] = {}
 
+    # the search's first trial is its start's fine solve's first stage when it is the same
+    # NLP (same grid and check period): its T is taken, not solved again (one PathProblem
+    # and its cold solve fewer per call; every trial and the choice are unchanged)
+    judged_start = judged[search_start][2]
+    same_nlp = (coarse_grid == fine[0]
+                and coarse_check_s == problem_kwargs.get("check_period_s", 5e-4))  # fmt: skip
+    known = {}
+    if same_nlp and judged_start is not None and judged_start.success:
+        known[tuple(np.round(x, 12))] = (judged_start.first_stage_time_s, judged_start.message)
+
     def cost(vector: np.ndarray) -> float:
         key = tuple(np.round(vector, 12))
+        if key in known and key not in cache:
+            cache[key], failures[key] = known.pop(key)
+            history.append(cache[key])
         if key not in cache:
             try:
                 joints = joint_path(robot, build(values_of(vector)), q_start, rotation=rotation)

@@ -528,6 +528,43 @@ def test_chosen_blend_is_no_slower_than_any_candidate_start_on_the_judged_grid(r
     assert choice.improved == (choice.gain_s > 0)
 
 
+def test_search_on_the_judged_grid_takes_its_first_trial_from_the_start_s_fine_solve(
+    rb08a3, monkeypatch
+):
+    # coarse_grid = fine_grid, the same check period: the first trial is the same NLP as
+    # the search start's fine solve's first stage, so its T is taken from it, not re-solved
+    import optim.corner_blends as blends
+    from optim import PathProblem, choose_corner_blends
+    from planning import joint_path
+
+    built = []
+
+    class Counting(PathProblem):
+        def __init__(self, *args, **kwargs):
+            built.append(kwargs.get("grid_points"))
+            super().__init__(*args, **kwargs)
+
+    monkeypatch.setattr(blends, "PathProblem", Counting)
+    q0 = _q_start(rb08a3, ONE_CORNER_M[0])
+    choice = choose_corner_blends(rb08a3, ONE_CORNER_M, 5 * MM, q0, rotation=DOWN,
+                                  max_evaluations=2, step=0.3, coarse_grid=12,
+                                  coarse_check_s=5e-3, fine_grid=12,
+                                  check_period_s=5e-3)  # fmt: skip
+    start = choice.candidate_solutions[choice.search_start]
+    # the first trial's T is the stage-1 time of the start's fine solve, as an independent
+    # stage-1 solve of that path on the same grid gives it
+    assert choice.history_s[0] == start.first_stage_time_s
+    path = choice.start_path if choice.search_start == 0 else None
+    if path is not None:
+        alone = PathProblem(rb08a3, joint_path(rb08a3, path, q0, rotation=DOWN), grid_points=12,
+                            check_period_s=5e-3).solve_min_time(lexicographic=False, exact=False)
+        assert alone.total_time_s == choice.history_s[0]
+    # problems built: a fine one per candidate start (and the winner, if it is none of
+    # them), a coarse one per trial but the first
+    assert choice.fine_evaluations in (len(choice.candidates), len(choice.candidates) + 1)
+    assert len(built) == choice.fine_evaluations + choice.evaluations - 1
+
+
 def test_blend_search_rejects_bad_options(rb08a3):
     from optim import choose_corner_blends
 
