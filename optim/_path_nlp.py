@@ -76,6 +76,18 @@ def rates(p, v, a, j, sample):
     return qd, qdd, qddd
 
 
+def _inside_rows(p, v0, a0, j, h, order: int):
+    """The joint acceleration (``order`` 1) or jerk (2) at the inside points of every piece:
+    the law at each fraction of :data:`INSIDE_FRACTIONS` of the piece's time, the joint path
+    at that of its s (``p._inside``), stacked point by point ((points · pieces) × dof)."""
+    rows = []
+    for fraction, sample in p._inside:
+        t = fraction * h
+        law = (v0 + a0 * t + j * t**2 / 2, a0 + j * t, j if order == 2 else None)
+        rows.append(rates(p, *law, sample)[order])
+    return ca.vertcat(*rows)
+
+
 def _scaled(rows, limit):
     """Each column j of ``rows`` (m × dof) divided by ``limit[j]`` (elementwise: a product
     with a dense diagonal matrix made CasADi's graph, and nlpsol, several times larger)."""
@@ -234,17 +246,18 @@ def build(p) -> None:
     lim = p.limits
     add(_scaled(qd, lim.velocity), "velocity")
     add(_scaled(qdd, lim.acceleration), "acceleration")
+    if p.mid_rows and not p.jerk_limits:
+        # without jerk limits s̈ may swing inside a piece: the acceleration at the inside
+        # points too (jerk off on glue_contour: failed, 1.29× after 8 refinement rounds, now
+        # 2.8170 s; bench_cartesian's seam 1.8763 -> 1.8700 s, contour 2.6888 -> 2.6763 s)
+        add(_scaled(_inside_rows(p, v0, a0, j, h, 1), lim.acceleration), "acceleration_mid")
     if p.jerk_limits:
         # piece k's jerk at its start knot (right side) and its end knot (left side)
         _, _, start = rates(p, v0, a0, j, sample_rows(p._right, slice(0, -1)))
         _, _, end = rates(p, v1, a1, j, sample_rows(p._left, slice(1, None)))
         add(_scaled(ca.vertcat(start, end), lim.jerk), "jerk")
         if p.mid_rows:
-            inside = []  # the law at a fraction of the piece's time, the path at that of its s
-            for fraction, sample in p._inside:
-                t = fraction * h
-                inside.append(rates(p, v0 + a0 * t + j * t**2 / 2, a0 + j * t, j, sample)[2])
-            add(_scaled(ca.vertcat(*inside), lim.jerk), "jerk_mid")
+            add(_scaled(_inside_rows(p, v0, a0, j, h, 2), lim.jerk), "jerk_mid")
     tau = torque_rows(p, v, a, qd).T  # dof × n
     if p.torque_limits:
         add(_scaled(tau.T, lim.torque), "torque")
@@ -309,7 +322,8 @@ def bounds(p, cap: float, tighten: dict) -> tuple[np.ndarray, np.ndarray]:
 
 #: The middle rows and the rows whose tightening they share (per piece: the tighter one of
 #: its two knots' rows, or of its start and end jerk rows).
-MID_ROWS = {"jerk_mid": "jerk", "tool_speed_mid": "tool_speed"}
+MID_ROWS = {"jerk_mid": "jerk", "tool_speed_mid": "tool_speed",
+            "acceleration_mid": "acceleration"}
 
 
 def _mid_factor(tighten: dict, kind: str) -> np.ndarray:

@@ -34,7 +34,8 @@ The rows hold at the knots and (``mid_rows``, default) the joint jerk also at a 
 the middle and three quarters of each piece, the tool speed at its middle: the law's ṡ,
 s̈ at that fraction f of the piece's time (:math:`v_k + a_k f h_k + j_k (f h_k)^2/2`,
 :math:`a_k + j_k f h_k`) with the joint path's q', q'', q''' at the same fraction of its
-s-interval (no new variables; :data:`optim._path_nlp.INSIDE_FRACTIONS`). With knot rows alone
+s-interval (no new variables; :data:`optim._path_nlp.INSIDE_FRACTIONS`); without jerk
+limits the joint acceleration there instead of the jerk. With knot rows alone
 the optimum chattered between the knots (s̈ alternating in sign from knot to knot at the
 tool-speed limit of the weld_seam task), the refinement then tightened the rows and the
 motion was slower: weld_seam's T_min 5.2370 -> 5.1393 s with the middle rows (100
