@@ -35,14 +35,13 @@ the middle and three quarters of each piece, the tool speed at its middle: the l
 s̈ at that fraction f of the piece's time (:math:`v_k + a_k f h_k + j_k (f h_k)^2/2`,
 :math:`a_k + j_k f h_k`) with the joint path's q', q'', q''' at the same fraction of its
 s-interval (no new variables; :data:`optim._path_nlp.INSIDE_FRACTIONS`); without jerk
-limits the joint acceleration there instead of the jerk. With knot rows alone
-the optimum chattered between the knots (s̈ alternating in sign from knot to knot at the
-tool-speed limit of the weld_seam task), the refinement then tightened the rows and the
-motion was slower: weld_seam's T_min 5.2370 -> 5.1393 s with the middle rows (100
-knots), the 12-point contour's 4.0742 -> 4.0675 s (120 knots). Every result is then
-checked independently of the NLP (:meth:`PathProblem.check`): the joint motion of the
-returned trajectory by the chain rule every ``check_period_s`` (0.5 ms) plus both sides
-of every knot, torque by
+limits the joint acceleration there instead of the jerk. With knot rows alone the optimum
+chattered between the knots (s̈ alternating in sign from knot to knot at the tool-speed
+limit of weld_seam), the refinement then tightened the rows and the motion was slower:
+weld_seam's T_min 5.2370 -> 5.1393 s with the middle rows (100 knots), the 12-point
+contour's 4.0742 -> 4.0675 s (120 knots). Every result is then checked independently of
+the NLP (:meth:`PathProblem.check`): the joint motion of the returned trajectory by the
+chain rule every ``check_period_s`` (0.5 ms) plus both sides of every knot, torque by
 :func:`kinematics.dynamics.rne` at the same samples, the tool speed likewise
 (:func:`optim._path_check.dense_ratios`: q and its s-derivatives by IK at fine path
 parameters at most 0.1 mm apart, solved once per problem; the samples in between,
