@@ -323,7 +323,7 @@ def bounds(p, cap: float, tighten: dict) -> tuple[np.ndarray, np.ndarray]:
 #: The middle rows and the rows whose tightening they share (per piece: the tighter one of
 #: its two knots' rows, or of its start and end jerk rows).
 MID_ROWS = {"jerk_mid": "jerk", "tool_speed_mid": "tool_speed",
-            "acceleration_mid": "acceleration"}
+            "acceleration_mid": "acceleration"}  # fmt: skip
 
 
 def _mid_factor(tighten: dict, kind: str) -> np.ndarray:

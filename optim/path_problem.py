@@ -389,10 +389,9 @@ class PathProblem:
     def single_objective_optima(self) -> tuple[Solution, Solution]:
         """(minimum-time, minimum-energy) solutions, cached: the ends of every front.
 
-        Where the minimum-energy solve (from the minimum time) ends with no less exact
-        energy than the fastest motion (a local minimum of its own refined NLP: 0.003 %
-        above on glue_contour), the fastest motion is both ends, its message says so, and
-        the front is that one point (:func:`optim.pareto_front`)."""
+        Where the minimum-energy solve (from the minimum time) ends with no less exact energy
+        than the fastest motion (0.003 % more on glue_contour: a local minimum of its own
+        refined NLP), the fastest motion is both ends and says so: a one-point front."""
         if self._optima is None:
             fastest = self.solve_min_time()
             cheapest = self._solve(0.0, 1.0, self._energy_scale, _T_CAP_NONE,
@@ -448,8 +447,8 @@ class PathProblem:
             converged = bool(stats.get("success", False)) and np.all(np.isfinite(x))
             point = {"x0": x, "lam_x0": np.asarray(result["lam_x"]).ravel(),
                      "lam_g0": np.asarray(result["lam_g"]).ravel()}  # fmt: skip
-            _log.debug("round: %s, T = %.9g, iterations %d", status,
-                       float(np.sum(self._split(x)[2])), int(stats.get("iter_count", 0)))
+            _log.debug("round: %s, T = %.9g, iterations %d", status, np.sum(self._split(x)[2]),
+                       stats.get("iter_count", 0))  # fmt: skip
             if not converged and retries and not np.any(tighten_used(tighten)):
                 strategy, slowdown = retries.pop(0)  # a cold start failed: retried
                 point = {"x0": self._initial_guess(slowdown)}
@@ -474,9 +473,10 @@ class PathProblem:
         if found and not converged:  # say why a re-solve after a tightening failed
             seen = ", ".join(f"{k} {r:.6f}" for k, r in found.items())
             at = f" at T ≤ {cap:.9g} s" if cap < _T_CAP_NONE else ""
-            solution = replace(solution, message=f"{solution.message}, after the dense check "
-                               f"found peak/limit {seen} between the knots and the rows there "
-                               f"were tightened: the tightened NLP{at} may have no solution")
+            why = (f"{solution.message}, after the dense check found peak/limit {seen} between "
+                   f"the knots and the rows there were tightened: the tightened NLP{at} may "
+                   "have no solution")  # fmt: skip
+            solution = replace(solution, message=why)
         return solution
 
     def _ipopt(self, solver, args: dict, screened: bool) -> tuple[dict, dict]:

@@ -321,8 +321,8 @@ def main(argv=None) -> None:
           .to_string(index=False))  # fmt: skip
     front = result["front"]
     failed = int((~front["success"]).sum())
-    print(f"  front: {int(front['on_front'].sum())}/{len(front)} points on the front"
-          + (f", {failed} failed (their status and message in front.csv)" if failed else ""))
+    note = f", {failed} failed (their status and message in front.csv)" if failed else ""
+    print(f"  front: {int(front['on_front'].sum())}/{len(front)} points on the front{note}")
     spans = result["trade_off"]
     print(f"  front spans T {spans['front_time_span_rel']:.3%} and exact energy "
           f"{spans['front_energy_span_rel']:.3%}; the NLP's energy is within "

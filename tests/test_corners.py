@@ -556,8 +556,9 @@ def test_search_on_the_judged_grid_takes_its_first_trial_from_the_start_s_fine_s
     assert choice.history_s[0] == start.first_stage_time_s
     path = choice.start_path if choice.search_start == 0 else None
     if path is not None:
-        alone = PathProblem(rb08a3, joint_path(rb08a3, path, q0, rotation=DOWN), grid_points=12,
-                            check_period_s=5e-3).solve_min_time(lexicographic=False, exact=False)
+        joints = joint_path(rb08a3, path, q0, rotation=DOWN)
+        alone = PathProblem(rb08a3, joints, grid_points=12, check_period_s=5e-3)
+        alone = alone.solve_min_time(lexicographic=False, exact=False)
         assert alone.total_time_s == choice.history_s[0]
     # problems built: a fine one per candidate start (and the winner, if it is none of
     # them), a coarse one per trial but the first
