@@ -161,13 +161,25 @@ def _energy(p, v, a, j, h, qd, tau):
     q = ca.DM(p._right.q_rad.T)
     e = ca.horzcat(*(p.energy_objective.function(q[:, k], qd[k, :].T, tau[:, k])
                      for k in range(p._n)))  # fmt: skip  # 1 × n: the integrand per knot
-    starts = _integrand_rates(p, p._right, slice(0, -1), v[:-1], a[:-1], j, tau[:, :-1])
-    ends = _integrand_rates(p, p._left, slice(1, None), v[1:], a[1:], j, tau[:, 1:])
+    syms = [ca.SX.sym(name, p.dof) for name in ("q", "qd", "tau", "dq", "dqd", "dtau")]
+    e_rate = ca.jtimes(p.energy_objective.function(*syms[:3]), ca.vertcat(*syms[:3]),
+                       ca.vertcat(*syms[3:]))  # fmt: skip
+    rate = ca.Function("energy_rate", syms, [e_rate])  # ė(q, q̇, τ; q̇, q̈, τ̇)
+    friction = None
+    if p.options.friction:  # d/dt τ_f(q̇) = τ_f'(q̇) q̈
+        speed, change = ca.SX.sym("qd", p.dof), ca.SX.sym("qdd", p.dof)
+        rate_of_friction = ca.jtimes(friction_casadi(p.robot)(speed), speed, change)
+        friction = ca.Function("friction_rate", [speed, change], [rate_of_friction])
+    both = (rate, friction)
+    starts = _integrand_rates(p, both, p._right, slice(0, -1), v[:-1], a[:-1], j, tau[:, :-1])
+    ends = _integrand_rates(p, both, p._left, slice(1, None), v[1:], a[1:], j, tau[:, 1:])
     return ca.sum1(h * (e[:-1].T + e[1:].T) / 2 - h**2 * (ends - starts) / 12)
 
 
-def _integrand_rates(p, sample, rows, v, a, j, tau):
-    """ė at the knots ``rows`` of ``sample`` (a side), inside the pieces of jerk j (m × 1)."""
+def _integrand_rates(p, functions, sample, rows, v, a, j, tau):
+    """ė at the knots ``rows`` of ``sample`` (a side), inside the pieces of jerk j (m × 1);
+    ``functions``: the integrand's and the friction's rate (None: no friction)."""
+    rate, friction = functions
     r = sample_rows(sample, rows)
     m, c, _ = _torque_coefficients(p, r)
     m1, c1, g1 = torque_rate_coefficients(p, r)
@@ -175,14 +187,7 @@ def _integrand_rates(p, sample, rows, v, a, j, tau):
     vv, aa, jj = (ca.repmat(x, 1, p.dof) for x in (v, a, j))
     tau_rate = (ca.DM(m1) * vv * aa + ca.DM(m) * jj + ca.DM(c1) * vv**3
                 + 2 * ca.DM(c) * vv * aa + ca.DM(g1) * vv)  # fmt: skip
-    syms = [ca.SX.sym(name, p.dof) for name in ("q", "qd", "tau", "dq", "dqd", "dtau")]
-    e = p.energy_objective.function(*syms[:3])
-    rate = ca.Function("energy_rate", syms,
-                       [ca.jtimes(e, ca.vertcat(*syms[:3]), ca.vertcat(*syms[3:]))])  # fmt: skip
-    if p.options.friction:
-        speed, change = ca.SX.sym("qd", p.dof), ca.SX.sym("qdd", p.dof)
-        rate_of_friction = ca.jtimes(friction_casadi(p.robot)(speed), speed, change)
-        friction = ca.Function("friction_rate", [speed, change], [rate_of_friction])
+    if friction is not None:
         tau_rate = tau_rate + ca.horzcat(*(friction(qd[k, :].T, qdd[k, :].T)
                                            for k in range(qd.shape[0]))).T  # fmt: skip
     q = ca.DM(r.q_rad.T)
