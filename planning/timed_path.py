@@ -142,10 +142,14 @@ class TimedJointPath:
         t = np.clip(np.atleast_1d(np.asarray(t, float)), 0.0, self.duration)
         law = [self.law.derivative(t, k, side) for k in range(4)]
         m = joint_motion(self.joints, t, *law, side=side)
-        if np.any(self._held):
-            for rates in (m.qd_rad_s, m.qdd_rad_s2, m.qddd_rad_s3):
-                rates[:, self._held] = 0.0
+        self._zero_held(m.qd_rad_s, m.qdd_rad_s2, m.qddd_rad_s3)
         return m
+
+    def _zero_held(self, *rates: np.ndarray) -> None:
+        """The held joints' rates set to exactly 0, in place (see ``__post_init__``)."""
+        if np.any(self._held):
+            for r in rates:
+                r[:, self._held] = 0.0
 
     def evaluate_many(self, t, derivatives=(0, 1, 2)) -> tuple[np.ndarray, ...]:
         """The joint derivatives ``derivatives`` (each 0…3) at ``t``, (M, n) each."""
@@ -167,10 +171,7 @@ class TimedJointPath:
         table = {0: lambda: g[0], 1: lambda: g[1] * v_,
                  2: lambda: g[2] * v_**2 + g[1] * a_}  # fmt: skip  # as planning.chain_rule
         out = tuple(table[d]() for d in derivatives)
-        if np.any(self._held):
-            for d, rates in zip(derivatives, out, strict=True):
-                if d > 0:
-                    rates[:, self._held] = 0.0
+        self._zero_held(*(r for d, r in zip(derivatives, out, strict=True) if d > 0))
         return out
 
     def evaluate(self, t, derivative: int = 0) -> np.ndarray:
