@@ -301,11 +301,13 @@ def choose_corner_blends(
 
     fine: list[int | None] = [fine_grid]  # None: the start's default, then for every path
     fine_solves: list[int] = [0]
+    fine_period: list[float] = [np.nan]  # the fine solves' check period, s
 
     def solve(path: SmoothPath) -> Solution:
         joints = joint_path(robot, path, q_start, rotation=rotation)
         problem = PathProblem(robot, joints, grid_points=fine[0], **problem_kwargs)
         fine[0], fine_solves[0] = problem.grid_points, fine_solves[0] + 1
+        fine_period[0] = problem.check_period_s
         return problem.solve_min_time()
 
     try:
@@ -365,17 +367,14 @@ def choose_corner_blends(
     # NLP (same grid and check period): its T is taken, not solved again (one PathProblem
     # and its cold solve fewer per call; every trial and the choice are unchanged)
     judged_start = judged[search_start][2]
-    same_nlp = (coarse_grid == fine[0]
-                and coarse_check_s == problem_kwargs.get("check_period_s", 5e-4))  # fmt: skip
-    known = {}
+    same_nlp = coarse_grid == fine[0] and coarse_check_s == fine_period[0]
     if same_nlp and judged_start is not None and judged_start.success:
-        known[tuple(np.round(x, 12))] = (judged_start.first_stage_time_s, judged_start.message)
+        key = tuple(np.round(x, 12))  # the first trial, cost(x) below: counted as one
+        cache[key], failures[key] = judged_start.first_stage_time_s, judged_start.message
+        history.append(cache[key])
 
     def cost(vector: np.ndarray) -> float:
         key = tuple(np.round(vector, 12))
-        if key in known and key not in cache:
-            cache[key], failures[key] = known.pop(key)
-            history.append(cache[key])
         if key not in cache:
             try:
                 joints = joint_path(robot, build(values_of(vector)), q_start, rotation=rotation)
