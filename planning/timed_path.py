@@ -73,17 +73,35 @@ class TimeLaw:
         return np.diff(self.breakpoints)
 
     def time_at(self, s) -> np.ndarray:
-        """t(s): the time at which the law reaches path parameters ``s`` (M,), by bisection
-        on the cubic of the piece that contains them (60 halvings: to round-off)."""
+        """t(s): the time at which the law reaches path parameters ``s`` (M,): a root of
+        the cubic of the piece that contains them, by Newton's method safeguarded by a
+        bracket (a bisection step wherever Newton's would leave it), until s(t) equals s
+        to its round-off; ``s`` past a piece's end (the law meets its knots to the
+        solver's tolerance) gives the end."""
         s = np.atleast_1d(np.asarray(s, float))
         k = np.clip(np.searchsorted(self.s_m, s, side="right") - 1, 0, self.s_m.size - 2)
-        lo, hi = np.zeros(s.size), self.durations[k]
+        h = self.durations[k]
         v, a, j, s0 = self.v_m_s[k], self.a_m_s2[k], self.jerk_m_s3[k], self.s_m[k]
-        for _ in range(60):
-            mid = 0.5 * (lo + hi)
-            below = s0 + mid * (v + mid * (a / 2 + mid * j / 6)) < s
-            lo, hi = np.where(below, mid, lo), np.where(below, hi, mid)
-        return self.breakpoints[k] + 0.5 * (lo + hi)
+
+        def residual(tau):
+            return s0 + tau * (v + tau * (a / 2 + tau * j / 6)) - s
+
+        tolerance = 4 * np.spacing(np.maximum(np.abs(s), np.abs(s0)))
+        guess = h * np.clip((s - s0) / (self.s_m[k + 1] - s0), 0.0, 1.0)
+        tau = np.where(residual(h) <= 0, h, np.where(residual(0 * h) >= 0, 0.0, guess))
+        lo, hi = np.zeros_like(h), h
+        for _ in range(200):  # Newton takes a few; the bracket halves at worst
+            r = residual(tau)
+            settled = (np.abs(r) <= tolerance) | (tau == h) & (r <= 0) | (tau == 0) & (r >= 0)
+            if np.all(settled):
+                break
+            lo, hi = np.where(r < 0, tau, lo), np.where(r < 0, hi, tau)
+            rate = v + tau * (a + tau * j / 2)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                step = tau - r / rate
+            newton = (rate > 0) & (step > lo) & (step < hi)
+            tau = np.where(settled, tau, np.where(newton, step, 0.5 * (lo + hi)))
+        return self.breakpoints[k] + tau
 
     def derivative(self, t, order: int = 0, side: str = "right") -> np.ndarray:
         """d^order s / dt^order at times ``t`` (M,), order 0…3; ``side`` at a knot."""

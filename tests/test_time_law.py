@@ -1,0 +1,60 @@
+"""planning.TimeLaw.time_at: t(s) of a constant-jerk law, against scipy's brentq on each
+sample's cubic (an independent root finder) and against s(t) = s itself."""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.optimize import brentq
+
+from planning import TimeLaw
+
+
+def _rest_to_rest_law(seed: int, pieces_per_phase: int = 3) -> TimeLaw:
+    """A law from rest to rest with ṡ > 0 inside: jerk +J, −J, −J, +J over four phases
+    of equal time (a jerk-limited bump), each split into pieces of random length, its
+    knots by exact integration of the cubics."""
+    rng = np.random.default_rng(seed)
+    phase = rng.uniform(0.05, 0.2)
+    h = np.concatenate([rng.dirichlet(np.ones(pieces_per_phase)) * phase for _ in range(4)])
+    jerk = rng.uniform(5.0, 20.0) * np.repeat([1.0, -1.0, -1.0, 1.0], pieces_per_phase)
+    s, v, a = [0.0], [0.0], [0.0]
+    for hk, jk in zip(h, jerk, strict=True):
+        s.append(s[-1] + v[-1] * hk + a[-1] * hk**2 / 2 + jk * hk**3 / 6)
+        v.append(v[-1] + a[-1] * hk + jk * hk**2 / 2)
+        a.append(a[-1] + jk * hk)
+    return TimeLaw(np.concatenate([[0.0], np.cumsum(h)]), np.array(s), np.array(v),
+                   np.array(a), jerk, s[-1])  # fmt: skip
+
+
+def test_time_at_matches_brentq_and_inverts_the_law():
+    for seed in range(3):
+        law = _rest_to_rest_law(seed)
+        assert np.all(law.derivative(np.linspace(0, law.duration, 4001)[1:-1], 1) > 0)
+        s = np.concatenate([np.linspace(0.0, law.length_m, 997), law.s_m])
+        t = law.time_at(s)
+        k = np.clip(np.searchsorted(law.s_m, s, side="right") - 1, 0, law.s_m.size - 2)
+        reference = np.array([
+            law.breakpoints[i] + brentq(
+                lambda tau, i=i, target=target: law.s_m[i] + tau * (
+                    law.v_m_s[i] + tau * (law.a_m_s2[i] / 2 + tau * law.jerk_m_s3[i] / 6))
+                - target, 0.0, law.durations[i], xtol=1e-15, rtol=4 * np.finfo(float).eps)
+            if law.s_m[i] < target < law.s_m[i + 1] else law.time_at(target)[0]
+            for i, target in zip(k, s, strict=True)
+        ])  # fmt: skip
+        speed = law.derivative(t, 1)
+        moving = speed > 1e-3 * speed.max()  # where t(s) is well conditioned
+        assert np.max(np.abs(t - reference)[moving]) < 1e-13
+        assert np.max(np.abs(law.derivative(t, 0) - s)) < 8 * np.finfo(float).eps * law.length_m
+        assert np.all(np.diff(t[: 997]) >= 0)  # monotone in s
+        np.testing.assert_array_equal(law.time_at(law.s_m), law.breakpoints)
+
+
+def test_time_at_past_a_piece_end_gives_the_end():
+    """The NLP meets its knots to its tolerance: s a little beyond what a piece reaches
+    maps to that piece's end time, not past it."""
+    law = _rest_to_rest_law(7)
+    gap = 1e-9 * np.arange(law.s_m.size)  # each piece's cubic ends 1 nm short of its knot
+    short = TimeLaw(law.breakpoints, law.s_m + gap, law.v_m_s, law.a_m_s2, law.jerk_m_s3,
+                    law.length_m)  # fmt: skip
+    t = short.time_at(short.s_m[1:] - 1e-10)  # in piece k, beyond its cubic's reach
+    np.testing.assert_array_equal(t, short.breakpoints[1:])
