@@ -26,26 +26,32 @@ def _rest_to_rest_law(seed: int, pieces_per_phase: int = 3) -> TimeLaw:
                    np.array(a), jerk, s[-1])  # fmt: skip
 
 
+def _brentq_time(law: TimeLaw, target: float) -> float:
+    """t with s(t) = target by scipy's brentq on the cubic of the piece holding it (a knot
+    itself: its breakpoint)."""
+    i = int(np.clip(np.searchsorted(law.s_m, target, side="right") - 1, 0, law.s_m.size - 2))
+    if target <= law.s_m[i]:
+        return float(law.breakpoints[i])
+    if target >= law.s_m[i + 1]:
+        return float(law.breakpoints[i + 1])
+    s0, v, a, j = law.s_m[i], law.v_m_s[i], law.a_m_s2[i], law.jerk_m_s3[i]
+    tau = brentq(lambda x: s0 + x * (v + x * (a / 2 + x * j / 6)) - target, 0.0,
+                 law.durations[i], xtol=1e-15, rtol=4 * np.finfo(float).eps)  # fmt: skip
+    return float(law.breakpoints[i] + tau)
+
+
 def test_time_at_matches_brentq_and_inverts_the_law():
     for seed in range(3):
         law = _rest_to_rest_law(seed)
         assert np.all(law.derivative(np.linspace(0, law.duration, 4001)[1:-1], 1) > 0)
         s = np.concatenate([np.linspace(0.0, law.length_m, 997), law.s_m])
         t = law.time_at(s)
-        k = np.clip(np.searchsorted(law.s_m, s, side="right") - 1, 0, law.s_m.size - 2)
-        reference = np.array([
-            law.breakpoints[i] + brentq(
-                lambda tau, i=i, target=target: law.s_m[i] + tau * (
-                    law.v_m_s[i] + tau * (law.a_m_s2[i] / 2 + tau * law.jerk_m_s3[i] / 6))
-                - target, 0.0, law.durations[i], xtol=1e-15, rtol=4 * np.finfo(float).eps)
-            if law.s_m[i] < target < law.s_m[i + 1] else law.time_at(target)[0]
-            for i, target in zip(k, s, strict=True)
-        ])  # fmt: skip
+        reference = np.array([_brentq_time(law, target) for target in s])
         speed = law.derivative(t, 1)
         moving = speed > 1e-3 * speed.max()  # where t(s) is well conditioned
         assert np.max(np.abs(t - reference)[moving]) < 1e-13
         assert np.max(np.abs(law.derivative(t, 0) - s)) < 8 * np.finfo(float).eps * law.length_m
-        assert np.all(np.diff(t[: 997]) >= 0)  # monotone in s
+        assert np.all(np.diff(t[:997]) >= 0)  # monotone in s
         np.testing.assert_array_equal(law.time_at(law.s_m), law.breakpoints)
 
 
