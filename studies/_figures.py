@@ -11,6 +11,8 @@
   lower bound, the reference transcription and the baselines (``studies.families``).
 * :func:`plot_jerk_profiles`: q⃛/j_max of several trajectories, knots marked: the
   5-3-5's jerk jumps at its interior knots, the septic's continuity.
+* :func:`speed_figure` (``studies.cartesian``): ṡ along s against the speeds the joint
+  velocity and tool speed limits allow.
 * :func:`plot_robot`: a 3D stick figure of the robot at several instants of a
   trajectory, with its joint axes, tool frame and the traced tool path.
 
@@ -42,6 +44,7 @@ __all__ = [
     "plot_profiles",
     "plot_robot",
     "save_trajectories_and_robot",
+    "speed_figure",
 ]
 
 BINDING = 0.99  # |ratio| above this marks a binding interval
@@ -279,6 +282,35 @@ def plot_jerk_profiles(trajectories: dict, jerk_limit, jumps: dict, title: str, 
     fig.suptitle(title, fontsize=9)
     fig.savefig(path, dpi=120)
     plt.close(fig)
+
+
+def speed_figure(problem, solution, name: str):
+    """ṡ along s over the speeds the limits allow.
+
+    The path speed ṡ (m/s) of ``solution`` (an :class:`optim.PathProblem`
+    solution) against the ṡ the joint velocity limits allow, min over joints of
+    v_max/|q′(s)|, and the tool speed limit, v_tool/|p′(s)| (s is not arc length inside
+    a septic blend). ``name``: the task's, in the title. Returns the Figure (the caller
+    saves and closes it).
+    """
+    fig, ax = plt.subplots(figsize=(8, 4))
+    law = solution.trajectory.law
+    path, g = problem.joints.path, problem.joints.grid
+    t = np.linspace(0.0, law.duration, 3000)
+    cap = np.min(problem.limits.velocity / np.maximum(np.abs(g.dq_rad_m), 1e-12), axis=1)
+    ax.plot(law.derivative(t, 0), law.derivative(t, 1), label="ṡ (minimum time)")
+    top = 1.2 * max(np.max(law.v_m_s), 1e-9)
+    above = f" (≥ {np.min(cap):.3g} m/s: above the plot)" if np.min(cap) > top else ""
+    ax.plot(g.s_m, cap, "k:", label=f"joint velocity limits allow{above}")
+    if problem.tool_speed_m_s is not None:  # s is not arc length inside a blend: ṡ ≠ |ṗ|
+        s = np.linspace(0.0, path.length_m, 1500)
+        tool = problem.tool_speed_m_s / np.linalg.norm(path.derivative(s, 1), axis=1)
+        ax.plot(s, tool, color="C3", ls="--", label="tool speed limit allows (v_tool / |p′(s)|)")
+    ax.set_ylim(0, top)
+    ax.set_xlabel("s (m)"), ax.set_ylabel("ṡ (m/s)")
+    ax.set_title(f"{name}: T_min = {solution.total_time_s:.3f} s")
+    ax.legend()
+    return fig
 
 
 def _waypoint_times(row) -> np.ndarray:

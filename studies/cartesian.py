@@ -206,25 +206,13 @@ def _figures(task, path, problem, solution, out: Path) -> None:
     fig.savefig(out / "path3d.png", dpi=120)
     plt.close(fig)
 
-    law = solution.trajectory.law
-    t = np.linspace(0.0, law.duration, 3000)
-    g = problem.joints.grid
-    cap = np.min(problem.limits.velocity / np.maximum(np.abs(g.dq_rad_m), 1e-12), axis=1)
-    fig, ax = plt.subplots(figsize=(8, 4))
-    ax.plot(law.derivative(t, 0), law.derivative(t, 1), label="ṡ (minimum time)")
-    top = 1.2 * max(np.max(law.v_m_s), 1e-9)
-    above = f" (≥ {np.min(cap):.3g} m/s: above the plot)" if np.min(cap) > top else ""
-    ax.plot(g.s_m, cap, "k:", label=f"joint velocity limits allow{above}")
-    if task.tool_speed_m_s is not None:  # s is not arc length inside a blend: ṡ ≠ |ṗ| there
-        tool = task.tool_speed_m_s / np.linalg.norm(path.derivative(s, 1), axis=1)
-        ax.plot(s, tool, color="C3", ls="--", label="tool speed limit allows (v_tool / |p′(s)|)")
-    ax.set_ylim(0, top)
-    ax.set_xlabel("s (m)"), ax.set_ylabel("ṡ (m/s)")
-    ax.set_title(f"{task.name}: T_min = {solution.total_time_s:.3f} s")
-    ax.legend()
+    from studies._figures import speed_figure
+
+    fig = speed_figure(problem, solution, task.name)
     fig.savefig(out / "speed.png", dpi=120)
     plt.close(fig)
 
+    t = np.linspace(0.0, solution.trajectory.law.duration, 3000)
     m = solution.trajectory.motion(t)
     lim = problem.limits
     tau = problem.robot.rne(m.q_rad, m.qd_rad_s, m.qdd_rad_s2)
