@@ -12,7 +12,8 @@
 * :func:`plot_jerk_profiles`: q⃛/j_max of several trajectories, knots marked: the
   5-3-5's jerk jumps at its interior knots, the septic's continuity.
 * :func:`speed_figure` (``studies.cartesian``): ṡ along s against the speeds the joint
-  velocity and tool speed limits allow.
+  velocity and tool speed limits allow, and below it every enforced limit's worst
+  ratio over the joints along s, from the problem's own dense check.
 * :func:`plot_robot`: a 3D stick figure of the robot at several instants of a
   trajectory, with its joint axes, tool frame and the traced tool path.
 
@@ -284,16 +285,35 @@ def plot_jerk_profiles(trajectories: dict, jerk_limit, jumps: dict, title: str, 
     plt.close(fig)
 
 
-def speed_figure(problem, solution, name: str):
-    """ṡ along s over the speeds the limits allow.
+#: The ratio panel of :func:`speed_figure`: dense-check name, legend label, colour (the
+#: tool speed red as the top panel's tool speed limit)
+_LIMIT_LINES = (
+    ("velocity", "velocity |q̇|/q̇_max", "C2"),
+    ("acceleration", "acceleration |q̈|/q̈_max", "C1"),
+    ("jerk", "jerk |q⃛|/q⃛_max", "C4"),
+    ("torque", "torque |τ|/τ_max", "C5"),
+    ("position", "position |q − mid|/half range", "C7"),
+    ("tool_speed", "tool speed |ṗ|/v_tool", "C3"),
+)
+_OFF = {"jerk": "jerk limits off", "torque": "torque limits off",
+        "tool_speed": "no tool speed limit"}  # fmt: skip
 
-    The path speed ṡ (m/s) of ``solution`` (an :class:`optim.PathProblem`
+
+def speed_figure(problem, solution, name: str):
+    """ṡ along s over the speeds the limits allow (top), every limit's ratio (bottom).
+
+    Top: the path speed ṡ (m/s) of ``solution`` (an :class:`optim.PathProblem`
     solution) against the ṡ the joint velocity limits allow, min over joints of
     v_max/|q′(s)|, and the tool speed limit, v_tool/|p′(s)| (s is not arc length inside
-    a septic blend). ``name``: the task's, in the title. Returns the Figure (the caller
-    saves and closes it).
+    a septic blend). Bottom, sharing s (m): for each limit ``problem`` enforces,
+    max over joints of |value|/limit from its independent dense check
+    (:meth:`optim.PathProblem.check`: every ``check_period_s`` and both sides of every
+    knot), the sample times mapped to s by the solution's time law; a limit the problem
+    does not enforce is named in the legend's title instead. ``name``: the task's, in
+    the title. Returns the Figure (the caller saves and closes it).
     """
-    fig, ax = plt.subplots(figsize=(8, 4))
+    fig, (ax, low) = plt.subplots(2, 1, figsize=(8, 8), sharex=True, layout="constrained",
+                                  height_ratios=(1.0, 1.15))  # fmt: skip
     law = solution.trajectory.law
     path, g = problem.joints.path, problem.joints.grid
     t = np.linspace(0.0, law.duration, 3000)
@@ -307,10 +327,42 @@ def speed_figure(problem, solution, name: str):
         tool = problem.tool_speed_m_s / np.linalg.norm(path.derivative(s, 1), axis=1)
         ax.plot(s, tool, color="C3", ls="--", label="tool speed limit allows (v_tool / |p′(s)|)")
     ax.set_ylim(0, top)
-    ax.set_xlabel("s (m)"), ax.set_ylabel("ṡ (m/s)")
+    ax.set_ylabel("ṡ (m/s)")
     ax.set_title(f"{name}: T_min = {solution.total_time_s:.3f} s")
     ax.legend()
+    _limit_ratio_panel(low, problem, solution)
     return fig
+
+
+def _limit_ratio_panel(ax, problem, solution) -> None:
+    """Each enforced limit's worst ratio over the joints along s (:func:`speed_figure`)."""
+    enforced = {"jerk": problem.jerk_limits, "torque": problem.torque_limits,
+                "tool_speed": problem.tool_speed_m_s is not None}  # fmt: skip
+    law = solution.trajectory.law
+    dense = problem.check(solution.trajectory)
+    peak = 1.0
+    for name, label, color in _LIMIT_LINES:
+        if not enforced.get(name, True):
+            continue
+        times, ratios = dense[name]
+        s = law.derivative(times, 0)
+        order = np.argsort(s, kind="stable")
+        worst = np.max(ratios, axis=1)[order]
+        peak = max(peak, float(np.max(worst)))
+        over = " (max over joints)" if ratios.shape[1] > 1 else ""
+        ax.plot(s[order], worst, color=color, lw=1.0,
+                label=f"{label}{over}, peak {np.max(worst):.3f}")  # fmt: skip
+    ax.axhline(1.0, color="k", ls="--", lw=0.9, zorder=5, label="limit (ratio 1)")
+    off = [note for name, note in _OFF.items() if not enforced[name]]
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2, fontsize=8,
+              title=f"not drawn: {'; '.join(off)}" if off else None,
+              title_fontsize=8)  # fmt: skip
+    ax.set_ylim(0.0, 1.08 * peak)
+    ax.set_xlabel("s (m)")
+    ax.set_ylabel("ratio (1 = limit)")
+    ax.set_title(f"worst |value| / limit over the joints, dense check (every "
+                 f"{problem.check_period_s * 1e3:g} ms, both sides of every knot)",
+                 fontsize=10)  # fmt: skip
 
 
 def _waypoint_times(row) -> np.ndarray:

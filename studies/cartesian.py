@@ -17,9 +17,10 @@ the exact one; where the energy span is below that gap the front resolves no rea
 trade-off, ``trade_off_resolved`` is False and the study says so), ``baselines.csv``
 (the same path with jerk limits off; the quintic Hermite blend per corner re-timed with
 the same limits: time and worst limit ratio each), and the figures ``path3d.png`` (tool
-path, polyline and the tolerance tube at every corner), ``speed.png`` (ṡ along s against the speed
-the velocity limits and the tool speed allow there) and ``joints.png`` (|q̇|, |q̈|,
-|q⃛|, |τ| over their limits along the minimum-time motion).
+path, polyline and the tolerance tube at every corner), ``speed.png`` (ṡ along s against
+the speed the velocity limits and the tool speed allow there; below it, every enforced
+limit's worst ratio over the joints along s, from the problem's dense check) and
+``joints.png`` (|q̇|, |q̈|, |q⃛|, |τ| over their limits along the minimum-time motion).
 
 Run: ``python -m studies.cartesian --task studies/tasks/cartesian/weld_seam.toml``.
 """

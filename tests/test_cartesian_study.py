@@ -4,10 +4,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
 
 import kinematics
+from studies import _figures
+from studies._figures import speed_figure
 from studies.cartesian import (
     CartesianTaskError,
     _joint_path,
@@ -31,10 +34,26 @@ front_points = 3
 """
 
 
-def test_study_runs_end_to_end(tmp_path, capsys):
+def _ratio_lines(fig) -> dict:
+    """The lower panel of a speed figure: {legend label up to " |": line}."""
+    assert len(fig.axes) == 2, "speed.png: the speed panel and the limit ratio panel below it"
+    top, low = fig.axes
+    assert low.get_shared_x_axes().joined(top, low) and low.get_xlabel() == "s (m)"
+    assert low.get_ylabel() == "ratio (1 = limit)"
+    return {line.get_label().split(" |")[0]: line for line in low.get_lines()}
+
+
+def test_study_runs_end_to_end(tmp_path, capsys, monkeypatch):
     task = tmp_path / "tiny.toml"
     task.write_text(TASK)
     out = tmp_path / "out"
+    built = []  # (figure, solution) of the speed figure saved as speed.png
+
+    def record(problem, solution, name):
+        built.append((speed_figure(problem, solution, name), solution))
+        return built[-1][0]
+
+    monkeypatch.setattr(_figures, "speed_figure", record)
     main(["--task", str(task), "--out", str(out)])
     for name in ("front.parquet", "front.csv", "knee.csv", "baselines.csv", "path3d.png",
                  "speed.png", "joints.png"):  # fmt: skip
@@ -57,6 +76,33 @@ def test_study_runs_end_to_end(tmp_path, capsys):
         on_front["energy_N2m2s"].max() / on_front["energy_N2m2s"].min() - 1, rel=1e-9
     )
     assert ("resolves no real" in printed) == (not knee["trade_off_resolved"])
+    [(fig, fastest)] = built
+    lines = _ratio_lines(fig)  # every limit the tiny task enforces, and the limit at 1
+    assert set(lines) == {"velocity", "acceleration", "jerk", "torque", "position",
+                          "tool speed", "limit (ratio 1)"}  # fmt: skip
+    np.testing.assert_array_equal(lines["limit (ratio 1)"].get_ydata(), [1.0, 1.0])
+    s, jerk = lines["jerk"].get_data()
+    length = fastest.trajectory.law.length_m  # s from the time law, sorted, start to end
+    assert np.all(np.diff(s) >= 0) and s[0] == 0.0 and s[-1] == pytest.approx(length, rel=1e-9)
+    assert np.max(jerk) == pytest.approx(np.max(fastest.peak_jerk_ratio), rel=1e-12)
+    assert "(max over joints)" in lines["jerk"].get_label()
+    assert fig.axes[1].get_legend().get_title().get_text() == ""  # nothing switched off
+
+
+def test_speed_figure_says_which_limits_are_off(tmp_path):
+    path = tmp_path / "tiny.toml"
+    path.write_text(TASK.replace("tool_speed_mm_s = 300.0\n", ""))
+    task = load_cartesian_task(path)
+    robot = kinematics.load_robot(task.robot)
+    _, joints = _joint_path(robot, task)
+    problem = _problem(robot, joints, task, jerk_limits=False)
+    solution = problem.solve_min_time()
+    assert solution.success, solution.message
+    fig = speed_figure(problem, solution, task.name)
+    assert set(_ratio_lines(fig)) == {"velocity", "acceleration", "torque", "position",
+                                      "limit (ratio 1)"}  # fmt: skip
+    title = fig.axes[1].get_legend().get_title().get_text()
+    assert title == "not drawn: jerk limits off; no tool speed limit"
 
 
 def _front(energies, nlp_energies, times=(1.0, 1.1)):
