@@ -5,9 +5,13 @@ the tool orientation (``orientation = "down"``, or ``tool_euler_deg``: one xyz E
 triple per point, SLERPed along the path), the corner tolerance (``tolerance_mm``), an
 optional tool speed limit (``tool_speed_mm_s``), and optionally ``robot`` (default
 ``"rb08a3"``), ``grid_points`` and ``front_points``. The path is
-:func:`planning.smooth_corners` (its default G2 septic blends), followed on the IK branch nearest
-the robot's ``ready`` configuration, and timed by :class:`optim.PathProblem` with the
-robot's velocity, acceleration, jerk and torque limits.
+:func:`planning.smooth_corners`, followed on the IK branch nearest the robot's ``ready``
+configuration, and timed by :class:`optim.PathProblem` with the robot's velocity,
+acceleration, jerk and torque limits. Both corner shapes are timed, the default G2 septic
+blends and the quintic Hermite blends (:data:`SHAPES`); the front, the knee, the jerk-off
+baseline and the figures use the faster (``corner_shape`` in ``front.csv``,
+``front_path`` in ``baselines.csv``): on ``glue_contour`` (0.5 mm) the quintic is the
+faster, on the other shipped tasks the septic.
 
 Written to ``--out`` (default ``results/cartesian/<task name>``): ``front.parquet``
 and ``front.csv`` (an ε front), ``knee.csv`` (the knee, with how far the front spans:
@@ -15,8 +19,8 @@ and ``front.csv`` (an ε front), ``knee.csv`` (the knee, with how far the front 
 ``energy_model_error_rel``, the largest gap between the NLP's energy on the s-grid and
 the exact one; where the energy span is below that gap the front resolves no real
 trade-off, ``trade_off_resolved`` is False and the study says so), ``baselines.csv``
-(the same path with jerk limits off; the quintic Hermite blend per corner re-timed with
-the same limits: time and worst limit ratio each), and the figures ``path3d.png`` (tool
+(the minimum time of each corner shape, the chosen path with jerk limits off, stop-and-go
+at every corner: time and worst limit ratio each), and the figures ``path3d.png`` (tool
 path, polyline and the tolerance tube at every corner), ``speed.png`` (ṡ along s against
 the speed the velocity limits and the tool speed allow there; below it, every enforced
 limit's worst ratio over the joints along s, from the problem's dense check) and
@@ -129,6 +133,25 @@ def _joint_path(robot, task: CartesianTask, shape: str = "septic"):
     path = planning.smooth_corners(task.points_m, task.tolerance_m, task.rotations, shape=shape)
     q0 = robot.ik_nearest(path.pose(0.0)[0], robot.configurations["ready"])
     return path, planning.joint_path(robot, path, q0)
+
+
+#: The corner shapes the study times (:func:`planning.smooth_corners`' ``shape``), and
+#: their names in ``baselines.csv``; the front runs on the faster (the first on a tie).
+SHAPES = ("septic", "quintic")
+SHAPE_NAMES = {"septic": "septic G2 blends", "quintic": "quintic Hermite blends"}
+
+
+def _timed_shape(robot, task: CartesianTask, shape: str):
+    """(shape, path, joint path, PathProblem, its minimum time) of one corner shape."""
+    path, joints = _joint_path(robot, task, shape)
+    problem = _problem(robot, joints, task)
+    return shape, path, joints, problem, problem.solve_min_time()
+
+
+def _speed_rank(timed) -> tuple[bool, float]:
+    """Sort key of :func:`_timed_shape` results: the successful, then the faster, first."""
+    fastest = timed[4]
+    return (not fastest.success, fastest.total_time_s if fastest.success else np.inf)
 
 
 @dataclass(frozen=True)
@@ -255,10 +278,11 @@ def run(task: CartesianTask, out: Path) -> dict:
     """Solve, write the files of the module docstring; returns a summary dict."""
     out.mkdir(parents=True, exist_ok=True)
     robot = kinematics.load_robot(task.robot)
-    path, joints = _joint_path(robot, task)
-    problem = _problem(robot, joints, task)
-    fastest = problem.solve_min_time()
+    timed = [_timed_shape(robot, task, shape) for shape in SHAPES]
+    chosen = min(timed, key=_speed_rank)  # the first (septic) on a tie
+    shape, path, joints, problem, fastest = chosen
     front = pareto_front(problem, task.front_points, "epsilon")
+    front.insert(0, "corner_shape", shape)
     front.to_parquet(out / "front.parquet")
     front.to_csv(out / "front.csv", index=False)
     knee = knee_point(front) if front["on_front"].any() else None
@@ -267,27 +291,26 @@ def run(task: CartesianTask, out: Path) -> dict:
         knee = pd.concat([knee, pd.Series(spans)])
         knee.to_frame().T.to_csv(out / "knee.csv", index=False)
     free = _problem(robot, joints, task, jerk_limits=False).solve_min_time()
-    _, quintic_joints = _joint_path(robot, task, "quintic")
-    quintic = _problem(robot, quintic_joints, task).solve_min_time()
     stops = stop_and_go(robot, task.points_m, task.rotations, joints.grid.q_rad[0],
                         tool_speed_m_s=task.tool_speed_m_s,
                         grid_points=task.grid_points)  # fmt: skip
+    plans = [(f"{SHAPE_NAMES[item[0]]}, v/a/j/τ (PathProblem)", item[4], item is chosen)
+             for item in timed]  # fmt: skip
+    plans += [(f"{SHAPE_NAMES[shape]}, jerk limits off", free, False),
+              ("stop-and-go at every corner, v/a/j/τ", stops, False)]  # fmt: skip
     baselines = pd.DataFrame(
         [
-            {"plan": name, "success": sol.success, "total_time_s": sol.total_time_s,
-             "worst_limit_ratio": sol.worst_limit_ratio,
+            {"plan": name, "front_path": front_path, "success": sol.success,
+             "total_time_s": sol.total_time_s, "worst_limit_ratio": sol.worst_limit_ratio,
              "peak_jerk_ratio": float(np.max(sol.peak_jerk_ratio)), "message": sol.message}
-            for name, sol in (("septic G2 blends, v/a/j/τ (PathProblem)", fastest),
-                              ("septic G2 blends, jerk limits off", free),
-                              ("quintic Hermite blend, v/a/j/τ", quintic),
-                              ("stop-and-go at every corner, v/a/j/τ", stops))
+            for name, sol, front_path in plans
         ]
     )  # fmt: skip
     baselines.to_csv(out / "baselines.csv", index=False)
     if fastest.success:
         _figures(task, path, problem, fastest, out)
-    return {"task": task.name, "min_time": fastest, "front": front, "knee": knee,
-            "baselines": baselines, "trade_off": spans}  # fmt: skip
+    return {"task": task.name, "corner_shape": shape, "min_time": fastest, "front": front,
+            "knee": knee, "baselines": baselines, "trade_off": spans}  # fmt: skip
 
 
 def main(argv=None) -> None:
@@ -308,8 +331,11 @@ def main(argv=None) -> None:
     result = run(task, out)
     fastest = result["min_time"]
     print(f"{task.name}: tolerance {task.tolerance_m / MM:g} mm, robot {task.robot}")
-    print(f"  minimum time {fastest.total_time_s:.4f} s ({fastest.message})")
-    print(result["baselines"][["plan", "success", "total_time_s", "worst_limit_ratio"]]
+    shape = SHAPE_NAMES[result["corner_shape"]]
+    print(f"  minimum time {fastest.total_time_s:.4f} s along the {shape} (the faster corner "
+          f"shape; the front and the figures use it) ({fastest.message})")  # fmt: skip
+    print(result["baselines"][["plan", "front_path", "success", "total_time_s",
+                               "worst_limit_ratio"]]
           .to_string(index=False))  # fmt: skip
     front = result["front"]
     failed = int((~front["success"]).sum())

@@ -61,11 +61,18 @@ def test_study_runs_end_to_end(tmp_path, capsys, monkeypatch):
     front = pd.read_parquet(out / "front.parquet")
     assert len(front) == 3 and front["success"].all()
     assert (front["peak_tool_speed_ratio"] <= 1 + 1e-6).all()
-    baselines = pd.read_csv(out / "baselines.csv")
+    baselines = pd.read_csv(out / "baselines.csv").set_index("plan")
     assert baselines["success"].all()
-    fast, free = baselines["total_time_s"].iloc[0], baselines["total_time_s"].iloc[1]
+    shapes = baselines.loc[["septic G2 blends, v/a/j/τ (PathProblem)",
+                            "quintic Hermite blends, v/a/j/τ (PathProblem)"]]  # fmt: skip
+    [chosen] = shapes.index[shapes["front_path"]]  # the front runs on the faster shape
+    fast = shapes["total_time_s"].min()
+    assert shapes.loc[chosen, "total_time_s"] == fast
+    assert front["corner_shape"].eq(chosen.split()[0]).all()
+    assert front["total_time_s"].min() == pytest.approx(fast, rel=1e-9)
+    free = baselines.loc[chosen.split(",")[0] + ", jerk limits off", "total_time_s"]
     assert free <= fast  # dropping the jerk limits cannot make the motion slower
-    stops = baselines.set_index("plan").loc["stop-and-go at every corner, v/a/j/τ"]
+    stops = baselines.loc["stop-and-go at every corner, v/a/j/τ"]
     assert stops["worst_limit_ratio"] <= 1 + 1e-6
     assert stops["total_time_s"] > fast  # two stops at the corner cost time the blend saves
     printed = capsys.readouterr().out
