@@ -187,8 +187,9 @@ class StopAndGo:
 def stop_and_go(robot, points_m, rotations, q_start, **problem_kwargs) -> StopAndGo:
     """Rest at every corner: each segment a straight line (SLERP between its end
     orientations, rotation matrices (N, 3, 3)) timed by :class:`optim.PathProblem`
-    (``problem_kwargs``) from rest to rest, its joint path on the branch where the
-    previous line ended (the first from ``q_start``, rad). Stops at a failed segment."""
+    (``problem_kwargs``; without ``grid_points``, each line on PathProblem's default grid
+    for its own time) from rest to rest, its joint path on the branch where the previous
+    line ended (the first from ``q_start``, rad). Stops at a failed segment."""
     segments, q = [], np.asarray(q_start, float)
     for i in range(len(points_m) - 1):
         line = planning.smooth_corners(points_m[i : i + 2], 1.0, rotations[i : i + 2])
@@ -291,9 +292,11 @@ def run(task: CartesianTask, out: Path) -> dict:
         knee = pd.concat([knee, pd.Series(spans)])
         knee.to_frame().T.to_csv(out / "knee.csv", index=False)
     free = _problem(robot, joints, task, jerk_limits=False).solve_min_time()
+    # each line on PathProblem's own grid for its time (at least 40 knots, at least as
+    # dense in time as the path's): the task's grid on each 10 mm chord of glue_contour
+    # took 214 s CPU for the 29 lines, 69 s this way, their sum 0.08 % longer
     stops = stop_and_go(robot, task.points_m, task.rotations, joints.grid.q_rad[0],
-                        tool_speed_m_s=task.tool_speed_m_s,
-                        grid_points=task.grid_points)  # fmt: skip
+                        tool_speed_m_s=task.tool_speed_m_s)  # fmt: skip
     plans = [(f"{SHAPE_NAMES[item[0]]}, v/a/j/τ (PathProblem)", item[4], item is chosen)
              for item in timed]  # fmt: skip
     plans += [(f"{SHAPE_NAMES[shape]}, jerk limits off", free, False),
