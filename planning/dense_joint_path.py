@@ -68,8 +68,10 @@ class DenseJointPath:
         The joint path interpolated (exact IK anywhere).
     grid : JointPathSample
         The exact values at the nodes (right-hand derivatives at a piece boundary).
-    coefficients : tuple of 4 ndarray (M, 2m, n)
-        Per interval and order k (m = 4 − k): q^(k) = Σ_p c_p u^p, u = (s − s_i)/h_i.
+    coefficients : tuple of 4 ndarray (2m, M, n)
+        Per order k (m = 4 − k), power p and interval i: q^(k) = Σ_p c_p u^p,
+        u = (s − s_i)/h_i (power first: each Horner step gathers one contiguous row per
+        sample).
     error_bound : ndarray (4, n)
         Bound of the error of q^(k), k = 0…3 (rad/m^k), measured and scaled.
     """
@@ -123,11 +125,11 @@ class DenseJointPath:
     def _horner(self, k, u, orders) -> list[np.ndarray]:
         out, column = [], u[:, None]
         for order in orders:  # q, q', q'', q''': degree 7, 5, 3, 1 in u
-            c = self.coefficients[order]
-            ck = c[k]  # one gather of the intervals' coefficients, (M, 2m, n)
-            value = ck[:, -1]
-            for p in range(c.shape[1] - 2, -1, -1):  # Horner
-                value = value * column + ck[:, p]
+            c = self.coefficients[order]  # (2m, M, n)
+            value = np.take(c[-1], k, axis=0)
+            for p in range(c.shape[0] - 2, -1, -1):  # Horner, in place
+                value *= column
+                value += np.take(c[p], k, axis=0)
             out.append(value)
         return out
 
@@ -147,7 +149,8 @@ def _coefficients(right: JointPathSample, left: JointPathSample) -> tuple:
              for i in range(m)], axis=1,
         )  # fmt: skip
         high = np.einsum("ij,mjn->min", _INVERSES[m], rest)
-        c = np.concatenate([np.stack(low, axis=1), high], axis=1)
+        c = np.concatenate([np.stack(low, axis=1), high], axis=1)  # (M, 2m, n)
+        c = np.ascontiguousarray(c.transpose(1, 0, 2))  # (2m, M, n): see DenseJointPath
         c.setflags(write=False)
         out.append(c)
     return tuple(out)
