@@ -141,9 +141,22 @@ SHAPES = ("septic", "quintic")
 SHAPE_NAMES = {"septic": "septic G2 blends", "quintic": "quintic Hermite blends"}
 
 
-def _timed_shape(robot, task: CartesianTask, shape: str):
-    """(shape, path, joint path, PathProblem, its minimum time) of one corner shape."""
-    path, joints = _joint_path(robot, task, shape)
+#: What a task's path can fail with before anything is solved: a corner that cannot be
+#: smoothed, a point or a stretch of the path out of reach, singular or over a joint limit
+PATH_ERRORS = (planning.CornerSmoothingError, planning.JointPathError,
+               kinematics.UnreachablePoseError)  # fmt: skip
+
+
+def joint_paths(robot, task: CartesianTask) -> dict[str, tuple]:
+    """{shape: (pose path, joint path)} for each of :data:`SHAPES`, all made before any
+    solve, so a path the robot cannot follow fails at once (:data:`PATH_ERRORS`)."""
+    return {shape: _joint_path(robot, task, shape) for shape in SHAPES}
+
+
+def _timed_shape(robot, task: CartesianTask, shape: str, paths=None):
+    """(shape, path, joint path, PathProblem, its minimum time) of one corner shape
+    (``paths``: :func:`joint_paths`' result, else made here)."""
+    path, joints = paths[shape] if paths else _joint_path(robot, task, shape)
     problem = _problem(robot, joints, task)
     return shape, path, joints, problem, problem.solve_min_time()
 
@@ -159,10 +172,11 @@ class StopAndGo:
     """Rest at every corner: one rest-to-rest :class:`optim.Solution` per segment."""
 
     segments: tuple  # of optim.Solution, in path order (up to the first failed one)
+    path_error: str = ""  # why the next line could not be followed (PATH_ERRORS), if so
 
     @property
     def success(self) -> bool:
-        return all(s.success for s in self.segments)
+        return not self.path_error and all(s.success for s in self.segments)
 
     @property
     def total_time_s(self) -> float:
@@ -171,16 +185,20 @@ class StopAndGo:
 
     @property
     def worst_limit_ratio(self) -> float:
-        return max(s.worst_limit_ratio for s in self.segments)
+        return max((s.worst_limit_ratio for s in self.segments), default=float("nan"))
 
     @property
     def peak_jerk_ratio(self) -> np.ndarray:
+        if not self.segments:
+            return np.array([np.nan])
         return np.max([s.peak_jerk_ratio for s in self.segments], axis=0)
 
     @property
     def message(self) -> str:
         failed = [f"segment {i}: {s.message}" for i, s in enumerate(self.segments)
                   if not s.success]  # fmt: skip
+        if self.path_error:
+            failed.append(f"segment {len(self.segments)}: {self.path_error}")
         return failed[0] if failed else f"{len(self.segments)} lines, rest to rest"
 
 
@@ -189,11 +207,15 @@ def stop_and_go(robot, points_m, rotations, q_start, **problem_kwargs) -> StopAn
     orientations, rotation matrices (N, 3, 3)) timed by :class:`optim.PathProblem`
     (``problem_kwargs``; without ``grid_points``, each line on PathProblem's default grid
     for its own time) from rest to rest, its joint path on the branch where the previous
-    line ended (the first from ``q_start``, rad). Stops at a failed segment."""
+    line ended (the first from ``q_start``, rad). Stops at a failed segment, or at a line
+    the robot cannot follow (``path_error`` says why)."""
     segments, q = [], np.asarray(q_start, float)
     for i in range(len(points_m) - 1):
         line = planning.smooth_corners(points_m[i : i + 2], 1.0, rotations[i : i + 2])
-        joints = planning.joint_path(robot, line, q)
+        try:
+            joints = planning.joint_path(robot, line, q)
+        except PATH_ERRORS as exc:  # the polyline's line, not the smoothed path, is out
+            return StopAndGo(tuple(segments), path_error=str(exc))
         segments.append(PathProblem(robot, joints, **problem_kwargs).solve_min_time())
         if not segments[-1].success:
             break
@@ -275,11 +297,13 @@ def trade_off(front: pd.DataFrame) -> dict[str, float | bool]:
             "trade_off_resolved": bool(energy_span > error)}  # fmt: skip
 
 
-def run(task: CartesianTask, out: Path) -> dict:
-    """Solve, write the files of the module docstring; returns a summary dict."""
+def run(task: CartesianTask, out: Path, paths: dict | None = None) -> dict:
+    """Solve, write the files of the module docstring; returns a summary dict.
+    ``paths``: :func:`joint_paths` of the task, if made already."""
     out.mkdir(parents=True, exist_ok=True)
     robot = kinematics.load_robot(task.robot)
-    timed = [_timed_shape(robot, task, shape) for shape in SHAPES]
+    paths = paths or joint_paths(robot, task)
+    timed = [_timed_shape(robot, task, shape, paths) for shape in SHAPES]
     chosen = min(timed, key=_speed_rank)  # the first (septic) on a tie
     shape, path, joints, problem, fastest = chosen
     front = pareto_front(problem, task.front_points, "epsilon")
@@ -331,7 +355,11 @@ def main(argv=None) -> None:
     except CartesianTaskError as exc:
         parser.exit(2, f"error: {exc}\n")
     out = args.out or Path("results/cartesian") / task.name
-    result = run(task, out)
+    try:
+        paths = joint_paths(kinematics.load_robot(task.robot), task)
+    except PATH_ERRORS as exc:  # before any solve: say why, no traceback
+        parser.exit(2, f"error: {args.task}: the path cannot be followed: {exc}\n")
+    result = run(task, out, paths)
     fastest = result["min_time"]
     print(f"{task.name}: tolerance {task.tolerance_m / MM:g} mm, robot {task.robot}")
     shape = SHAPE_NAMES[result["corner_shape"]]

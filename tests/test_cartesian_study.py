@@ -12,11 +12,13 @@ import kinematics
 from studies import _figures
 from studies._figures import speed_figure
 from studies.cartesian import (
+    DOWN,
     CartesianTaskError,
     _joint_path,
     _problem,
     load_cartesian_task,
     main,
+    stop_and_go,
     trade_off,
 )
 
@@ -164,3 +166,39 @@ def test_shipped_weld_seam_minimum_time_is_pinned():
     t_golden, e_golden = WELD_SEAM_GOLDEN
     assert fastest.total_time_s == pytest.approx(t_golden, rel=1e-7)
     assert fastest.energy_N2m2s == pytest.approx(e_golden, rel=1e-6)
+
+
+@pytest.mark.parametrize(
+    ("points", "why"),
+    [
+        ("[[800, -250, 1000], [800, -250, 1000], [950, -120, 1020]]", "coincide"),
+        ("[[3000, -250, 1000], [3100, -250, 1000], [3000, -120, 1020]]", "out of reach"),
+        ("[[800, -250, 1000], [3000, -250, 1000], [3000, -120, 1020]]", "leaves the workspace"),
+    ],
+)
+def test_a_path_the_robot_cannot_follow_is_a_clear_error_before_any_solve(
+    tmp_path, capsys, points, why
+):
+    task = tmp_path / "bad.toml"
+    task.write_text(TASK.replace(
+        "points_mm = [[800, -250, 1000], [950, -250, 1000], [950, -120, 1020]]",
+        f"points_mm = {points}"))  # fmt: skip
+    with pytest.raises(SystemExit) as exit_info:
+        main(["--task", str(task), "--out", str(tmp_path / "out")])
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"error: {task}: the path cannot be followed: ") and why in err
+    assert "Traceback" not in err and not (tmp_path / "out").exists()
+
+
+def test_stop_and_go_says_which_line_the_robot_cannot_follow():
+    robot = kinematics.load_robot("rb08a3")
+    points = np.array([[0.80, -0.25, 1.00], [0.95, -0.25, 1.00], [3.0, -0.25, 1.00]])
+    rotations = np.repeat(DOWN[None], 3, axis=0)
+    q0 = robot.ik_nearest(np.block([[DOWN, points[0][:, None]], [0, 0, 0, 1]]),
+                          robot.configurations["ready"])  # fmt: skip
+    stops = stop_and_go(robot, points, rotations, q0, grid_points=12)
+    assert len(stops.segments) == 1 and stops.segments[0].success
+    assert not stops.success and np.isnan(stops.total_time_s)
+    assert stops.message.startswith("segment 1: the path leaves the workspace")
+    assert stops.worst_limit_ratio == stops.segments[0].worst_limit_ratio
