@@ -3,6 +3,7 @@
 from ._hv_bound import HypervolumeBound as HypervolumeBound
 from ._hv_bound import best_subset_hypervolume as best_subset_hypervolume
 from ._hv_bound import front_hypervolume_bound as front_hypervolume_bound
+from ._path_check import GRID_POINTS_RANGE as GRID_POINTS_RANGE
 from .constraints import DerivativeLimit as DerivativeLimit
 from .constraints import PositionLimit as PositionLimit
 from .constraints import TorqueLimit as TorqueLimit

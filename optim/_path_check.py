@@ -28,6 +28,21 @@ __all__ = [
 ]
 
 
+#: The knot counts ``PathProblem(grid_points=)`` accepts (and task files may ask for)
+GRID_POINTS_RANGE = (8, 5000)
+
+
+def check_grid_points(grid_points) -> None:
+    """``grid_points`` is None or an int in :data:`GRID_POINTS_RANGE`, else ValueError."""
+    low, high = GRID_POINTS_RANGE
+    if grid_points is not None and (
+        not isinstance(grid_points, (int, np.integer))
+        or isinstance(grid_points, bool)
+        or not low <= grid_points <= high
+    ):
+        raise ValueError(f"grid_points must be an int in [{low}, {high}], got {grid_points!r}")
+
+
 def finite_positive(value, name: str) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
         raise TypeError(f"{name} must be a number, got {type(value).__name__} {value!r}")

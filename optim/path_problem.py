@@ -93,6 +93,7 @@ from . import _path_nlp as _nlp
 from . import _screen
 from ._lexicographic import TIME_SLACK
 from ._path_check import (
+    check_grid_points,
     default_grid_points,
     dense_ratios,
     fine_samples,
@@ -195,12 +196,7 @@ class PathProblem:
                     "q_start is required to follow a pose path (it picks the IK branch)"
                 )
             joints = joint_path(robot, path, start)
-        if grid_points is not None and (
-            not isinstance(grid_points, (int, np.integer))
-            or isinstance(grid_points, bool)
-            or not 8 <= grid_points <= 5000
-        ):
-            raise ValueError(f"grid_points must be an int in [8, 5000], got {grid_points!r}")
+        check_grid_points(grid_points)
         for name, flag in (("jerk_limits", jerk_limits),):
             if not isinstance(flag, (bool, np.bool_)):
                 raise TypeError(f"{name} must be True or False, got {flag!r}")

@@ -41,7 +41,7 @@ from scipy.spatial.transform import Rotation
 import kinematics
 import planning
 from kinematics.tomlfile import parse_toml
-from optim import PathProblem, knee_point, pareto_front
+from optim import GRID_POINTS_RANGE, PathProblem, knee_point, pareto_front
 from studies._cli import make_parser, output_dir
 
 MM = 1e-3
@@ -113,10 +113,12 @@ def load_cartesian_task(path) -> CartesianTask:
                               or not 0 < speed < np.inf):  # fmt: skip
         raise bad("tool_speed_mm_s", "must be a finite number > 0")
     counts = {}
-    for key, default, low in (("grid_points", 100, 8), ("front_points", 11, 1)):
+    for key, default, (low, high) in (("grid_points", 100, GRID_POINTS_RANGE),
+                                      ("front_points", 11, (1, np.inf))):  # fmt: skip
         value = table.get(key, default)
-        if isinstance(value, bool) or not isinstance(value, int) or value < low:
-            raise bad(key, f"must be an integer >= {low}")
+        if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
+            most = f" and <= {high}" if high < np.inf else ""
+            raise bad(key, f"must be an integer >= {low}{most}")
         counts[key] = value
     return CartesianTask(
         name=str(table.get("name", path.stem)),
@@ -356,7 +358,11 @@ def main(argv=None) -> None:
         parser.exit(2, f"error: {exc}\n")
     out = args.out or Path("results/cartesian") / task.name
     try:
-        paths = joint_paths(kinematics.load_robot(task.robot), task)
+        robot = kinematics.load_robot(task.robot)
+    except kinematics.RobotModelError as exc:
+        parser.exit(2, f"error: {args.task}: [cartesian] robot: {exc}\n")
+    try:
+        paths = joint_paths(robot, task)
     except PATH_ERRORS as exc:  # before any solve: say why, no traceback
         parser.exit(2, f"error: {args.task}: the path cannot be followed: {exc}\n")
     result = run(task, out, paths)

@@ -137,6 +137,11 @@ def test_trade_off_says_when_the_front_is_below_the_energy_model_s_error():
         (("tolerance_mm = 5.0", "tolerance_mm = -1"), "tolerance_mm"),
         (("tool_speed_mm_s = 300.0", "tool_speed_mm_s = 'fast'"), "tool_speed_mm_s"),
         (("grid_points = 16", "grid_points = 2"), "grid_points"),
+        (
+            ("grid_points = 16", "grid_points = 100000"),
+            "grid_points must be .* <= 5000",
+        ),
+        (("front_points = 3", "front_points = 0"), "front_points"),
         (('orientation = "down"', 'orientation = "up"'), "orientation"),
         (("[950, -120, 1020]]", "[950, -120]]"), "points_mm"),
     ],
@@ -202,3 +207,13 @@ def test_stop_and_go_says_which_line_the_robot_cannot_follow():
     assert not stops.success and np.isnan(stops.total_time_s)
     assert stops.message.startswith("segment 1: the path leaves the workspace")
     assert stops.worst_limit_ratio == stops.segments[0].worst_limit_ratio
+
+
+def test_an_unknown_robot_is_a_clear_error(tmp_path, capsys):
+    task = tmp_path / "bad.toml"
+    task.write_text(TASK.replace('name = "tiny"', 'name = "tiny"\nrobot = "no_such_arm"'))
+    with pytest.raises(SystemExit) as exit_info:
+        main(["--task", str(task), "--out", str(tmp_path / "out")])
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"error: {task}: [cartesian] robot: ") and "no_such_arm" in err
