@@ -68,12 +68,18 @@ class CartesianTask:
 
 
 def load_cartesian_task(path) -> CartesianTask:
-    """Read and check a task file (module docstring); errors name the file and key."""
+    """Read and check a task file (module docstring), or a shipped task by its name
+    (``studies/tasks/cartesian/<name>.toml``); errors name the file and key."""
     path = Path(path)
+    shipped = TASKS / f"{path}.toml"
+    if not path.exists() and path.suffix == "" and shipped.is_file():
+        path = shipped
     try:
         text = path.read_text()
     except OSError as exc:
-        raise CartesianTaskError(f"{path}: cannot read the task file ({exc})") from exc
+        names = ", ".join(sorted(p.stem for p in TASKS.glob("*.toml")))
+        raise CartesianTaskError(f"{path}: cannot read the task file ({exc}); shipped "
+                                 f"tasks: {names}") from exc  # fmt: skip
     table = parse_toml(text, path, CartesianTaskError).get("cartesian")
     if not isinstance(table, dict):
         raise CartesianTaskError(f"{path}: no [cartesian] table")
@@ -344,7 +350,8 @@ def run(task: CartesianTask, out: Path, paths: dict | None = None) -> dict:
 
 def main(argv=None) -> None:
     parser = make_parser("python -m studies.cartesian", __doc__)
-    parser.add_argument("--task", required=True, help="a Cartesian task TOML file")
+    parser.add_argument("--task", required=True,
+                        help="a Cartesian task TOML file, or a shipped task's name")  # fmt: skip
     parser.add_argument(
         "--out",
         type=output_dir,

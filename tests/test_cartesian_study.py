@@ -217,3 +217,13 @@ def test_an_unknown_robot_is_a_clear_error(tmp_path, capsys):
     assert exit_info.value.code == 2
     err = capsys.readouterr().err
     assert err.startswith(f"error: {task}: [cartesian] robot: ") and "no_such_arm" in err
+
+
+def test_a_shipped_task_loads_by_its_name_and_a_missing_one_lists_them():
+    by_name = load_cartesian_task("weld_seam")
+    by_file = load_cartesian_task(TASKS / "weld_seam.toml")
+    assert by_name.name == by_file.name == "weld_seam"
+    np.testing.assert_array_equal(by_name.points_m, by_file.points_m)
+    shipped = "shipped tasks: contour12, glue_contour, weld_seam"
+    with pytest.raises(CartesianTaskError, match=shipped):
+        load_cartesian_task("no_such_task")
