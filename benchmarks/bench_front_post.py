@@ -199,7 +199,11 @@ def _difference(a: dict, b: dict, keys=None) -> float:
         x, y = np.asarray(a["values"].get(key, np.nan)), np.asarray(y)
         if x.shape != y.shape:
             return float("nan")
-        out = max(out, float(np.nanmax(np.abs(x - y) / np.maximum(np.abs(y), 1e-300))))
+        # both NaN (a failed point's value): equal; NaN on one side only: different
+        with np.errstate(invalid="ignore"):
+            rel = np.abs(x - y) / np.maximum(np.abs(y), 1e-300)
+        rel = np.where(np.isnan(x) & np.isnan(y), 0.0, np.where(np.isnan(rel), np.inf, rel))
+        out = max(out, float(np.max(rel, initial=0.0)))
     return out
 
 
