@@ -172,11 +172,17 @@ def write_long_parquet(frames: dict[str, pd.DataFrame], path: Path) -> None:
     long = pd.concat([f.assign(trajectory=name) for name, f in frames.items()], ignore_index=True)
     long.insert(0, "trajectory", long.pop("trajectory").astype("category"))
     floats = [c for c in long.columns if long[c].dtype.kind == "f"]
+    write_parquet_atomic(long, path, compression="zstd", use_byte_stream_split=floats,
+                         use_dictionary=["trajectory"])  # fmt: skip
+
+
+def write_parquet_atomic(frame: pd.DataFrame, path: Path, **options) -> None:
+    """``frame.to_parquet(path, index=False, **options)`` by a temporary file in the same
+    folder renamed onto ``path``: readers see the old file or the new one, never half."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.tmp")
-    long.to_parquet(tmp, index=False, compression="zstd", use_byte_stream_split=floats,
-                    use_dictionary=["trajectory"])  # fmt: skip
+    frame.to_parquet(tmp, index=False, **options)
     tmp.replace(path)
 
 

@@ -42,7 +42,9 @@ import kinematics
 import planning
 from kinematics.tomlfile import parse_toml
 from optim import GRID_POINTS_RANGE, PathProblem, knee_point, pareto_front
+from studies import _figures
 from studies._cli import make_parser, output_dir
+from studies._common import write_atomic, write_parquet_atomic
 
 MM = 1e-3
 TASKS = Path(__file__).resolve().parent / "tasks" / "cartesian"
@@ -236,7 +238,7 @@ def _problem(robot, joints, task, **kwargs) -> PathProblem:
                        grid_points=task.grid_points, **kwargs)  # fmt: skip
 
 
-def _figures(task, path, problem, solution, out: Path) -> None:
+def _write_figures(task, path, problem, solution, out: Path) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -261,9 +263,7 @@ def _figures(task, path, problem, solution, out: Path) -> None:
     fig.savefig(out / "path3d.png", dpi=120)
     plt.close(fig)
 
-    from studies._figures import speed_figure
-
-    fig = speed_figure(problem, solution, task.name)
+    fig = _figures.speed_figure(problem, solution, task.name)
     fig.savefig(out / "speed.png", dpi=120)
     plt.close(fig)
 
@@ -316,17 +316,17 @@ def run(task: CartesianTask, out: Path, paths: dict | None = None) -> dict:
     shape, path, joints, problem, fastest = chosen
     front = pareto_front(problem, task.front_points, "epsilon")
     front.insert(0, "corner_shape", shape)
-    front.to_parquet(out / "front.parquet")
-    front.to_csv(out / "front.csv", index=False)
+    write_parquet_atomic(front, out / "front.parquet")
+    write_atomic(out / "front.csv", front.to_csv(index=False))
     knee = knee_point(front) if front["on_front"].any() else None
     spans = trade_off(front)
     if knee is not None:
         knee = pd.concat([knee, pd.Series(spans)])
-        knee.to_frame().T.to_csv(out / "knee.csv", index=False)
+        write_atomic(out / "knee.csv", knee.to_frame().T.to_csv(index=False))
     free = _problem(robot, joints, task, jerk_limits=False).solve_min_time()
-    # each line on PathProblem's own grid for its time (at least 40 knots, at least as
-    # dense in time as the path's): the task's grid on each 10 mm chord of glue_contour
-    # took 214 s CPU for the 29 lines, 69 s this way, their sum 0.08 % longer
+    # each line on PathProblem's default grid for its own time (at least 40 knots): the
+    # task's 100 knots on each 10 mm chord of glue_contour took 214 s CPU for its 29
+    # lines, 69 s this way, their sum 0.08 % longer
     stops = stop_and_go(robot, task.points_m, task.rotations, joints.grid.q_rad[0],
                         tool_speed_m_s=task.tool_speed_m_s)  # fmt: skip
     plans = [(f"{SHAPE_NAMES[item[0]]}, v/a/j/τ (PathProblem)", item[4], item is chosen)
@@ -341,9 +341,9 @@ def run(task: CartesianTask, out: Path, paths: dict | None = None) -> dict:
             for name, sol, front_path in plans
         ]
     )  # fmt: skip
-    baselines.to_csv(out / "baselines.csv", index=False)
+    write_atomic(out / "baselines.csv", baselines.to_csv(index=False))
     if fastest.success:
-        _figures(task, path, problem, fastest, out)
+        _write_figures(task, path, problem, fastest, out)
     return {"task": task.name, "corner_shape": shape, "min_time": fastest, "front": front,
             "knee": knee, "baselines": baselines, "trade_off": spans}  # fmt: skip
 
