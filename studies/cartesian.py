@@ -24,7 +24,8 @@ at every corner: time and worst limit ratio each), and the figures ``path3d.png`
 path, polyline and the tolerance tube at every corner), ``speed.png`` (ṡ along s against
 the speed the velocity limits and the tool speed allow there; below it, every enforced
 limit's worst ratio over the joints along s, from the problem's dense check) and
-``joints.png`` (|q̇|, |q̈|, |q⃛|, |τ| over their limits along the minimum-time motion).
+``joints.png`` (|q̇|, |q̈|, |q⃛|, |τ| over their limits along the minimum-time motion),
+and ``summary.md``, what the run prints. Each file is written atomically.
 
 Run: ``python -m studies.cartesian --task studies/tasks/cartesian/weld_seam.toml``.
 """
@@ -344,8 +345,42 @@ def run(task: CartesianTask, out: Path, paths: dict | None = None) -> dict:
     write_atomic(out / "baselines.csv", baselines.to_csv(index=False))
     if fastest.success:
         _write_figures(task, path, problem, fastest, out)
-    return {"task": task.name, "corner_shape": shape, "min_time": fastest, "front": front,
-            "knee": knee, "baselines": baselines, "trade_off": spans}  # fmt: skip
+    result = {"task": task.name, "corner_shape": shape, "min_time": fastest, "front": front,
+              "knee": knee, "baselines": baselines, "trade_off": spans}  # fmt: skip
+    result["summary"] = summary_text(task, result)
+    write_atomic(out / "summary.md", f"# {task.name} (studies.cartesian)\n\n```text\n"
+                                     f"{result['summary']}```\n")  # fmt: skip
+    return result
+
+
+def summary_text(task: CartesianTask, result: dict) -> str:
+    """The study's findings in a few lines (printed, and written as ``summary.md``)."""
+    fastest, front, spans = result["min_time"], result["front"], result["trade_off"]
+    shape = SHAPE_NAMES[result["corner_shape"]]
+    table = result["baselines"][["plan", "front_path", "success", "total_time_s",
+                                 "worst_limit_ratio", "peak_jerk_ratio"]]  # fmt: skip
+    failed = int((~front["success"]).sum())
+    lines = [
+        f"{task.name}: tolerance {task.tolerance_m / MM:g} mm, robot {task.robot}",
+        f"  minimum time {fastest.total_time_s:.4f} s along the {shape} (the faster corner "
+        f"shape; the front and the figures use it) ({fastest.message})",
+        table.to_string(index=False),
+        "  worst_limit_ratio: the largest |value|/limit over every limit of the robot, also "
+        "one a plan does not enforce (the jerk with jerk limits off)",
+        f"  front: {int(front['on_front'].sum())}/{len(front)} points on the front"
+        + (f", {failed} failed (their status and message in front.csv)" if failed else ""),
+        f"  front spans T {spans['front_time_span_rel']:.3%} and exact energy (∫Σ τ² dt) "
+        f"{spans['front_energy_span_rel']:.3%}; the NLP's energy is within "
+        f"{spans['energy_model_error_rel']:.3%} of the exact one",
+    ]  # fmt: skip
+    if not spans["trade_off_resolved"]:
+        lines.append("  the energy span is below that gap: on this path the front (and its "
+                     "knee) resolves no real time-energy trade-off")  # fmt: skip
+    if result["knee"] is not None:
+        knee = result["knee"]
+        lines.append(f"  knee: T = {knee['total_time_s']:.4f} s, exact E = "
+                     f"{knee['energy_N2m2s']:.6g} (N·m)²·s")  # fmt: skip
+    return "\n".join(lines) + "\n"
 
 
 def main(argv=None) -> None:
@@ -373,28 +408,7 @@ def main(argv=None) -> None:
     except PATH_ERRORS as exc:  # before any solve: say why, no traceback
         parser.exit(2, f"error: {args.task}: the path cannot be followed: {exc}\n")
     result = run(task, out, paths)
-    fastest = result["min_time"]
-    print(f"{task.name}: tolerance {task.tolerance_m / MM:g} mm, robot {task.robot}")
-    shape = SHAPE_NAMES[result["corner_shape"]]
-    print(f"  minimum time {fastest.total_time_s:.4f} s along the {shape} (the faster corner "
-          f"shape; the front and the figures use it) ({fastest.message})")  # fmt: skip
-    print(result["baselines"][["plan", "front_path", "success", "total_time_s",
-                               "worst_limit_ratio"]]
-          .to_string(index=False))  # fmt: skip
-    front = result["front"]
-    failed = int((~front["success"]).sum())
-    note = f", {failed} failed (their status and message in front.csv)" if failed else ""
-    print(f"  front: {int(front['on_front'].sum())}/{len(front)} points on the front{note}")
-    spans = result["trade_off"]
-    print(f"  front spans T {spans['front_time_span_rel']:.3%} and exact energy "
-          f"{spans['front_energy_span_rel']:.3%}; the NLP's energy is within "
-          f"{spans['energy_model_error_rel']:.3%} of the exact one")  # fmt: skip
-    if not spans["trade_off_resolved"]:
-        print("  the energy span is below that gap: on this path the front (and its knee) "
-              "resolves no real time-energy trade-off")  # fmt: skip
-    if result["knee"] is not None:
-        knee = result["knee"]
-        print(f"  knee: T = {knee['total_time_s']:.4f} s, E = {knee['energy_N2m2s']:.6g} (N·m)²·s")
+    print(result["summary"], end="")
     print(f"  wrote {out}")
 
 

@@ -58,7 +58,7 @@ def test_study_runs_end_to_end(tmp_path, capsys, monkeypatch):
     monkeypatch.setattr(_figures, "speed_figure", record)
     main(["--task", str(task), "--out", str(out)])
     for name in ("front.parquet", "front.csv", "knee.csv", "baselines.csv", "path3d.png",
-                 "speed.png", "joints.png"):  # fmt: skip
+                 "speed.png", "joints.png", "summary.md"):  # fmt: skip
         assert (out / name).is_file(), name
     front = pd.read_parquet(out / "front.parquet")
     assert len(front) == 3 and front["success"].all()
@@ -79,6 +79,9 @@ def test_study_runs_end_to_end(tmp_path, capsys, monkeypatch):
     assert stops["total_time_s"] > fast  # two stops at the corner cost time the blend saves
     printed = capsys.readouterr().out
     assert "minimum time" in printed and "front spans T" in printed
+    assert f"along the {chosen.split(',')[0]} (the faster corner shape" in printed
+    findings = printed.rsplit("  wrote ", 1)[0]  # what it prints, kept beside the data
+    assert findings.count("\n") > 5 and findings in (out / "summary.md").read_text()
     knee = pd.read_csv(out / "knee.csv").iloc[0]
     on_front = front[front["on_front"]]
     assert knee["front_energy_span_rel"] == pytest.approx(
