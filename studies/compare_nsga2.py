@@ -111,6 +111,7 @@ def dense_feasible(problem, X: np.ndarray) -> np.ndarray:
     The framework's front points pass it by construction (a point that does not is not
     a success); NSGA-II's points, constrained only at the NLP's torque nodes, are put
     through the same check, so both fronts hold only points that meet every limit."""
+
     def ok(x) -> bool:
         solution, _ = verified(problem, x, True, "NSGA-II", 0, np.nan, np.nan, np.inf,
                                time.perf_counter(), 0)  # fmt: skip
