@@ -233,7 +233,7 @@ def task_rows(robot, name: str, points: int) -> list[tuple]:
         _log(f"{name} {shape}: T = {sol.total_time_s:.4f} s")
         rows.append((name, f"task file, {shape} blends v,a,j,τ, tool speed", sol.total_time_s,
                      sol.solve_time_s, sol.worst_limit_ratio,
-                     f"grid {task.grid_points}, {problem.n_segments} pieces; "
+                     f"grid {problem.grid_points}, {problem.n_segments} pieces; "
                      f"success={sol.success}"))  # fmt: skip
         if shape != "septic" or points <= 0:
             continue

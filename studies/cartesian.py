@@ -4,7 +4,9 @@ A task (TOML, ``[cartesian]``) holds the Cartesian points (``points_mm``, base f
 the tool orientation (``orientation = "down"``, or ``tool_euler_deg``: one xyz Euler
 triple per point, SLERPed along the path), the corner tolerance (``tolerance_mm``), an
 optional tool speed limit (``tool_speed_mm_s``), and optionally ``robot`` (default
-``"rb08a3"``), ``grid_points`` and ``front_points``. The path is
+``"rb08a3"``), ``grid_points`` (default: :class:`optim.PathProblem`'s, sized from the
+path: 41 knots per second of a jerk-limited time estimate, 40–400) and ``front_points``
+(default 11). The path is
 :func:`planning.smooth_corners`, followed on the IK branch nearest the robot's ``ready``
 configuration, and timed by :class:`optim.PathProblem` with the robot's velocity,
 acceleration, jerk and torque limits. Both corner shapes are timed, the default G2 septic
@@ -66,7 +68,7 @@ class CartesianTask:
     rotations: np.ndarray  # (N, 3, 3)
     tolerance_m: float
     tool_speed_m_s: float | None
-    grid_points: int
+    grid_points: int | None  # None: PathProblem's own, sized from the path
     front_points: int
 
 
@@ -122,9 +124,12 @@ def load_cartesian_task(path) -> CartesianTask:
                               or not 0 < speed < np.inf):  # fmt: skip
         raise bad("tool_speed_mm_s", "must be a finite number > 0")
     counts = {}
-    for key, default, (low, high) in (("grid_points", 100, GRID_POINTS_RANGE),
+    for key, default, (low, high) in (("grid_points", None, GRID_POINTS_RANGE),
                                       ("front_points", 11, (1, np.inf))):  # fmt: skip
         value = table.get(key, default)
+        if value is None and key == "grid_points":
+            counts[key] = None
+            continue
         if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
             most = f" and <= {high}" if high < np.inf else ""
             raise bad(key, f"must be an integer >= {low}{most}")

@@ -156,12 +156,12 @@ def test_bad_task_files_name_the_key(tmp_path, edit, key):
         load_cartesian_task(task)
 
 
-# T_min (s) and exact E (N²·m²·s) of the shipped weld seam, as studies.cartesian solves
-# it (its task file's 100 knots and tool speed; measured when the path NLP got its
-# corrected energy quadrature, quarter-piece jerk rows and per-joint refinement). A
-# change that makes either worse fails; one that makes it better fails too, to be
+# T_min (s) and exact E (N²·m²·s) of the shipped weld seam along its septic blends, as
+# studies.cartesian solves them (PathProblem's grid sized from the path, 318 knots, and
+# the task's tool speed; 5.137936 s and 452 173.8 on the task file's former 100 knots).
+# A change that makes either worse fails; one that makes it better fails too, to be
 # pinned anew with its commit saying why.
-WELD_SEAM_GOLDEN = (5.137935636056756, 452173.8188164059)
+WELD_SEAM_GOLDEN = (5.109399513726421, 449986.1150795098)
 
 
 def test_shipped_weld_seam_minimum_time_is_pinned():
