@@ -358,6 +358,11 @@ def run(task: CartesianTask, out: Path, paths: dict | None = None) -> dict:
     return result
 
 
+def _percent(fraction: float) -> str:
+    """A relative span as a percentage with 3 significant digits (0.000412 %, not 0.000 %)."""
+    return f"{100 * fraction:.3g} %"
+
+
 def summary_text(task: CartesianTask, result: dict) -> str:
     """The study's findings in a few lines (printed, and written as ``summary.md``)."""
     fastest, front, spans = result["min_time"], result["front"], result["trade_off"]
@@ -374,9 +379,9 @@ def summary_text(task: CartesianTask, result: dict) -> str:
         "one a plan does not enforce (the jerk with jerk limits off)",
         f"  front: {int(front['on_front'].sum())}/{len(front)} points on the front"
         + (f", {failed} failed (their status and message in front.csv)" if failed else ""),
-        f"  front spans T {spans['front_time_span_rel']:.3%} and exact energy (∫Σ τ² dt) "
-        f"{spans['front_energy_span_rel']:.3%}; the NLP's energy is within "
-        f"{spans['energy_model_error_rel']:.3%} of the exact one",
+        f"  front spans T {_percent(spans['front_time_span_rel'])} and exact energy (∫Σ τ² "
+        f"dt) {_percent(spans['front_energy_span_rel'])}; the NLP's energy is within "
+        f"{_percent(spans['energy_model_error_rel'])} of the exact one",
     ]  # fmt: skip
     if not spans["trade_off_resolved"]:
         lines.append("  the energy span is below that gap: on this path the front (and its "
