@@ -202,11 +202,25 @@ def _options(p, strategy: str) -> dict:
 
 def solver(p, strategy: str):
     """IPOPT on the NLP of :func:`build` with the barrier ``strategy`` ("monotone", the
-    default, or "adaptive": the fallback of a failed cold start), built once each."""
+    default, or "adaptive": the fallback of a failed cold start), built once each, with
+    the constraint Jacobian of :func:`_jacobian`."""
     if strategy not in p._solvers:
         p._solvers[strategy] = ca.nlpsol(f"path_{strategy}", "ipopt", p._nlp,
-                                         _options(p, strategy))  # fmt: skip
+                                         {**_options(p, strategy), "jac_g": p._jac_g})  # fmt: skip
     return p._solvers[strategy]
+
+
+def _jacobian(x, par, rows) -> ca.Function:
+    """(g, ∂g/∂x) of the row blocks ``rows`` (SX), each block's Jacobian taken on its own.
+
+    CasADi's Jacobian of the whole g runs in reverse mode over every row (the total-time
+    row depends on every duration, so forward mode would need one sweep per piece): 1.3–1.9
+    s on the 12-point contour's 6 675 rows at 128 knots, where each block alone, taking the
+    cheaper direction, takes 0.14–0.18 s. nlpsol creation on weld_seam's 318 knots 8.3 ->
+    5.1 s (0.7 s of it this Jacobian); one IPOPT solve there ends at the same x to 2e-11."""
+    g = ca.vertcat(*rows)
+    jac = ca.vertcat(*(ca.jacobian(block, x) for block in rows))
+    return ca.Function("jac_g", [x, par], [g, jac], ["x", "p"], ["g", "jac_g_x"])
 
 
 def parts(p) -> tuple[dict, dict, dict]:
@@ -221,8 +235,8 @@ def parts(p) -> tuple[dict, dict, dict]:
     derivatives = {
         "grad_f": ca.Function("grad_f", [x, par], full.get_function("nlp_grad_f")(x, par),
                               names[0], ["f", "grad_f_x"]),
-        "jac_g": ca.Function("jac_g", [x, par], full.get_function("nlp_jac_g")(x, par),
-                             names[0], ["g", "jac_g_x"]),
+        "jac_g": ca.Function("jac_g", [x, par], p._jac_g(x, par), names[0],
+                             ["g", "jac_g_x"]),
         "hess_lag": ca.Function("hess_lag", [x, par, sigma, lam],
                                 [full.get_function("nlp_hess_l")(x, par, sigma, lam)], names[1],
                                 ["triu_hess"]),
@@ -282,6 +296,7 @@ def build(p) -> None:
     p._kinds = kinds
     p._eval = ca.Function("path_eval", [x], [total, energy])
     p._nlp = {"x": x, "f": f, "g": g, "p": par}
+    p._jac_g = _jacobian(x, par, rows)
     p._solvers = {}
     p._solver = solver(p, "monotone")
     lbx = np.concatenate(
