@@ -44,7 +44,7 @@ from scipy.spatial.transform import Rotation
 import kinematics
 import planning
 from kinematics.tomlfile import parse_toml
-from optim import GRID_POINTS_RANGE, PathProblem, knee_point, pareto_front
+from optim import GRID_POINTS_RANGE, PathProblem, Solution, knee_point, pareto_front
 from studies import _figures
 from studies._cli import make_parser, output_dir
 from studies._common import write_atomic, write_parquet_atomic
@@ -169,18 +169,29 @@ def joint_paths(robot, task: CartesianTask) -> dict[str, tuple]:
     return {shape: _joint_path(robot, task, shape) for shape in SHAPES}
 
 
-def _timed_shape(robot, task: CartesianTask, shape: str, paths=None):
-    """(shape, path, joint path, PathProblem, its minimum time) of one corner shape
-    (``paths``: :func:`joint_paths`' result, else made here)."""
-    path, joints = paths[shape] if paths else _joint_path(robot, task, shape)
-    problem = _problem(robot, joints, task)
-    return shape, path, joints, problem, problem.solve_min_time()
+@dataclass(frozen=True)
+class TimedShape:
+    """One corner shape of a task, timed: its pose and joint paths, PathProblem and
+    minimum time (:func:`timed_shape`)."""
+
+    shape: str
+    path: planning.SmoothPath
+    joints: planning.JointPath
+    problem: PathProblem
+    min_time: Solution
+
+    @property
+    def speed_rank(self) -> tuple[bool, float]:
+        """Sort key: the successful, then the faster, first."""
+        fastest = self.min_time
+        return (not fastest.success, fastest.total_time_s if fastest.success else np.inf)
 
 
-def _speed_rank(timed) -> tuple[bool, float]:
-    """Sort key of :func:`_timed_shape` results: the successful, then the faster, first."""
-    fastest = timed[4]
-    return (not fastest.success, fastest.total_time_s if fastest.success else np.inf)
+def timed_shape(task: CartesianTask, shape: str, paths: dict) -> TimedShape:
+    """The minimum time of ``task`` along one corner ``shape`` of :func:`joint_paths`."""
+    path, joints = paths[shape]
+    problem = _problem(joints.robot, joints, task)
+    return TimedShape(shape, path, joints, problem, problem.solve_min_time())
 
 
 @dataclass(frozen=True)
@@ -314,12 +325,13 @@ def trade_off(front: pd.DataFrame) -> dict[str, float | bool]:
 def run(task: CartesianTask, out: Path, paths: dict | None = None) -> dict:
     """Solve, write the files of the module docstring; returns a summary dict.
     ``paths``: :func:`joint_paths` of the task, if made already."""
+    paths = paths or joint_paths(kinematics.load_robot(task.robot), task)
     out.mkdir(parents=True, exist_ok=True)
-    robot = kinematics.load_robot(task.robot)
-    paths = paths or joint_paths(robot, task)
-    timed = [_timed_shape(robot, task, shape, paths) for shape in SHAPES]
-    chosen = min(timed, key=_speed_rank)  # the first (septic) on a tie
-    shape, path, joints, problem, fastest = chosen
+    timed = [timed_shape(task, shape, paths) for shape in SHAPES]
+    chosen = min(timed, key=lambda item: item.speed_rank)  # the first (septic) on a tie
+    shape, path, joints, problem, fastest = (chosen.shape, chosen.path, chosen.joints,
+                                             chosen.problem, chosen.min_time)  # fmt: skip
+    robot = joints.robot
     front = pareto_front(problem, task.front_points, "epsilon")
     front.insert(0, "corner_shape", shape)
     write_parquet_atomic(front, out / "front.parquet")
@@ -335,8 +347,8 @@ def run(task: CartesianTask, out: Path, paths: dict | None = None) -> dict:
     # lines, 69 s this way, their sum 0.08 % longer
     stops = stop_and_go(robot, task.points_m, task.rotations, joints.grid.q_rad[0],
                         tool_speed_m_s=task.tool_speed_m_s)  # fmt: skip
-    plans = [(f"{SHAPE_NAMES[item[0]]}, v/a/j/τ (PathProblem)", item[4], item is chosen)
-             for item in timed]  # fmt: skip
+    plans = [(f"{SHAPE_NAMES[item.shape]}, v/a/j/τ (PathProblem)", item.min_time,
+              item is chosen) for item in timed]  # fmt: skip
     plans += [(f"{SHAPE_NAMES[shape]}, jerk limits off", free, False),
               ("stop-and-go at every corner, v/a/j/τ", stops, False)]  # fmt: skip
     baselines = pd.DataFrame(
