@@ -29,7 +29,8 @@ limit's worst ratio over the joints along s, from the problem's dense check) and
 ``joints.png`` (|q̇|, |q̈|, |q⃛|, |τ| over their limits along the minimum-time motion),
 and ``summary.md``, what the run prints. Each file is written atomically.
 
-Run: ``python -m studies.cartesian --task studies/tasks/cartesian/weld_seam.toml``.
+Run: ``python -m studies.cartesian --task weld_seam`` (a shipped task's name, or the path
+of a task file).
 """
 
 from __future__ import annotations
