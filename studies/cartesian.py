@@ -49,6 +49,7 @@ from optim import GRID_POINTS_RANGE, PathProblem, Solution, knee_point, pareto_f
 from studies import _figures
 from studies._cli import make_parser, output_dir
 from studies._common import write_atomic, write_parquet_atomic
+from studies._trajectories import FEASIBLE_RATIO
 
 MM = 1e-3
 TASKS = Path(__file__).resolve().parent / "tasks" / "cartesian"
@@ -383,14 +384,18 @@ def summary_text(task: CartesianTask, result: dict) -> str:
     table = result["baselines"][["plan", "front_path", "success", "total_time_s",
                                  "worst_limit_ratio", "peak_jerk_ratio"]]  # fmt: skip
     failed = int((~front["success"]).sum())
+    on_front = front.loc[front["on_front"], ["total_time_s", "energy_N2m2s"]]
+    distinct = len(on_front.drop_duplicates())
     lines = [
         f"{task.name}: tolerance {task.tolerance_m / MM:g} mm, robot {task.robot}",
         f"  minimum time {fastest.total_time_s:.4f} s along the {shape} (the faster corner "
         f"shape; the front and the figures use it) ({fastest.message})",
         table.to_string(index=False),
         "  worst_limit_ratio: the largest |value|/limit over every limit of the robot, also "
-        "one a plan does not enforce (the jerk with jerk limits off)",
-        f"  front: {int(front['on_front'].sum())}/{len(front)} points on the front"
+        "one a plan does not enforce (the jerk with jerk limits off); up to "
+        f"{FEASIBLE_RATIO:.7g} is within the dense check's tolerance, a held limit",
+        f"  front: {int(front['on_front'].sum())}/{len(front)} points on the front "
+        f"({distinct} distinct motions)"
         + (f", {failed} failed (their status and message in front.csv)" if failed else ""),
         f"  front spans T {_percent(spans['front_time_span_rel'])} and exact energy (∫Σ τ² "
         f"dt) {_percent(spans['front_energy_span_rel'])}; the NLP's energy is within "
