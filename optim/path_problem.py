@@ -339,8 +339,11 @@ class PathProblem:
         second = self._solve(0.0, 1.0, self._energy_scale, cap, fastest, weight=1.0,
                              t_cap_label=cap)  # fmt: skip
         kept = second.success and second.nlp_objective_energy <= e1
-        # else the first stage's optimum, now with its exact energies
-        final = second if kept else self._solve(1.0, 1.0, 1.0, _T_CAP_NONE, fastest, weight=1.0)
+        # else the first stage's optimum as it is, now with its exact energies (re-solving it
+        # for them took 47 IPOPT iterations on weld_seam's quintic, an eighth of the total)
+        final = second if kept else self._verified(
+            fastest.warm_start["x0"], True, fastest.status, 0, 1.0, None, _T_CAP_NONE,
+            time.perf_counter(), fastest.warm_start, trajectory=fastest.trajectory)  # fmt: skip
         runs = (fastest, second) if kept else (fastest, second, final)
         if kept:
             saved = 1.0 - second.nlp_objective_energy / e1

@@ -158,6 +158,11 @@ def test_min_time_is_lexicographic(problem, fastest):
     assert fastest.first_stage_iterations == plain.iterations
     assert fastest.iterations > fastest.first_stage_iterations
     assert "lexicographic: stage 1 T₁ = " in fastest.message
+    # on this path stage 2 gains nothing: the first stage's optimum is returned as it is
+    # (the same cold solve as ``plain``, bit for bit), not re-solved for its exact energies
+    assert "stage 2 gained nothing: stage 1 kept" in fastest.message
+    np.testing.assert_array_equal(fastest.durations_s, plain.durations_s)
+    assert fastest.energy_N2m2s == plain.energy_N2m2s
 
 
 def test_bad_inputs_raise_clear_errors(rb, path, q_start, problem):
