@@ -395,7 +395,7 @@ def summary_text(task: CartesianTask, result: dict) -> str:
         "one a plan does not enforce (the jerk with jerk limits off); up to "
         f"{FEASIBLE_RATIO:.7g} is within the dense check's tolerance, a held limit",
         f"  front: {int(front['on_front'].sum())}/{len(front)} points on the front "
-        f"({distinct} distinct motions)"
+        f"({distinct} distinct motion{'s' if distinct != 1 else ''})"
         + (f", {failed} failed (their status and message in front.csv)" if failed else ""),
         f"  front spans T {_percent(spans['front_time_span_rel'])} and exact energy (∫Σ τ² "
         f"dt) {_percent(spans['front_energy_span_rel'])}; the NLP's energy is within "

@@ -81,7 +81,7 @@ def test_study_runs_end_to_end(tmp_path, capsys, monkeypatch):
     assert "minimum time" in printed and "front spans T" in printed
     assert f"along the {chosen.split(',')[0]} (the faster corner shape" in printed
     distinct = len(front.loc[front["on_front"], ["total_time_s", "energy_N2m2s"]].drop_duplicates())
-    assert f"points on the front ({distinct} distinct motions)" in printed
+    assert f"points on the front ({distinct} distinct motion" in printed
     findings = printed.rsplit("  wrote ", 1)[0]  # what it prints, kept beside the data
     assert findings.count("\n") > 5 and findings in (out / "summary.md").read_text()
     knee = pd.read_csv(out / "knee.csv").iloc[0]
