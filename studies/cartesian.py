@@ -257,7 +257,10 @@ def _problem(robot, joints, task, **kwargs) -> PathProblem:
                        grid_points=task.grid_points, **kwargs)  # fmt: skip
 
 
-def _write_figures(task, path, problem, solution, out: Path) -> None:
+def _write_figures(task, shape: str, path, problem, solution, out: Path) -> None:
+    """path3d.png, speed.png and joints.png of the minimum-time ``solution`` along the
+    corner ``shape``'s ``path`` (each title names the task and the shape)."""
+    name = f"{task.name} ({SHAPE_NAMES[shape]})"
     import matplotlib
 
     matplotlib.use("Agg")
@@ -277,12 +280,12 @@ def _write_figures(task, path, problem, solution, out: Path) -> None:
             ring[:, a], ring[:, b] = np.cos(u), np.sin(u)
             ax.plot(*((corner + task.tolerance_m * ring).T / MM), "C3", lw=0.4)
     ax.set_xlabel("x mm"), ax.set_ylabel("y mm"), ax.set_zlabel("z mm")
-    ax.set_title(f"{task.name}: tolerance {task.tolerance_m / MM:g} mm (red rings)")
+    ax.set_title(f"{name}: tolerance {task.tolerance_m / MM:g} mm (red rings)")
     ax.legend()
     fig.savefig(out / "path3d.png", dpi=120)
     plt.close(fig)
 
-    fig = _figures.speed_figure(problem, solution, task.name)
+    fig = _figures.speed_figure(problem, solution, name)
     fig.savefig(out / "speed.png", dpi=120)
     plt.close(fig)
 
@@ -298,7 +301,7 @@ def _write_figures(task, path, problem, solution, out: Path) -> None:
         ax.axhline(1.0, color="k", lw=0.8)
         ax.set_ylabel(label)
     axes[-1].set_xlabel("t (s)")
-    axes[0].set_title(f"{task.name}: joint profiles against their limits (1 = limit)")
+    axes[0].set_title(f"{name}: joint profiles against their limits (1 = limit)")
     fig.savefig(out / "joints.png", dpi=120)
     plt.close(fig)
 
@@ -363,7 +366,7 @@ def run(task: CartesianTask, out: Path, paths: dict | None = None) -> dict:
     )  # fmt: skip
     write_atomic(out / "baselines.csv", baselines.to_csv(index=False))
     if fastest.success:
-        _write_figures(task, path, problem, fastest, out)
+        _write_figures(task, shape, path, problem, fastest, out)
     result = {"task": task.name, "corner_shape": shape, "min_time": fastest, "front": front,
               "knee": knee, "baselines": baselines, "trade_off": spans}  # fmt: skip
     result["summary"] = summary_text(task, result)

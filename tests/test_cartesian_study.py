@@ -91,6 +91,7 @@ def test_study_runs_end_to_end(tmp_path, capsys, monkeypatch):
     )
     assert ("resolves no real" in printed) == (not knee["trade_off_resolved"])
     [(fig, fastest)] = built
+    assert fig.axes[0].get_title().startswith(f"tiny ({chosen.split(',')[0]}): T_min = ")
     lines = _ratio_lines(fig)  # every limit the tiny task enforces, and the limit at 1
     assert set(lines) == {"velocity", "acceleration", "jerk", "torque", "position",
                           "tool speed", "limit (ratio 1)"}  # fmt: skip
