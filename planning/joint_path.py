@@ -630,15 +630,24 @@ def chain_rule(sample: JointPathSample, time_s, s_dot, s_ddot, s_dddot) -> Joint
     """:func:`joint_motion` from q and its s-derivatives already evaluated (``sample``)
     and ṡ, s̈, s⃛ (M,) at the same samples (no IK solve)."""
     v_, a_, j_ = (np.asarray(x, dtype=float)[:, None] for x in (s_dot, s_ddot, s_dddot))
-    g = sample
-    return JointMotion(
-        time_s=np.asarray(time_s, dtype=float),
-        s_m=g.s_m,
-        q_rad=g.q_rad,
-        qd_rad_s=g.dq_rad_m * v_,
-        qdd_rad_s2=g.d2q_rad_m2 * v_**2 + g.dq_rad_m * a_,
-        qddd_rad_s3=g.d3q_rad_m3 * v_**3 + 3 * g.d2q_rad_m2 * v_ * a_ + g.dq_rad_m * j_,
-    )
+    g = (sample.q_rad, sample.dq_rad_m, sample.d2q_rad_m2, sample.d3q_rad_m3)
+    qd, qdd, qddd = (chain_rule_order(g, k, v_, a_, j_) for k in (1, 2, 3))
+    return JointMotion(time_s=np.asarray(time_s, dtype=float), s_m=sample.s_m,
+                       q_rad=sample.q_rad, qd_rad_s=qd, qdd_rad_s2=qdd,
+                       qddd_rad_s3=qddd)  # fmt: skip
+
+
+def chain_rule_order(g, order: int, v, a, j=None) -> np.ndarray:
+    """d^order q / dt^order (order 0…3) by the chain rule of :func:`joint_motion` from q's
+    s-derivatives ``g[k]`` (indexable by k = 0…order, (M, n) each) and ṡ, s̈, s⃛ as
+    columns (M, 1); only the ``g[k]`` the order needs are read (no s⃛ below order 3)."""
+    if order == 0:
+        return g[0]
+    if order == 1:
+        return g[1] * v
+    if order == 2:
+        return g[2] * v**2 + g[1] * a
+    return g[3] * v**3 + 3 * g[2] * v * a + g[1] * j
 
 
 def dense_joint_check(

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .joint_path import JointMotion, JointPath, joint_motion
+from .joint_path import JointMotion, JointPath, chain_rule_order, joint_motion
 
 __all__ = ["TimeLaw", "TimedJointPath"]
 
@@ -186,9 +186,7 @@ class TimedJointPath:
         orders = sorted(set().union(*({0: {0}, 1: {1}, 2: {1, 2}}[d] for d in derivatives)))
         g = dict(zip(orders, self.joints.derivatives(s, orders), strict=True))
         v_, a_ = v[:, None], a[:, None]
-        table = {0: lambda: g[0], 1: lambda: g[1] * v_,
-                 2: lambda: g[2] * v_**2 + g[1] * a_}  # fmt: skip  # as planning.chain_rule
-        out = tuple(table[d]() for d in derivatives)
+        out = tuple(chain_rule_order(g, d, v_, a_) for d in derivatives)
         self._zero_held(*(r for d, r in zip(derivatives, out, strict=True) if d > 0))
         return out
 
