@@ -26,7 +26,8 @@ Cases:
 * ``weld_seam``, ``contour12``, ``glue_contour``: the Cartesian study task files, as
   ``bench_cartesian.py --front-tasks`` builds them (``--build bench``: the default
   corner blends, IK from ``bench_cartesian.READY``) or as ``studies.cartesian`` does
-  (``--build study``: its ``_joint_path`` and ``_problem``, the robot of the task file);
+  (``--build study``: its ``_joint_path`` and ``_problem``, the robot of the task file;
+  the septic blends only, where the study times both shapes and fronts the faster);
 * ``pick_and_place``: the joint-space ``TimeEnergyProblem`` of the shipped task.
 
 Printed per case and tree: the front's CPU and wall time, the cold minimum time's CPU

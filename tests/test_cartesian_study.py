@@ -179,6 +179,17 @@ def test_shipped_weld_seam_minimum_time_is_pinned():
     assert fastest.energy_N2m2s == pytest.approx(e_golden, rel=1e-6)
 
 
+def _cli_error(tmp_path, capsys, text: str) -> tuple[Path, str]:
+    """(task file, stderr) of ``python -m studies.cartesian`` on a task ``text`` that it
+    must refuse with exit status 2."""
+    task = tmp_path / "bad.toml"
+    task.write_text(text)
+    with pytest.raises(SystemExit) as exit_info:
+        main(["--task", str(task), "--out", str(tmp_path / "out")])
+    assert exit_info.value.code == 2
+    return task, capsys.readouterr().err
+
+
 @pytest.mark.parametrize(
     ("points", "why"),
     [
@@ -190,14 +201,9 @@ def test_shipped_weld_seam_minimum_time_is_pinned():
 def test_a_path_the_robot_cannot_follow_is_a_clear_error_before_any_solve(
     tmp_path, capsys, points, why
 ):
-    task = tmp_path / "bad.toml"
-    task.write_text(TASK.replace(
+    task, err = _cli_error(tmp_path, capsys, TASK.replace(
         "points_mm = [[800, -250, 1000], [950, -250, 1000], [950, -120, 1020]]",
         f"points_mm = {points}"))  # fmt: skip
-    with pytest.raises(SystemExit) as exit_info:
-        main(["--task", str(task), "--out", str(tmp_path / "out")])
-    assert exit_info.value.code == 2
-    err = capsys.readouterr().err
     assert err.startswith(f"error: {task}: the path cannot be followed: ") and why in err
     assert "Traceback" not in err and not (tmp_path / "out").exists()
 
@@ -216,12 +222,8 @@ def test_stop_and_go_says_which_line_the_robot_cannot_follow():
 
 
 def test_an_unknown_robot_is_a_clear_error(tmp_path, capsys):
-    task = tmp_path / "bad.toml"
-    task.write_text(TASK.replace('name = "tiny"', 'name = "tiny"\nrobot = "no_such_arm"'))
-    with pytest.raises(SystemExit) as exit_info:
-        main(["--task", str(task), "--out", str(tmp_path / "out")])
-    assert exit_info.value.code == 2
-    err = capsys.readouterr().err
+    text = TASK.replace('name = "tiny"', 'name = "tiny"\nrobot = "no_such_arm"')
+    task, err = _cli_error(tmp_path, capsys, text)
     assert err.startswith(f"error: {task}: [cartesian] robot: ") and "no_such_arm" in err
 
 
