@@ -37,6 +37,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from ._parallel import check_workers, map_forked
 from ._placement import first_pass, model_fractions, spans
 
 __all__ = [
@@ -437,7 +438,12 @@ def flag_dominated(frame: pd.DataFrame) -> pd.DataFrame:
 
 
 def pareto_front(
-    problem, points: int = 21, method: str = "weighted", *, spacing: str | None = None
+    problem,
+    points: int = 21,
+    method: str = "weighted",
+    *,
+    spacing: str | None = None,
+    workers: int = 1,
 ) -> pd.DataFrame:
     """Sweep a time–energy front of one problem (built once, re-solved warm).
 
@@ -474,6 +480,11 @@ def pareto_front(
         largest area undominated, (ΔT/T_span)·(ΔE/E_span), warm from the faster
         neighbour (:func:`_hypervolume_rows`). All are serial and deterministic: the
         caps depend only on the problem and ``points``.
+    workers : int
+        Processes that solve the front's independent parts: the two chains (``"even"``,
+        the weighted sweep) and the second pass of ``"adaptive"``, each on a process
+        forked from this one (:mod:`optim._parallel`; serial where ``fork`` is not
+        available). The rows are the same bits for every ``workers``.
 
     Returns
     -------
@@ -486,8 +497,10 @@ def pareto_front(
     """
     if spacing is not None and spacing not in SPACINGS:
         raise ValueError(f"spacing must be one of {SPACINGS}, got {spacing!r}")
+    check_workers(workers)
     if method == "both":
-        parts = [pareto_front(problem, points, m, spacing=spacing if m == "epsilon" else None)
+        parts = [pareto_front(problem, points, m, spacing=spacing if m == "epsilon" else None,
+                              workers=workers)
                  for m in METHODS]  # fmt: skip
         return pd.concat(parts, ignore_index=True)
     if spacing not in (None, "even") and method != "epsilon":
@@ -511,14 +524,20 @@ def pareto_front(
         ]
         return flag_dominated(pd.DataFrame(rows))
     if spacing != "even":
-        place = _hypervolume_rows if spacing == "hypervolume" else _adaptive_rows
-        return flag_dominated(pd.DataFrame(place(problem, points, anchors)))
-    by_parameter = {}
-    for chain in front_chains(method, points):
-        state = None
+        if spacing == "hypervolume":
+            return flag_dominated(pd.DataFrame(_hypervolume_rows(problem, points, anchors)))
+        return flag_dominated(pd.DataFrame(_adaptive_rows(problem, points, anchors, workers)))
+
+    def solve_chain(chain: Chain) -> list[tuple[float, dict[str, Any]]]:
+        state, rows = None, []
         for parameter in chain.parameters:
             row, state = solve_link(problem, method, parameter, anchors, chain.anchor, state)
-            by_parameter[parameter] = row
+            rows.append((parameter, row))
+        return rows
+
+    by_parameter = {}
+    for rows in map_forked(solve_chain, front_chains(method, points), workers):
+        by_parameter.update(rows)
     rows = [by_parameter[float(p)] for p in parameters]
     return flag_dominated(pd.DataFrame(rows))
 
@@ -565,13 +584,14 @@ def _bisection(problem, points: int, anchors, solved=None) -> list[tuple[float, 
     return solved
 
 
-def _adaptive_rows(problem, points: int, anchors) -> list[dict[str, Any]]:
+def _adaptive_rows(problem, points: int, anchors, workers: int = 1) -> list[dict[str, Any]]:
     """ε rows: the first pass by bisection, the rest at the model's hypervolume optimum.
 
     The successful first-pass points, normalised by the anchors' spans, define the model
     (:func:`optim._placement.model_fractions`); each remaining cap is solved warm from
     the first-pass point just faster than it (its primal-dual point), so the rows do not
-    depend on the order of the second pass. When the model cannot be made (a degenerate
+    depend on the order of the second pass, which ``workers`` processes share
+    (:func:`optim._parallel.map_forked`). When the model cannot be made (a degenerate
     front, fewer than two usable points), bisection goes on. Returns the rows sorted by f.
     """
     solved = _bisection(problem, first_pass(points), anchors)
@@ -588,8 +608,12 @@ def _adaptive_rows(problem, points: int, anchors) -> list[dict[str, Any]]:
     if not usable:
         return [row for _, row, _ in _bisection(problem, points, anchors, solved)]
     starts = [ok[i][2] for i in order]
-    for f in model_fractions(x, y, points - len(solved)):
+    fractions = [float(f) for f in model_fractions(x, y, points - len(solved))]
+
+    def solve(f: float) -> dict[str, Any]:
         state = starts[int(np.searchsorted(x, f)) - 1]  # the point just faster
-        row, _ = solve_link(problem, "epsilon", float(f), anchors, 0, state)
-        solved.append((float(f), row, None))
+        return solve_link(problem, "epsilon", f, anchors, 0, state)[0]
+
+    rows = map_forked(solve, fractions, workers)
+    solved += [(f, row, None) for f, row in zip(fractions, rows, strict=True)]
     return [row for _, row, _ in sorted(solved, key=lambda item: item[0])]

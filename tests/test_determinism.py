@@ -19,6 +19,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from optim._parallel import can_fork
 from optim.pareto import front_chains, pareto_front, solve_point
 from studies import sweep
 from studies.sweep import run_sweep
@@ -57,6 +58,16 @@ def test_a_point_does_not_depend_on_what_was_solved_before():
     assert x.iterations == y.iterations
     np.testing.assert_array_equal(x.durations_s, y.durations_s)
     assert x.energy_N2m2s == y.energy_N2m2s
+
+
+@pytest.mark.skipif(not can_fork(), reason="no fork here: workers > 1 runs serially")
+def test_pareto_front_chains_on_two_forked_workers_are_the_same_bits():
+    # the weighted sweep's two chains, one per forked process, against a serial front of
+    # a fresh problem (tests/test_path_screen.py holds the adaptive ε placement's)
+    task = load_task(TASK)
+    parallel = pareto_front(task.problem(), 4, "weighted", workers=2)
+    assert parallel["success"].all()
+    _same_rows(parallel, pareto_front(task.problem(), 4, "weighted"))
 
 
 def test_sweep_rows_identical_serial_parallel_methods_and_killed(tmp_path):

@@ -10,11 +10,13 @@ defaults), so every kind of row is there to be screened.
 from __future__ import annotations
 
 import numpy as np
+import pandas as pd
 import pytest
 
 import kinematics
 import optim._screen as screen
 from optim import PathProblem, pareto_front
+from optim._parallel import can_fork
 from planning import smooth_corners
 
 DOWN = np.diag([-1.0, 1.0, -1.0])
@@ -141,3 +143,22 @@ def test_screened_path_solves_are_bit_identical_in_any_order(rb, problems):
         np.testing.assert_array_equal(a.durations_s, b.durations_s)
         np.testing.assert_array_equal(a.durations_s, c.durations_s)
         assert a.energy_N2m2s == b.energy_N2m2s == c.energy_N2m2s
+
+
+@pytest.mark.skipif(not can_fork(), reason="no fork here: workers > 1 runs serially")
+def test_a_front_on_two_forked_workers_is_the_same_bits(problems):
+    # the adaptive placement's second pass (4 of 7 caps here) on two processes forked
+    # from this one, against the serial front of the other problem of the same path
+    problem, reference = map(_without_anchors, problems)
+    parallel = pareto_front(problem, 7, "epsilon", workers=2)
+    serial = pareto_front(reference, 7, "epsilon")
+    assert parallel["success"].all() and len(parallel) == 7
+    clocks = ["wall_time_s", "solve_time_s"]
+    columns = [c for c in serial.columns if c not in clocks]
+    pd.testing.assert_frame_equal(parallel[columns], serial[columns], check_exact=True)
+
+
+@pytest.mark.parametrize("workers", [0, -1, 1.5, True, "2"])
+def test_workers_must_be_a_positive_integer(problems, workers):
+    with pytest.raises(ValueError, match=f"workers must be a positive integer, got {workers!r}"):
+        pareto_front(problems[0], 3, "epsilon", workers=workers)

@@ -1,0 +1,60 @@
+"""Independent solves of one built problem on forked worker processes.
+
+A front's independent parts (its two chains; the second pass of the adaptive ε
+placement, each point warm from a first-pass point) are solved by :func:`map_forked`:
+``workers`` processes forked from this one, so each inherits the built problem (its
+CasADi solvers, caches and anchors; building ``PathProblem``'s NLP again takes
+seconds) and nothing but the item's index and the returned rows cross a pipe.
+
+Pure: each item's result is a function of the problem and the item alone (the solvers
+a worker builds, e.g. the row screening's, are functions of their inputs), so the rows
+are bit-identical for every ``workers``. Where ``fork`` is not available (Windows;
+macOS, where forking a process that has loaded system frameworks is unsafe) the items
+are solved here, one after another.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import sys
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from typing import Any
+
+#: (function, items) of the running :func:`map_forked`: what the forked workers read
+_JOB: tuple[Callable[[Any], Any], Sequence[Any]] | None = None
+
+
+def can_fork() -> bool:
+    """Whether :func:`map_forked` runs items on forked processes here."""
+    return sys.platform.startswith("linux") and "fork" in multiprocessing.get_all_start_methods()
+
+
+def check_workers(workers) -> int:
+    """``workers`` as a positive int, or a clear error naming it."""
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ValueError(f"workers must be a positive integer, got {workers!r}")
+    return workers
+
+
+def _run(index: int) -> Any:
+    function, items = _JOB
+    return function(items[index])
+
+
+def map_forked(function: Callable[[Any], Any], items: Sequence[Any], workers: int) -> list:
+    """``[function(item) for item in items]``, on up to ``workers`` forked processes.
+
+    ``function`` must not raise (a front's solves turn failures into rows); it and
+    ``items`` are never pickled, only the results are."""
+    global _JOB
+    workers = min(check_workers(workers), len(items))
+    if workers <= 1 or not can_fork():
+        return [function(item) for item in items]
+    _JOB = (function, items)
+    try:
+        context = multiprocessing.get_context("fork")
+        with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+            return list(pool.map(_run, range(len(items))))
+    finally:
+        _JOB = None
