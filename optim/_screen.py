@@ -131,7 +131,8 @@ class Screening:
 
     def solve(self, full: ca.Function, args: dict, extra: dict | None = None) -> tuple[dict, dict]:
         """(result, stats) of one warm IPOPT call ``full(**args)``, screened (module doc);
-        ``extra``: the options ``full`` has over the problem's (the reduced solvers get them).
+        ``extra``: IPOPT options of the reduced solvers over the problem's (those ``full``
+        has, or PathProblem's small starting barrier); ``full`` as it is takes over.
 
         ``result`` has the full call's ``x``, ``lam_x`` and ``lam_g`` (zero on the
         left-out rows); ``stats`` the last solve's, with ``iter_count`` summed over the

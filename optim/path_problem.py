@@ -486,16 +486,16 @@ class PathProblem:
         :data:`optim._screen.MARGIN` of a bound at the warm start only (the equalities
         always), then every row checked at the result and the left-out rows near or over
         a bound added and re-solved until none is, else the full solver from the same
-        start (:meth:`optim._screen.Screening.solve`). The result is then a KKT point of
-        the full NLP (the left-out rows hold with room to spare, zero multipliers), so
-        the optimum is the full problem's, and it goes through the same dense check and
-        refinement as any other. Why: at a warm front point of the 12-point contour
-        (129 knots, 5 139 rows with the middle rows) IPOPT's own work (the augmented
-        system's factorisations) was ~90 % of the solve and grows with the rows, of
-        which only a few hundred are near a bound.
+        start (:meth:`optim._screen.Screening.solve`); the screened solves from a small
+        barrier (:data:`optim._path_nlp.WARM_SCREENED_OPTIONS`). The result is a KKT point
+        of the full NLP (the left-out rows hold with room to spare, zero multipliers),
+        and goes through the same dense check and refinement as any other. Why: at a warm
+        front point of the 12-point contour (129 knots, 5 139 rows) IPOPT's own work was
+        ~90 % of the solve and grows with the rows, of which a few hundred are near a bound.
         """
         if screened and _screen.ENABLED and "lam_g0" in args and solver is self._solver:
-            return _screen.screening(self, lambda: _nlp.parts(self)).solve(solver, args)
+            screening = _screen.screening(self, lambda: _nlp.parts(self))
+            return screening.solve(solver, args, _nlp.WARM_SCREENED_OPTIONS)
         result = solver(**args)
         return result, solver.stats()
 

@@ -14,6 +14,7 @@ import pandas as pd
 import pytest
 
 import kinematics
+import optim._path_nlp as path_nlp
 import optim._screen as screen
 from optim import PathProblem, pareto_front
 from optim._parallel import can_fork
@@ -110,6 +111,9 @@ def test_violated_screened_rows_are_added_or_the_full_solver_takes_over(
                        warm_start=reference.solve_min_time())  # fmt: skip
     monkeypatch.setattr(screen, "MARGIN", 0.0)
     monkeypatch.setattr(screen, "MAX_ROUNDS", max_rounds)
+    # IPOPT's own barrier start: from the small one, the solve on the equalities alone
+    # stops at its iteration cap (the next test) before its result shows violated rows
+    monkeypatch.setattr(path_nlp, "WARM_SCREENED_OPTIONS", {})
     screened = problem.solve_min_energy(cap, warm_start=fastest)
     assert calls
     first = calls[0]
@@ -119,6 +123,23 @@ def test_violated_screened_rows_are_added_or_the_full_solver_takes_over(
         assert first["screen_rounds"] >= 2
     _same(screened, full)
     assert screened.total_time_s <= cap * SLACK
+
+
+def test_a_screened_solve_stopped_at_its_iteration_cap_is_redone_by_the_full_solver(
+    problems, monkeypatch, calls
+):
+    problem, reference = problems
+    fastest = problem.solve_min_time()
+    cap = 1.02 * fastest.total_time_s
+    full = _unscreened(monkeypatch, reference.solve_min_energy, cap,
+                       warm_start=reference.solve_min_time())  # fmt: skip
+    capped = {**path_nlp.WARM_SCREENED_OPTIONS, "ipopt.max_iter": 1}
+    monkeypatch.setattr(path_nlp, "WARM_SCREENED_OPTIONS", capped)
+    screened = problem.solve_min_energy(cap, warm_start=fastest)
+    first = calls[0]
+    assert first["screen_rounds"] == 0 and first["screened_rows"] == problem._nlp["g"].shape[0]
+    assert first["iter_count"] > 1  # the capped screened iteration, then the full solve's
+    _same(screened, full)
 
 
 def test_screened_weighted_solve_is_the_full_optimum(problems, monkeypatch, calls):
