@@ -1,6 +1,7 @@
 """Time-optimal motion along Cartesian paths: PathProblem against its baselines, one run.
 
-Run: ``python benchmarks/bench_cartesian.py [--grid N] [--front POINTS] [--cases seam,contour12]``.
+Run: ``python benchmarks/bench_cartesian.py [--grid N] [--front POINTS] [--cases seam,contour12]
+[--workers 2]``.
 
 Per case (the RB08A3; a seam with five corners, and the paper's 12-point contour of
 :mod:`studies.cartesian_blend`, each G2-smoothed by :func:`planning.smooth_corners`
@@ -74,6 +75,9 @@ DOWN = np.diag([-1.0, 1.0, -1.0])
 
 def _log(message: str) -> None:
     print(message, file=sys.stderr, flush=True)
+
+
+CASES = ("seam", "contour12")
 
 
 def case_points(name: str) -> np.ndarray:
@@ -211,11 +215,11 @@ def blended_baseline(robot) -> dict:
     }
 
 
-def task_rows(robot, name: str, points: int) -> list[tuple]:
+def task_rows(robot, name: str, points: int, workers: int = 1) -> list[tuple]:
     """Rows of a study task file (as ``python -m studies.cartesian`` builds it: the default
     septic corners, the task's grid and tool speed): its minimum time against the study's
-    quintic baseline on the same grid, and (``points`` > 0) its ``points``-point ε front,
-    timed from the joint path."""
+    quintic baseline on the same grid, and (``points`` > 0) its ``points``-point ε front on
+    ``workers`` processes, timed after the minimum time and from the joint path."""
     from studies.cartesian import TASKS, load_cartesian_task
 
     task = load_cartesian_task(TASKS / f"{name}.toml")
@@ -237,16 +241,19 @@ def task_rows(robot, name: str, points: int) -> list[tuple]:
                      f"success={sol.success}"))  # fmt: skip
         if shape != "septic" or points <= 0:
             continue
-        front = pareto_front(problem, points, "epsilon")
-        elapsed, cpu = time.perf_counter() - start, time.process_time() - cpu
-        _log(f"{name}: {points}-point front in {elapsed:.1f} s (CPU {cpu:.1f} s)")
+        front_start = time.perf_counter()
+        front = pareto_front(problem, points, "epsilon", workers=workers)
+        elapsed = time.perf_counter() - start
+        front_s, cpu = time.perf_counter() - front_start, time.process_time() - cpu
+        _log(f"{name}: {points}-point front in {front_s:.1f} s after the minimum time")
         rows.append((name, f"{points}-point ε front (task file, jerk on)", sol.total_time_s,
-                     elapsed, float(front["worst_limit_ratio"].max()),
+                     front_s, float(front["worst_limit_ratio"].max()),
                      f"front size {len(front)}, {int(front['success'].sum())} succeeded, "
-                     f"{int(front['on_front'].sum())} on the front; total {elapsed:.2f} s = "
-                     f"build {built:.2f} + min time {t_min:.2f} + the rest "
-                     f"{elapsed - built - t_min:.2f}; CPU {cpu:.2f} s (wall time grows with "
-                     "the load)"))  # fmt: skip
+                     f"{int(front['on_front'].sum())} on the front, {workers} worker(s); "
+                     f"{front_s:.2f} s wall after the minimum time (its energy anchor "
+                     f"included); from the joint path {elapsed:.2f} s = build {built:.2f} + "
+                     f"min time {t_min:.2f} + front; this process's CPU {cpu:.2f} s (wall "
+                     "time grows with the load)"))  # fmt: skip
     ratio = fastest["septic"].total_time_s / fastest["quintic"].total_time_s
     rows.append((name, "task file: septic / quintic (same grid)", np.nan, np.nan, np.nan,
                  f"{ratio:.4f}"))  # fmt: skip
@@ -328,6 +335,8 @@ def main(argv=None) -> None:
     parser.add_argument("--toppra-grid", type=int, default=1000, help="TOPP-RA grid points")
     parser.add_argument("--front", type=int, default=21, help="ε front points (seam; 0: none)")
     parser.add_argument("--cases", default="seam,contour12", help="comma-separated cases")
+    parser.add_argument("--workers", type=int, default=2,
+                        help="processes per front (optim.pareto_front; same rows)")  # fmt: skip
     parser.add_argument("--front-tasks", default="weld_seam,contour12",
                         help="comma-separated study task files whose front is timed")  # fmt: skip
     parser.add_argument("--search-evaluations", type=int, default=30,
@@ -341,13 +350,17 @@ def main(argv=None) -> None:
     parser.add_argument("--search-only", action="store_true",
                         help="only the blend search rows (no reference ratio)")  # fmt: skip
     args = parser.parse_args(argv)
+    unknown = sorted(set(filter(None, args.cases.split(","))) - set(CASES))
+    if unknown:
+        parser.error(f"--cases: unknown case(s) {', '.join(unknown)}; the cases are "
+                     f"{', '.join(CASES)} (an empty --cases '' runs none)")  # fmt: skip
     print(f"load before: {uptime()}")
     robot = kinematics.load_robot("rb08a3")
     rows = []
     wall = time.perf_counter()
     for name in filter(None, args.front_tasks.split(",")):
         if not args.search_only:
-            rows += task_rows(robot, name, args.front)
+            rows += task_rows(robot, name, args.front, args.workers)
     for case in filter(None, args.cases.split(",")):
         if args.search_only:
             rows += blend_search_rows(robot, case, args, np.nan)
@@ -437,10 +450,11 @@ def main(argv=None) -> None:
                          f"{bl['jerk']:.2f}× (2 ms finite differences)"))  # fmt: skip
         if case == "seam" and args.front > 0:
             start, cpu = time.perf_counter(), time.process_time()
-            front = pareto_front(problem, args.front, "epsilon")
+            front = pareto_front(problem, args.front, "epsilon", workers=args.workers)
             elapsed, cpu = time.perf_counter() - start, time.process_time() - cpu
             rows.append((case, f"{args.front}-point ε front (jerk on)", np.nan, elapsed, np.nan,
-                         f"CPU {cpu:.2f} s after the minimum time; "
+                         f"wall after the minimum time, {args.workers} worker(s) (this "
+                         f"process's CPU {cpu:.2f} s); "
                          f"{int(front['success'].sum())} succeeded, "
                          f"{int(front['on_front'].sum())} on the front; E "
                          f"{front['energy_N2m2s'].min():.4g}–"

@@ -29,12 +29,13 @@ limit's worst ratio over the joints along s, from the problem's dense check) and
 ``joints.png`` (|q̇|, |q̈|, |q⃛|, |τ| over their limits along the minimum-time motion),
 and ``summary.md``, what the run prints. Each file is written atomically.
 
-Run: ``python -m studies.cartesian --task weld_seam`` (a shipped task's name, or the path
-of a task file).
+Run: ``python -m studies.cartesian --task weld_seam [--workers 2]`` (a shipped task's name,
+or the path of a task file; ``--workers``: processes for the front, default 2).
 """
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -47,7 +48,7 @@ import planning
 from kinematics.tomlfile import parse_toml
 from optim import GRID_POINTS_RANGE, PathProblem, Solution, knee_point, pareto_front
 from studies import _figures
-from studies._cli import make_parser, output_dir
+from studies._cli import make_parser, output_dir, positive_int
 from studies._common import write_atomic, write_parquet_atomic
 from studies._trajectories import FEASIBLE_RATIO
 
@@ -327,9 +328,10 @@ def trade_off(front: pd.DataFrame) -> dict[str, float | bool]:
             "trade_off_resolved": bool(energy_span > error)}  # fmt: skip
 
 
-def run(task: CartesianTask, out: Path, paths: dict | None = None) -> dict:
+def run(task: CartesianTask, out: Path, paths: dict | None = None, workers: int = 1) -> dict:
     """Solve, write the files of the module docstring; returns a summary dict.
-    ``paths``: :func:`joint_paths` of the task, if made already."""
+    ``paths``: :func:`joint_paths` of the task, if made already; ``workers``: processes
+    for the front (:func:`optim.pareto_front`; the same rows for any count)."""
     paths = paths or joint_paths(kinematics.load_robot(task.robot), task)
     out.mkdir(parents=True, exist_ok=True)
     timed = [timed_shape(task, shape, paths) for shape in SHAPES]
@@ -337,7 +339,7 @@ def run(task: CartesianTask, out: Path, paths: dict | None = None) -> dict:
     shape, path, joints, problem, fastest = (chosen.shape, chosen.path, chosen.joints,
                                              chosen.problem, chosen.min_time)  # fmt: skip
     robot = joints.robot
-    front = pareto_front(problem, task.front_points, "epsilon")
+    front = pareto_front(problem, task.front_points, "epsilon", workers=workers)
     front.insert(0, "corner_shape", shape)
     write_parquet_atomic(front, out / "front.parquet")
     write_atomic(out / "front.csv", front.to_csv(index=False))
@@ -424,6 +426,13 @@ def main(argv=None) -> None:
         default=None,
         help="output folder (default: results/cartesian/<task name>)",
     )
+    parser.add_argument(
+        "--workers",
+        type=positive_int,
+        default=min(2, os.cpu_count() or 1),
+        help="processes that solve the front's independent points (1: serial; the rows "
+        "are the same for any count)",
+    )
     args = parser.parse_args(argv)
     try:
         task = load_cartesian_task(args.task)
@@ -438,7 +447,7 @@ def main(argv=None) -> None:
         paths = joint_paths(robot, task)
     except PATH_ERRORS as exc:  # before any solve: say why, no traceback
         parser.exit(2, f"error: {args.task}: the path cannot be followed: {exc}\n")
-    result = run(task, out, paths)
+    result = run(task, out, paths, workers=args.workers)
     print(result["summary"], end="")
     print(f"  wrote {out}")
 
