@@ -377,32 +377,17 @@ def solve_link(
     anchor: int,
     warm_point: dict | None = None,
 ) -> tuple[dict[str, Any], dict | None]:
-    """Solve one point of a :class:`Chain`; never raises.
+    """Solve one point of a :class:`Chain` (``method``, the weight or ε fraction
+    ``parameter`` of :func:`solve_point`); never raises.
 
     The point warm-starts from ``warm_point``, the primal-dual point (``x0``,
-    ``lam_x0``, ``lam_g0``) of the last converged point before it in its chain, or,
-    when None (the chain's first point, or nothing converged yet), from the chain's
-    anchor ``anchors[anchor]``. The row is thus a function of (problem, chain, position
-    in the chain) alone, whichever process solves it.
-
-    Parameters
-    ----------
-    problem : optim.TimeEnergyProblem
-    method : {"weighted", "epsilon"}
-    parameter : float
-        The weight or the ε fraction (see :func:`solve_point`).
-    anchors : (Solution, Solution)
-        The min-time and min-energy solutions (:func:`epsilon_anchors`).
-    anchor : int
-        :attr:`Chain.anchor`.
-    warm_point : dict of ndarray or list, optional
-        The state of the chain: what the previous call returned.
-
-    Returns
-    -------
-    (dict, dict or None)
-        The row (as :func:`solve_point`) and the state for the chain's next point:
-        this solve's primal-dual point if it converged, else ``warm_point`` unchanged.
+    ``lam_x0``, ``lam_g0``) of the last converged point before it in its chain (the
+    state the previous call returned), or, when None (the chain's first point, or
+    nothing converged yet), from the chain's anchor ``anchors[anchor]`` (``anchors``:
+    :func:`epsilon_anchors`; ``anchor``: :attr:`Chain.anchor`). The row is thus a
+    function of (problem, chain, position in the chain) alone, whichever process
+    solves it. Returns the row (as :func:`solve_point`) and the state for the chain's
+    next point: this solve's primal-dual point if it converged, else ``warm_point``.
     """
     start = anchors[anchor]
     if warm_point is not None:  # the anchor carries the point: a Solution of this problem
@@ -481,10 +466,9 @@ def pareto_front(
         neighbour (:func:`_hypervolume_rows`). All are serial and deterministic: the
         caps depend only on the problem and ``points``.
     workers : int
-        Processes that solve the front's independent parts: the two chains (``"even"``,
-        the weighted sweep) and the second pass of ``"adaptive"``, each on a process
-        forked from this one (:mod:`optim._parallel`; serial where ``fork`` is not
-        available). The rows are the same bits for every ``workers``.
+        Processes forked from this one (:mod:`optim._parallel`) for the front's
+        independent parts: the two chains (``"even"``, weighted) and ``"adaptive"``'s
+        second pass. The rows are the same bits for every ``workers``.
 
     Returns
     -------
@@ -523,35 +507,31 @@ def pareto_front(
             for p in parameters
         ]
         return flag_dominated(pd.DataFrame(rows))
-    if spacing != "even":
-        if spacing == "hypervolume":
-            return flag_dominated(pd.DataFrame(_hypervolume_rows(problem, points, anchors)))
+    if spacing == "hypervolume":
+        return flag_dominated(pd.DataFrame(_hypervolume_rows(problem, points, anchors)))
+    if spacing == "adaptive":
         return flag_dominated(pd.DataFrame(_adaptive_rows(problem, points, anchors, workers)))
 
-    def solve_chain(chain: Chain) -> list[tuple[float, dict[str, Any]]]:
-        state, rows = None, []
+    def solve_chain(chain: Chain) -> dict[float, dict[str, Any]]:
+        state, rows = None, {}
         for parameter in chain.parameters:
-            row, state = solve_link(problem, method, parameter, anchors, chain.anchor, state)
-            rows.append((parameter, row))
+            rows[parameter], state = solve_link(problem, method, parameter, anchors,
+                                                chain.anchor, state)  # fmt: skip
         return rows
 
     by_parameter = {}
     for rows in map_forked(solve_chain, front_chains(method, points), workers):
         by_parameter.update(rows)
-    rows = [by_parameter[float(p)] for p in parameters]
-    return flag_dominated(pd.DataFrame(rows))
+    return flag_dominated(pd.DataFrame([by_parameter[float(p)] for p in parameters]))
 
 
 def _hypervolume_rows(problem, points: int, anchors) -> list[dict[str, Any]]:
-    """ε rows placed greedily where the front's staircase loses the most hypervolume.
-
-    The ends (f = 0 and 1) first, each warm from its anchor; then, ``points`` − 2 times,
-    the gap between neighbours (sorted by f) with the largest normalised rectangle
-    (ΔT / T_span)·(ΔE / E_span) (a gap next to a failed point counts as Δf²) gets the
-    point at its middle f, warm-started from the primal-dual point of the faster
-    neighbour (its T is below the new cap, so it is feasible). Ties go to the faster
-    gap. Returns the rows sorted by f.
-    """
+    """ε rows placed greedily where the front's staircase loses the most hypervolume:
+    the ends (f = 0 and 1) first, each warm from its anchor; then, ``points`` − 2 times,
+    the gap between neighbours (by f) with the largest rectangle (ΔT / T_span)·(ΔE /
+    E_span) (next to a failed point: Δf²; ties: the faster gap) gets a point at its middle
+    f, warm from the faster neighbour's primal-dual point (T below the cap: feasible).
+    Returns the rows sorted by f."""
     return [row for _, row, _ in _bisection(problem, points, anchors)]
 
 
