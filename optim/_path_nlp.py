@@ -69,7 +69,7 @@ _PATH_IPOPT_OPTIONS = {"ipopt.mu_strategy": "monotone", "ipopt.mu_init": 1e-3,
 # which first pulls every slack back toward the centre: contour12's 21-point ε front 818 ->
 # 412 IPOPT iterations, 17.1 -> 9.8 s CPU (E within 1e-8 relative). Capped at 30
 # iterations, after which the full solver (μ from 1e-3) takes over from the same start:
-# on glue_contour, where 8 of 27 calls did, the front took 37.9 s against 37.2 s.
+# on glue_contour, where 9 of 27 calls did, the front took 37.9 s against 37.2 s.
 # μ₀ on a 7-cap chain of contour12: 1e-3 263 iterations, 1e-7 224, 1e-8 161, 1e-9 168,
 # 1e-10 130 (E moved 3e-8), 1e-11 135; uncapped, 1e-9 and 1e-10 took 1 719 and 2 070 on
 # glue_contour's (1e-3: 729).
