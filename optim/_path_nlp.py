@@ -64,7 +64,7 @@ _MAX_PIECE_S = 100.0  # s
 _PATH_IPOPT_OPTIONS = {"ipopt.mu_strategy": "monotone", "ipopt.mu_init": 1e-3,
                        "ipopt.mumps_permuting_scaling": 0, "ipopt.mumps_scaling": 0,
                        "ipopt.mumps_pivot_order": 2}  # fmt: skip
-# The screened warm solves (a front's points, optim._screen) start their barrier at μ = 1e-9,
+# The screened warm solves (PathProblem._ipopt) start their barrier at μ = 1e-9,
 # the complementarity of the converged point they start from (IPOPT's tol), not at 1e-3,
 # which first pulls every slack back toward the centre: contour12's 21-point ε front 818 ->
 # 412 IPOPT iterations, 17.1 -> 9.8 s CPU (E within 1e-8 relative). Capped at 30

@@ -7,10 +7,10 @@ front's ε points; the lexicographic stage 2 from :data:`STAGE_TWO_ROWS` rows on
 0 < w < 1 (weighted points), of the 5-3-5 lifted NLP; the anchors' other solves (w = 1
 stage 1, the uncapped minimum energy) and every cold start use all rows, and so do the
 Hermite families (screened, their warm solves took more iterations). :class:`optim.PathProblem`
-screens its warm front solves the same way (:meth:`optim.PathProblem._ipopt`: an ε cap,
-0 < w < 1, and its minimum-energy anchor, warm from the minimum time), every refinement
-round included, with the reduced solvers made from its warm solver's own derivatives
-(:func:`optim._path_nlp.parts`). ``ENABLED = False`` turns it off (benchmarks, tests).
+screens every warm solve the same way (:meth:`optim.PathProblem._ipopt`: a front's
+points, the refinement rounds after a tightening, the lexicographic stage 2), with the
+reduced solvers made from its warm solver's own derivatives (:func:`optim._path_nlp.parts`).
+``ENABLED = False`` turns it off (benchmarks, tests).
 
 Why
 ---

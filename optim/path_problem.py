@@ -53,14 +53,16 @@ and the problem is re-solved warm, up to ``refinement_rounds`` times; a trajecto
 that still violates is a failed :class:`optim.Solution` (``Limit_Violation``) that
 says which limit and by how much.
 
-Warm front solves
------------------
-A front's warm solves (an ε cap, 0 < w < 1, the minimum-energy anchor from the minimum
-time) give IPOPT only the rows near a bound at the warm start, then check every row at
-the result and add and re-solve any left-out row near or over its bound, else fall back
-to all rows (:mod:`optim._screen`, :meth:`PathProblem._ipopt`): the result is a KKT
-point of the full NLP, so the optimum is unchanged (the 12-point contour's 21-point ε
-front 11.2 -> 6.4 s CPU, every T and E within 8e-10 of the unscreened front).
+Warm solves
+-----------
+Every solve from a primal-dual point (a front's points, the refinement rounds after a
+tightening, the lexicographic stage 2) gives IPOPT only the rows near a bound at that
+point, then checks every row at the result and adds and re-solves any left-out row near
+or over its bound, else falls back to all rows (:mod:`optim._screen`,
+:meth:`PathProblem._ipopt`): the result is a KKT point of the full NLP, so the optimum
+is unchanged (the 12-point contour's 21-point ε front 11.2 -> 6.4 s CPU, every T and E
+within 8e-10 of the unscreened front; its cold minimum time 132 -> 58 iterations, the
+same T to 1e-10).
 
 Objective
 ---------
@@ -371,8 +373,7 @@ class PathProblem:
                 span = max(cheapest.total_time_s - fastest.total_time_s, 0.0)
                 fraction = (cap - fastest.total_time_s) / span if span > 0 else 1.0
                 warm_start = nearest_anchor("epsilon", fraction, (fastest, cheapest))
-        return self._solve(0.0, 1.0, self._energy_scale, cap, warm_start, max_time_s=max_time_s,
-                           screened=max_time_s is not None)  # fmt: skip
+        return self._solve(0.0, 1.0, self._energy_scale, cap, warm_start, max_time_s=max_time_s)
 
     def solve(self, weight: float, *, warm_start=None) -> Solution:
         """Minimise w·T/T_ref + (1 − w)·E/E_ref."""
@@ -382,8 +383,7 @@ class PathProblem:
         t_ref, e_ref = self.references
         if warm_start is None:
             warm_start = nearest_anchor("weighted", weight, self.single_objective_optima())
-        return self._solve(weight, t_ref, e_ref, _T_CAP_NONE, warm_start, weight=weight,
-                           screened=0.0 < weight < 1.0)  # fmt: skip
+        return self._solve(weight, t_ref, e_ref, _T_CAP_NONE, warm_start, weight=weight)
 
     def single_objective_optima(self) -> tuple[Solution, Solution]:
         """(minimum-time, minimum-energy) solutions, cached: the ends of every front.
@@ -394,8 +394,7 @@ class PathProblem:
         if self._optima is None:
             fastest = self.solve_min_time()
             cheapest = self._solve(0.0, 1.0, self._energy_scale, _T_CAP_NONE,
-                                   fastest if fastest.success else None,
-                                   screened=True)  # fmt: skip
+                                   fastest if fastest.success else None)  # fmt: skip
             if (fastest.success and cheapest.success
                     and cheapest.objective_energy >= fastest.objective_energy):  # fmt: skip
                 note = (f"; also the least-energy motion found: the minimum-energy solve from "
@@ -423,9 +422,8 @@ class PathProblem:
         return point, tighten
 
     def _solve(self, w, t_ref, e_ref, cap, warm_start, *, weight=None, max_time_s=None,
-               t_cap_label=None, exact=True, screened=False) -> Solution:  # fmt: skip
-        """One solve with its refinement rounds; ``screened``: a front point's (an ε cap or
-        0 < w < 1), whose warm IPOPT calls are screened (:meth:`_ipopt`)."""
+               t_cap_label=None, exact=True) -> Solution:  # fmt: skip
+        """One solve with its refinement rounds (the warm ones screened, :meth:`_ipopt`)."""
         if self._solver is None:
             self._build()
         start = time.perf_counter()
@@ -438,7 +436,7 @@ class PathProblem:
             lbg, ubg = self._bounds(cap, tighten)
             args = {"p": [w, t_ref, e_ref], "lbx": self._lbx, "ubx": self._ubx, "lbg": lbg,
                     "ubg": ubg, **point}  # fmt: skip
-            result, stats = self._ipopt(solver, args, screened)
+            result, stats = self._ipopt(solver, args)
             solver = self._solver  # every round after the first: warm, monotone
             iterations += int(stats.get("iter_count", 0))
             x = np.asarray(result["x"]).ravel()
@@ -478,22 +476,22 @@ class PathProblem:
             solution = replace(solution, message=why)
         return solution
 
-    def _ipopt(self, solver, args: dict, screened: bool) -> tuple[dict, dict]:
+    def _ipopt(self, solver, args: dict) -> tuple[dict, dict]:
         """(result, stats) of one IPOPT call ``solver(**args)``.
 
-        A front point's warm call (``screened``, a start with multipliers, the warm
-        solver) is screened when :data:`optim._screen.ENABLED`: IPOPT on the rows within
-        :data:`optim._screen.MARGIN` of a bound at the warm start only (the equalities
-        always), then every row checked at the result and the left-out rows near or over
-        a bound added and re-solved until none is, else the full solver from the same
-        start (:meth:`optim._screen.Screening.solve`); the screened solves from a small
-        barrier (:data:`optim._path_nlp.WARM_SCREENED_OPTIONS`). The result is a KKT point
-        of the full NLP (the left-out rows hold with room to spare, zero multipliers),
-        and goes through the same dense check and refinement as any other. Why: at a warm
-        front point of the 12-point contour (129 knots, 5 139 rows) IPOPT's own work was
-        ~90 % of the solve and grows with the rows, of which a few hundred are near a bound.
+        A warm call (a start with multipliers, the warm solver) is screened when
+        :data:`optim._screen.ENABLED`: IPOPT on the rows within :data:`optim._screen.MARGIN`
+        of a bound at the warm start only (the equalities always), then every row checked
+        at the result and the left-out rows near or over a bound added and re-solved until
+        none is, else the full solver from the same start
+        (:meth:`optim._screen.Screening.solve`); the screened solves from a small barrier
+        (:data:`optim._path_nlp.WARM_SCREENED_OPTIONS`). The result is a KKT point of the
+        full NLP (the left-out rows hold with room to spare, zero multipliers), and goes
+        through the same dense check and refinement as any other. Why: at a warm front
+        point of the 12-point contour (129 knots, 5 139 rows) IPOPT's own work was ~90 % of
+        the solve and grows with the rows, of which a few hundred are near a bound.
         """
-        if screened and _screen.ENABLED and "lam_g0" in args and solver is self._solver:
+        if _screen.ENABLED and "lam_g0" in args and solver is self._solver:
             screening = _screen.screening(self, lambda: _nlp.parts(self))
             return screening.solve(solver, args, _nlp.WARM_SCREENED_OPTIONS)
         result = solver(**args)

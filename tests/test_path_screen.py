@@ -35,7 +35,7 @@ def _problem(rb):
     path = smooth_corners(POINTS, 5e-3, [DOWN] * len(POINTS))
     q_start = rb.ik_nearest(path.pose(0.0)[0], READY)
     problem = PathProblem(rb, path, q_start=q_start, grid_points=16, tool_speed_m_s=0.5)
-    assert problem.solve_min_time().success  # cold: never screened, cached
+    assert problem.solve_min_time().success  # cached (a cold start: its first round on all rows)
     return problem
 
 
@@ -183,3 +183,15 @@ def test_a_front_on_two_forked_workers_is_the_same_bits(problems):
 def test_workers_must_be_a_positive_integer(problems, workers):
     with pytest.raises(ValueError, match=f"workers must be a positive integer, got {workers!r}"):
         pareto_front(problems[0], 3, "epsilon", workers=workers)
+
+
+def test_the_minimum_time_s_warm_rounds_are_screened_and_reach_the_same_optimum(
+    rb, monkeypatch, calls
+):
+    # its refinement rounds after a tightening and its lexicographic stage 2 start from a
+    # primal-dual point: screened, against the same minimum time on all rows
+    reference = _unscreened(monkeypatch, _problem, rb).solve_min_time()
+    assert not calls
+    fastest = _problem(rb).solve_min_time()
+    assert calls and fastest.iterations < reference.iterations
+    _same(fastest, reference)
