@@ -463,8 +463,8 @@ def pareto_front(
         :mod:`studies.sweep` solves). ``"hypervolume"``: both ends first, then each new
         cap bisects the gap between neighbouring points whose staircase leaves the
         largest area undominated, (ΔT/T_span)·(ΔE/E_span), warm from the faster
-        neighbour (:func:`_hypervolume_rows`). All are serial and deterministic: the
-        caps depend only on the problem and ``points``.
+        neighbour (:func:`_hypervolume_rows`). All are deterministic: the caps depend
+        only on the problem and ``points``.
     workers : int
         Processes forked from this one (:mod:`optim._parallel`) for the front's
         independent parts: the two chains (``"even"``, weighted) and ``"adaptive"``'s
