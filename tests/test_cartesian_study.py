@@ -9,6 +9,7 @@ import pandas as pd
 import pytest
 
 import kinematics
+import optim.pareto as pareto
 from studies import _figures
 from studies._figures import speed_figure
 from studies.cartesian import (
@@ -47,7 +48,8 @@ def _ratio_lines(fig) -> dict:
 
 def test_study_runs_end_to_end(tmp_path, capsys, monkeypatch):
     task = tmp_path / "tiny.toml"
-    task.write_text(TASK)
+    # 5 points: the adaptive placement's second pass (2 caps) runs on the forked workers
+    task.write_text(TASK.replace("front_points = 3", "front_points = 5"))
     out = tmp_path / "out"
     built = []  # (figure, solution) of the speed figure saved as speed.png
 
@@ -56,12 +58,20 @@ def test_study_runs_end_to_end(tmp_path, capsys, monkeypatch):
         return built[-1][0]
 
     monkeypatch.setattr(_figures, "speed_figure", record)
-    main(["--task", str(task), "--out", str(out)])
+    forked, inner = [], pareto.map_forked  # (items, workers) of each map: the second pass
+
+    def spy(function, items, workers):
+        forked.append((len(items), workers))
+        return inner(function, items, workers)
+
+    monkeypatch.setattr(pareto, "map_forked", spy)
+    main(["--task", str(task), "--out", str(out), "--workers", "2"])
+    assert forked == [(2, 2)]
     for name in ("front.parquet", "front.csv", "knee.csv", "baselines.csv", "path3d.png",
                  "speed.png", "joints.png", "summary.md"):  # fmt: skip
         assert (out / name).is_file(), name
     front = pd.read_parquet(out / "front.parquet")
-    assert len(front) == 3 and front["success"].all()
+    assert len(front) == 5 and front["success"].all()
     assert (front["peak_tool_speed_ratio"] <= 1 + 1e-6).all()
     baselines = pd.read_csv(out / "baselines.csv").set_index("plan")
     assert baselines["success"].all()
