@@ -60,6 +60,7 @@ import kinematics
 import planning
 from benchmarks._common import uptime
 from optim import PathProblem, choose_corner_blends, pareto_front
+from studies._cli import DEFAULT_WORKERS, positive_int
 from studies.cartesian_blend import POINTS_MM, RADIUS, V_MAX
 from studies.cartesian_line import A_MAX, J_MAX, PERIOD_S, joint_samples
 
@@ -335,7 +336,7 @@ def main(argv=None) -> None:
     parser.add_argument("--toppra-grid", type=int, default=1000, help="TOPP-RA grid points")
     parser.add_argument("--front", type=int, default=21, help="ε front points (seam; 0: none)")
     parser.add_argument("--cases", default="seam,contour12", help="comma-separated cases")
-    parser.add_argument("--workers", type=int, default=2,
+    parser.add_argument("--workers", type=positive_int, default=DEFAULT_WORKERS,
                         help="processes per front (optim.pareto_front; same rows)")  # fmt: skip
     parser.add_argument("--front-tasks", default="weld_seam,contour12",
                         help="comma-separated study task files whose front is timed")  # fmt: skip

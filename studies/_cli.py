@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
 import sys
 from pathlib import Path
 
@@ -119,6 +120,10 @@ def int_at_least(minimum: int):
 
 
 positive_int = int_at_least(1)
+
+#: The default ``--workers`` of the studies that solve on local processes: two, or one
+#: on a one-core machine
+DEFAULT_WORKERS = min(2, os.cpu_count() or 1)
 
 
 def positive_float(text: str) -> float:

@@ -35,7 +35,6 @@ or the path of a task file; ``--workers``: processes for the front, default 2).
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -48,7 +47,7 @@ import planning
 from kinematics.tomlfile import parse_toml
 from optim import GRID_POINTS_RANGE, PathProblem, Solution, knee_point, pareto_front
 from studies import _figures
-from studies._cli import make_parser, output_dir, positive_int
+from studies._cli import DEFAULT_WORKERS, make_parser, output_dir, positive_int
 from studies._common import write_atomic, write_parquet_atomic
 from studies._trajectories import FEASIBLE_RATIO
 
@@ -429,7 +428,7 @@ def main(argv=None) -> None:
     parser.add_argument(
         "--workers",
         type=positive_int,
-        default=min(2, os.cpu_count() or 1),
+        default=DEFAULT_WORKERS,
         help="processes that solve the front's independent points (1: serial; the rows "
         "are the same for any count)",
     )

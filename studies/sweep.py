@@ -64,7 +64,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 import re
 import sys
 import threading
@@ -89,6 +88,7 @@ from optim.pareto import (
     sweep_parameters,
 )
 from studies._cli import (
+    DEFAULT_WORKERS,
     add_robot_option,
     connect_scheduler,
     int_at_least,
@@ -718,7 +718,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--workers",
         type=positive_int,
-        default=min(2, os.cpu_count() or 1),
+        default=DEFAULT_WORKERS,
         help="local worker processes (1: serial); ignored with --scheduler",
     )
     parser.add_argument(
