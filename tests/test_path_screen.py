@@ -9,6 +9,8 @@ defaults), so every kind of row is there to be screened.
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -181,7 +183,8 @@ def test_a_front_on_two_forked_workers_is_the_same_bits(problems):
 
 @pytest.mark.parametrize("workers", [0, -1, 1.5, True, "2"])
 def test_workers_must_be_a_positive_integer(problems, workers):
-    with pytest.raises(ValueError, match=f"workers must be a positive integer, got {workers!r}"):
+    expected = re.escape(f"workers must be a positive integer, got {workers!r}")
+    with pytest.raises(ValueError, match=expected):
         pareto_front(problems[0], 3, "epsilon", workers=workers)
 
 
