@@ -1,14 +1,15 @@
-"""A joint path timed by a constant-jerk time law s(t): a joint trajectory of time.
+"""A joint path timed by a piecewise-polynomial time law s(t): a joint trajectory of time.
 
-The time law is piecewise cubic in t (Constantinescu & Croft 2000: the path
-acceleration is continuous, the path jerk piecewise constant): on piece k,
-:math:`t \\in [t_k, t_{k+1}]`, :math:`\\tau = t - t_k`,
+The time law has a path jerk linear in t on each piece, from :math:`j_k` at its start to
+:math:`j_k^e` at its end (constant, :math:`j_k^e = j_k`, in the law of Constantinescu &
+Croft 2000): on piece k, :math:`t \\in [t_k, t_{k+1}]`, :math:`h_k = t_{k+1} - t_k`,
+:math:`\\tau = t - t_k`, :math:`\\sigma_k = (j_k^e - j_k)/h_k` (the path snap),
 
 .. math::
 
-    s(t) = s_k + v_k \\tau + a_k \\tau^2/2 + j_k \\tau^3/6,
+    s(t) = s_k + v_k \\tau + a_k \\tau^2/2 + j_k \\tau^3/6 + \\sigma_k \\tau^4/24,
 
-so :math:`\\dot s` and :math:`\\ddot s` are continuous and :math:`\\dddot s` jumps at the
+so :math:`\\dot s` and :math:`\\ddot s` are continuous and :math:`\\dddot s` may jump at the
 knots. The joint motion follows by the chain rule (:func:`planning.joint_motion`):
 :math:`\\dot q = q'\\dot s`, :math:`\\ddot q = q''\\dot s^2 + q'\\ddot s`,
 :math:`\\dddot q = q'''\\dot s^3 + 3q''\\dot s\\ddot s + q'\\dddot s`, with q and its
@@ -28,7 +29,7 @@ __all__ = ["TimeLaw", "TimedJointPath"]
 
 @dataclass(frozen=True, eq=False)
 class TimeLaw:
-    """s(t) with constant jerk per piece (module docstring); SI units (m, s).
+    """s(t) with a jerk linear in t on each piece (module docstring); SI units (m, s).
 
     Attributes
     ----------
@@ -37,9 +38,11 @@ class TimeLaw:
     s_m, v_m_s, a_m_s2 : ndarray (N + 1,)
         s, ṡ, s̈ at the knots (the start values of each piece).
     jerk_m_s3 : ndarray (N,)
-        s⃛ on each piece.
+        s⃛ at the start of each piece.
     length_m : float
         s is clipped to [0, length_m] (the law reaches it to the solver's tolerance).
+    end_jerk_m_s3 : ndarray (N,), optional
+        s⃛ at the end of each piece; None (default): ``jerk_m_s3``, a constant jerk.
     """
 
     breakpoints: np.ndarray
@@ -48,6 +51,7 @@ class TimeLaw:
     a_m_s2: np.ndarray
     jerk_m_s3: np.ndarray
     length_m: float
+    end_jerk_m_s3: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         b = np.asarray(self.breakpoints, float)
@@ -57,12 +61,23 @@ class TimeLaw:
             n < 1
             or any(np.shape(x) != (n + 1,) for x in arrays)
             or np.shape(self.jerk_m_s3) != (n,)
+            or np.shape(self.end_jerks) != (n,)
         ):
-            raise ValueError("TimeLaw needs N + 1 knot times, s, ṡ, s̈ and N jerks")
-        if not all(np.all(np.isfinite(x)) for x in (b, *arrays, self.jerk_m_s3)):
+            raise ValueError("TimeLaw needs N + 1 knot times, s, ṡ, s̈ and N (end) jerks")
+        if not all(np.all(np.isfinite(x)) for x in (b, *arrays, self.jerk_m_s3, self.end_jerks)):
             raise ValueError("TimeLaw values must be finite")
         if b[0] != 0.0 or np.any(np.diff(b) <= 0):
             raise ValueError("TimeLaw breakpoints must start at 0 and increase strictly")
+
+    @property
+    def end_jerks(self) -> np.ndarray:
+        """s⃛ at the end of each piece (N,), m/s³."""
+        return self.jerk_m_s3 if self.end_jerk_m_s3 is None else self.end_jerk_m_s3
+
+    @property
+    def snaps(self) -> np.ndarray:
+        """d⁴s/dt⁴ on each piece (N,), m/s⁴: (end jerk − start jerk) / duration."""
+        return (self.end_jerks - self.jerk_m_s3) / self.durations
 
     @property
     def duration(self) -> float:
@@ -74,7 +89,7 @@ class TimeLaw:
 
     def time_at(self, s) -> np.ndarray:
         """t(s): the time at which the law reaches path parameters ``s`` (M,): a root of
-        the cubic of the piece that contains them, by Newton's method safeguarded by a
+        the polynomial of the piece that contains them, by Newton's method safeguarded by a
         bracket (a bisection step wherever Newton's would leave it), until s(t) equals s
         to its round-off; ``s`` past a piece's end (the law meets its knots to the
         solver's tolerance) gives the end."""
@@ -82,9 +97,10 @@ class TimeLaw:
         k = np.clip(np.searchsorted(self.s_m, s, side="right") - 1, 0, self.s_m.size - 2)
         h = self.durations[k]
         v, a, j, s0 = self.v_m_s[k], self.a_m_s2[k], self.jerk_m_s3[k], self.s_m[k]
+        snap = self.snaps[k]
 
         def residual(tau):
-            return s0 + tau * (v + tau * (a / 2 + tau * j / 6)) - s
+            return s0 + tau * (v + tau * (a / 2 + tau * (j / 6 + tau * snap / 24))) - s
 
         tolerance = 4 * np.spacing(np.maximum(np.abs(s), np.abs(s0)))
         guess = h * np.clip((s - s0) / (self.s_m[k + 1] - s0), 0.0, 1.0)
@@ -96,7 +112,7 @@ class TimeLaw:
             if np.all(settled):
                 break
             lo, hi = np.where(r < 0, tau, lo), np.where(r < 0, hi, tau)
-            rate = v + tau * (a + tau * j / 2)
+            rate = v + tau * (a + tau * (j / 2 + tau * snap / 6))
             with np.errstate(divide="ignore", invalid="ignore"):
                 step = tau - r / rate
             newton = (rate > 0) & (step > lo) & (step < hi)
@@ -110,14 +126,16 @@ class TimeLaw:
         k = np.clip(np.searchsorted(b, t, side=side) - 1, 0, b.size - 2)
         tau = t - b[k]
         s, v, a, j = self.s_m[k], self.v_m_s[k], self.a_m_s2[k], self.jerk_m_s3[k]
+        snap = self.snaps[k]
         if order == 0:
-            return np.clip(s + tau * (v + tau * (a / 2 + tau * j / 6)), 0.0, self.length_m)
+            position = s + tau * (v + tau * (a / 2 + tau * (j / 6 + tau * snap / 24)))
+            return np.clip(position, 0.0, self.length_m)
         if order == 1:
-            return v + tau * (a + tau * j / 2)
+            return v + tau * (a + tau * (j / 2 + tau * snap / 6))
         if order == 2:
-            return a + tau * j
+            return a + tau * (j + tau * snap / 2)
         if order == 3:
-            return j.copy()
+            return j + tau * snap
         raise ValueError(f"order must be 0, 1, 2 or 3, got {order!r}")
 
 

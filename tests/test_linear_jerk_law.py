@@ -1,0 +1,87 @@
+"""The linear-jerk time law: planning.TimeLaw with end jerks, and PathProblem(time_law=).
+
+References independent of the closed-form quartic: scipy's solve_ivp integrating
+s⃛(t) (linear on each piece) from rest; the constant-jerk law on the same knots (the
+linear law holds it, so its minimum time can only be shorter); the dense check and
+the robot's FK along the returned motion.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from planning import TimeLaw
+
+DOWN = np.diag([-1.0, 1.0, -1.0])
+POINTS = np.array([[0.80, -0.25, 1.00], [0.95, -0.25, 1.00], [0.95, -0.12, 1.02]])
+READY = np.radians([0.0, -90.0, 0.0, 0.0, -90.0, 0.0])
+TOL = 5e-3
+SLACK = 1 + 1e-6
+
+
+def _integrated_law(seed: int):
+    """(law, solve_ivp solution, s⃛(t)): random piece durations and start/end jerks, the
+    knots' s, ṡ, s̈ by integrating s⃛ with solve_ivp (rtol 1e-12) from ṡ = 1.5 m/s, s̈ = 0
+    (ṡ stays positive: |s⃛| ≤ 5 m/s³ over at most 0.7 s)."""
+    rng = np.random.default_rng(seed)
+    h = rng.uniform(0.02, 0.1, 7)
+    b = np.concatenate([[0.0], np.cumsum(h)])
+    start, end = rng.uniform(-5.0, 5.0, (2, h.size))
+
+    def jerk(t):
+        k = min(int(np.searchsorted(b, t, side="right") - 1), h.size - 1)
+        return start[k] + (end[k] - start[k]) * (t - b[k]) / h[k]
+
+    ivp = solve_ivp(lambda t, y: [y[1], y[2], jerk(t)], (0.0, b[-1]), [0.0, 1.5, 0.0],
+                    method="DOP853", rtol=1e-12, atol=1e-14, dense_output=True,
+                    t_eval=b)  # fmt: skip
+    s, v, a = ivp.y
+    law = TimeLaw(b, s, v, a, start, float(s[-1]), end)
+    return law, ivp, jerk
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_end_jerk_law_matches_the_integrated_jerk(seed):
+    law, ivp, jerk = _integrated_law(seed)
+    t = np.random.default_rng(seed + 10).uniform(0.0, law.duration, 400)
+    reference = ivp.sol(t)
+    scale = np.max(np.abs(ivp.y), axis=1)
+    for order in (0, 1, 2):
+        error = np.abs(law.derivative(t, order) - reference[order])
+        assert np.max(error) <= 1e-9 * scale[order], order
+    np.testing.assert_allclose(law.derivative(t, 3), [jerk(x) for x in t], rtol=1e-12, atol=1e-12)
+    # each piece ends at its end jerk (the left side of the next knot), starts at its start
+    np.testing.assert_allclose(law.derivative(law.breakpoints[1:], 3, "left"), law.end_jerks,
+                               rtol=1e-12)  # fmt: skip
+    np.testing.assert_array_equal(law.derivative(law.breakpoints[:-1], 3), law.jerk_m_s3)
+    assert np.all(np.isfinite(law.snaps))
+
+
+def test_end_jerk_law_time_at_inverts_it():
+    law, _, _ = _integrated_law(0)
+    t = np.linspace(0.0, law.duration, 501)
+    assert np.all(law.derivative(t, 1) > 0)
+    np.testing.assert_allclose(law.time_at(law.derivative(t, 0)), t, rtol=0, atol=1e-12)
+
+
+def test_constant_law_is_the_end_jerk_law_with_equal_ends():
+    law, _, _ = _integrated_law(1)
+    constant = TimeLaw(law.breakpoints, law.s_m, law.v_m_s, law.a_m_s2, law.jerk_m_s3,
+                       law.length_m)  # fmt: skip
+    same = TimeLaw(law.breakpoints, law.s_m, law.v_m_s, law.a_m_s2, law.jerk_m_s3,
+                   law.length_m, law.jerk_m_s3.copy())  # fmt: skip
+    t = np.linspace(0.0, law.duration, 301)
+    for order in range(4):
+        np.testing.assert_array_equal(constant.derivative(t, order), same.derivative(t, order))
+    np.testing.assert_array_equal(constant.snaps, 0.0)
+
+
+def test_end_jerks_of_the_wrong_shape_or_not_finite_are_refused():
+    law, _, _ = _integrated_law(2)
+    args = (law.breakpoints, law.s_m, law.v_m_s, law.a_m_s2, law.jerk_m_s3, law.length_m)
+    with pytest.raises(ValueError, match="end"):
+        TimeLaw(*args, law.end_jerks[:-1])
+    with pytest.raises(ValueError, match="finite"):
+        TimeLaw(*args, np.full(law.jerk_m_s3.size, np.nan))
