@@ -12,7 +12,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from planning import JointPath, TimedJointPath, chain_rule
+from planning import JointPath, TimedJointPath, chain_rule, joint_path
 
 from ._verify import LIMIT_TOLERANCE
 
@@ -23,9 +23,29 @@ __all__ = [
     "finite_positive",
     "knot_grid",
     "sample_rows",
+    "start_joints",
     "tighten_used",
     "tightening",
 ]
+
+
+def start_joints(robot, path, q_start) -> JointPath:
+    """The joint path of ``PathProblem(robot, path, q_start=)``: ``path`` itself when it is a
+    :class:`planning.JointPath` (``q_start``, if given, must be its start), else the IK
+    branch of the pose path from ``q_start`` (required); ValueError naming the value."""
+    start = None if q_start is None else np.asarray(q_start, dtype=float)
+    if start is not None and (start.shape != (robot.n_joints,) or not np.all(np.isfinite(start))):
+        raise ValueError(f"q_start must be {robot.n_joints} finite joint angles (rad), "
+                         f"got {q_start!r}")  # fmt: skip
+    if isinstance(path, JointPath):
+        if start is not None and np.max(np.abs(path.grid.q_rad[0] - start)) > 1e-6:
+            raise ValueError("q_start is not the start of the joint path (another IK branch?): "
+                             f"{np.round(start, 6)} vs {np.round(path.grid.q_rad[0], 6)} "
+                             "rad")  # fmt: skip
+        return path
+    if start is None:
+        raise ValueError("q_start is required to follow a pose path (it picks the IK branch)")
+    return joint_path(robot, path, start)
 
 
 #: The knot counts ``PathProblem(grid_points=)`` accepts (and task files may ask for)

@@ -29,6 +29,7 @@ from .options import DEFAULT_IPOPT_OPTIONS
 
 __all__ = [
     "INSIDE_FRACTIONS",
+    "JERKS_PER_PIECE",
     "JERK_OFF_FACTOR",
     "bounds",
     "build",
@@ -36,6 +37,7 @@ __all__ = [
     "parts",
     "rates",
     "solver",
+    "split",
     "torque_rate_coefficients",
     "torque_rows",
 ]
@@ -49,8 +51,16 @@ JERK_OFF_FACTOR = 30.0
 #: middle alone the refinement had to tighten the rows more, and the motion was slower:
 #: T_min of the shipped tasks' glue_contour 5.99078 -> 5.94350 s, contour12 4.08294 ->
 #: 4.08026 s, weld_seam 5.13925 -> 5.13794 s with the quarters, the cold minimum time's
-#: CPU time +40 % (8.9 -> 12.4 s on contour12).
-INSIDE_FRACTIONS = (0.25, 0.5, 0.75)
+#: CPU time +40 % (8.9 -> 12.4 s on contour12). Per time law: the linear jerk bends the
+#: joint jerk more between the rows; with the quarters the dense check found it up to
+#: 1.0015× its limit inside pieces of contour12 (quintic), and the front's caps within
+#: 2e-5 of T_min were infeasible once tightened (5 of 21 failed, 34 s); with sixths
+#: T_min 3.959601 -> 3.959296 s and 21 of 21.
+INSIDE_FRACTIONS = {"constant_jerk": (0.25, 0.5, 0.75),
+                    "linear_jerk": (1 / 6, 1 / 3, 1 / 2, 2 / 3, 5 / 6)}  # fmt: skip
+#: The decision variables of each piece's jerk: constant (one), linear from its start to
+#: its end value (two, :class:`planning.TimeLaw`'s ``end_jerk_m_s3``)
+JERKS_PER_PIECE = {"constant_jerk": 1, "linear_jerk": 2}
 _MAX_PIECE_S = 100.0  # s
 # IPOPT on the s-grid: the monotone barrier from a small μ took 31 iterations, 1.4 s
 # (adaptive: 64, 4.2 s) for the 5-corner seam's cold minimum time (78 pieces, jerk on);
@@ -76,6 +86,16 @@ _PATH_IPOPT_OPTIONS = {"ipopt.mu_strategy": "monotone", "ipopt.mu_init": 1e-3,
 WARM_SCREENED_OPTIONS = {"ipopt.mu_init": 1e-9, "ipopt.max_iter": 30}
 
 
+def split(p, x):
+    """(ṡ at the knots, s̈ at the knots, piece durations, start jerks, end jerks or None
+    (a constant jerk)) of the decision variables ``x`` (numbers or CasADi)."""
+    n = p._n
+    v, a, h, jerks = x[:n], x[n : 2 * n], x[2 * n : 3 * n - 1], x[3 * n - 1 :]
+    if JERKS_PER_PIECE[p.time_law] == 1:
+        return v, a, h, jerks, None
+    return v, a, h, jerks[: n - 1], jerks[n - 1 :]
+
+
 def rates(p, v, a, j, sample):
     """Joint velocity, acceleration and (with the piece jerk j) jerk rows at knots."""
     dq, d2q, d3q = (ca.DM(sample.derivative(k)) for k in (1, 2, 3))
@@ -86,15 +106,35 @@ def rates(p, v, a, j, sample):
     return qd, qdd, qddd
 
 
-def _inside_rows(p, v0, a0, j, h, order: int):
+def _law_at(v0, a0, j, je, h, t):
+    """(ṡ, s̈, s⃛) at time t into each piece of the law (:class:`planning.TimeLaw`): the
+    jerk linear in time from j to je over the piece's duration h (je None: constant j)."""
+    if je is None:
+        return v0 + a0 * t + j * t**2 / 2, a0 + j * t, j
+    snap = (je - j) / h
+    return (v0 + t * (a0 + t * (j / 2 + t * snap / 6)), a0 + t * (j + t * snap / 2),
+            j + t * snap)  # fmt: skip
+
+
+def _piece_ends(v0, a0, j, je, h):
+    """(s_{k+1} − s_k, ṡ_{k+1}, s̈_{k+1}, ṡ at the middle time) of every piece: the law's
+    integrals over its duration h, jerk from j to je (je None: constant j)."""
+    if je is None:
+        return (v0 * h + a0 * h**2 / 2 + j * h**3 / 6, v0 + a0 * h + j * h**2 / 2, a0 + j * h,
+                v0 + a0 * h / 2 + j * h**2 / 8)  # fmt: skip
+    return (v0 * h + a0 * h**2 / 2 + (3 * j + je) * h**3 / 24,
+            v0 + a0 * h + (2 * j + je) * h**2 / 6, a0 + (j + je) * h / 2,
+            v0 + a0 * h / 2 + (5 * j + je) * h**2 / 48)  # fmt: skip
+
+
+def _inside_rows(p, v0, a0, j, je, h, order: int):
     """The joint acceleration (``order`` 1) or jerk (2) at the inside points of every piece:
     the law at each fraction of :data:`INSIDE_FRACTIONS` of the piece's time, the joint path
     at that of its s (``p._inside``), stacked point by point ((points · pieces) × dof)."""
     rows = []
     for fraction, sample in p._inside:
-        t = fraction * h
-        law = (v0 + a0 * t + j * t**2 / 2, a0 + j * t, j if order == 2 else None)
-        rows.append(rates(p, *law, sample)[order])
+        v, a, jerk = _law_at(v0, a0, j, je, h, fraction * h)
+        rows.append(rates(p, v, a, jerk if order == 2 else None, sample)[order])
     return ca.vertcat(*rows)
 
 
@@ -148,7 +188,7 @@ def _torque_coefficients(p, sample) -> tuple[np.ndarray, np.ndarray, np.ndarray]
     return m, c, g
 
 
-def _energy(p, v, a, j, h, qd, tau):
+def _energy(p, v, a, j, je, h, qd, tau):
     """E: the model's integrand e(t) over each piece by the trapezoidal rule with its
     Euler–Maclaurin end correction,
 
@@ -182,7 +222,9 @@ def _energy(p, v, a, j, h, qd, tau):
         friction = ca.Function("friction_rate", [speed, change], [rate_of_friction])
     both = (rate, friction)
     starts = _integrand_rates(p, both, p._right, slice(0, -1), v[:-1], a[:-1], j, tau[:, :-1])
-    ends = _integrand_rates(p, both, p._left, slice(1, None), v[1:], a[1:], j, tau[:, 1:])
+    end_jerk = j if je is None else je
+    ends = _integrand_rates(p, both, p._left, slice(1, None), v[1:], a[1:], end_jerk,
+                            tau[:, 1:])  # fmt: skip
     return ca.sum1(h * (e[:-1].T + e[1:].T) / 2 - h**2 * (ends - starts) / 12)
 
 
@@ -256,8 +298,8 @@ def parts(p) -> tuple[dict, dict, dict]:
 
 def build(p) -> None:
     n = p._n
-    x = ca.SX.sym("x", 4 * n - 2)
-    v, a, h, j = p._split(x)
+    x = ca.SX.sym("x", 3 * n - 1 + JERKS_PER_PIECE[p.time_law] * (n - 1))
+    v, a, h, j, je = split(p, x)  # each piece's jerk at its start, at its end (None: j)
     ds = np.diff(p.knots_m)
     rows, kinds = [], []
 
@@ -266,10 +308,10 @@ def build(p) -> None:
         kinds.append((kind, expr.numel()))
 
     v0, a0, v1, a1 = v[:-1], a[:-1], v[1:], a[1:]
-    add((v0 * h + a0 * h**2 / 2 + j * h**3 / 6 - ds) / ds, "eq_s")
-    add(v0 + a0 * h + j * h**2 / 2 - v1, "eq_v")
-    add(a0 + j * h - a1, "eq_a")
-    v_mid = v0 + a0 * h / 2 + j * h**2 / 8  # ṡ at each piece's middle time
+    advance, v_end, a_end, v_mid = _piece_ends(v0, a0, j, je, h)  # v_mid: at the middle time
+    add((advance - ds) / ds, "eq_s")
+    add(v_end - v1, "eq_v")
+    add(a_end - a1, "eq_a")
     add(v_mid, "monotone")
     qd, qdd, _ = rates(p, v, a, None, p._right)
     lim = p.limits
@@ -279,14 +321,14 @@ def build(p) -> None:
         # without jerk limits s̈ may swing inside a piece: the acceleration at the inside
         # points too (jerk off on glue_contour: failed, 1.29× after 8 refinement rounds, now
         # 2.8170 s; bench_cartesian's seam 1.8763 -> 1.8700 s, contour 2.6888 -> 2.6763 s)
-        add(_scaled(_inside_rows(p, v0, a0, j, h, 1), lim.acceleration), "acceleration_mid")
+        add(_scaled(_inside_rows(p, v0, a0, j, je, h, 1), lim.acceleration), "acceleration_mid")
     if p.jerk_limits:
         # piece k's jerk at its start knot (right side) and its end knot (left side)
         _, _, start = rates(p, v0, a0, j, sample_rows(p._right, slice(0, -1)))
-        _, _, end = rates(p, v1, a1, j, sample_rows(p._left, slice(1, None)))
+        _, _, end = rates(p, v1, a1, j if je is None else je, sample_rows(p._left, slice(1, None)))
         add(_scaled(ca.vertcat(start, end), lim.jerk), "jerk")
         if p.mid_rows:
-            add(_scaled(_inside_rows(p, v0, a0, j, h, 2), lim.jerk), "jerk_mid")
+            add(_scaled(_inside_rows(p, v0, a0, j, je, h, 2), lim.jerk), "jerk_mid")
     tau = torque_rows(p, v, a, qd).T  # dof × n
     if p.torque_limits:
         add(_scaled(tau.T, lim.torque), "torque")
@@ -299,7 +341,7 @@ def build(p) -> None:
             add(v_mid * ca.DM(mid_speed / p.tool_speed_m_s), "tool_speed_mid")
     total = ca.sum1(h)
     add(total, "total_time")
-    energy = _energy(p, v, a, j, h, qd, tau)
+    energy = _energy(p, v, a, j, je, h, qd, tau)
     par = ca.SX.sym("p", 3)  # w, T_ref, E_ref
     f = par[0] * total / par[1] + (1 - par[0]) * energy / par[2]
     g = ca.vertcat(*rows)
@@ -309,20 +351,15 @@ def build(p) -> None:
     p._jac_g = _jacobian(x, par, rows)
     p._solvers = {}
     p._solver = solver(p, "monotone")
-    lbx = np.concatenate(
-        [np.zeros(n), np.full(n, -np.inf), np.full(n - 1, 1e-7), np.full(n - 1, -np.inf)]
-    )
-    ubx = np.concatenate(
-        [
-            np.full(n, np.inf),
-            np.full(n, np.inf),
-            np.full(n - 1, _MAX_PIECE_S),
-            np.full(n - 1, np.inf),
-        ]
-    )
+    jerks = JERKS_PER_PIECE[p.time_law] * (n - 1)
+    lbx = np.concatenate([np.zeros(n), np.full(n, -np.inf), np.full(n - 1, 1e-7),
+                          np.full(jerks, -np.inf)])  # fmt: skip
+    ubx = np.concatenate([np.full(2 * n, np.inf), np.full(n - 1, _MAX_PIECE_S),
+                          np.full(jerks, np.inf)])  # fmt: skip
     if not p.jerk_limits:  # keep the NLP scaled: |s⃛| ≤ factor × what the jerk limits allow at rest
         j_rest = np.min(p.limits.jerk / np.maximum(np.abs(p._right.dq_rad_m), 1e-12), axis=1)
-        j_cap = JERK_OFF_FACTOR * np.minimum(j_rest[:-1], j_rest[1:])
+        j_cap = JERK_OFF_FACTOR * np.minimum(j_rest[:-1], j_rest[1:])  # per piece, both ends
+        j_cap = np.tile(j_cap, JERKS_PER_PIECE[p.time_law])
         lbx[3 * n - 1 :], ubx[3 * n - 1 :] = -j_cap, j_cap
     for i in (0, n - 1):  # at rest, zero acceleration
         lbx[i] = ubx[i] = 0.0
@@ -391,5 +428,5 @@ def initial_guess(p, slowdown: float = 1.0) -> np.ndarray:
     t = T0 * uk
     v, a = v1 / T0, a1 / T0**2
     h = np.diff(t)
-    jerk = np.diff(a) / h
-    return np.concatenate([v, a, h, jerk])
+    jerk = np.diff(a) / h  # constant on each piece: the same at its start and its end
+    return np.concatenate([v, a, h, *[jerk] * JERKS_PER_PIECE[p.time_law]])

@@ -14,7 +14,13 @@ exact kinematics of a cubic
     v_{k+1} = v_k + a_k h_k + j_k h_k^2/2, \\quad a_{k+1} = a_k + j_k h_k,
 
 with :math:`v_0 = a_0 = v_N = a_N = 0` (rest, zero acceleration at both ends) and
-:math:`\\dot s \\ge 0` at each piece's middle. At every knot the joint rates follow by
+:math:`\\dot s \\ge 0` at each piece's middle. With ``time_law="linear_jerk"`` each
+piece's jerk runs linearly in time from its own start value :math:`j_k` to its own end
+value :math:`j^e_k` (two variables per piece; the terms :math:`(j^e_k - j_k)h_k^3/24`,
+:math:`(j^e_k - j_k)h_k^2/6`, :math:`(j^e_k - j_k)h_k/2` join the three rows): it holds
+the constant jerk, so on the same knots it is never slower, and its error falls faster
+with the grid (where a jerk limit binds, the joint jerk follows it inside each piece to
+second order instead of first). At every knot the joint rates follow by
 the chain rule from the exact q', q'', q''' there (Verscheure et al. 2009: velocity
 and acceleration are linear in (ṡ², s̈) at fixed s, torque
 :math:`\\tau = m(s)\\ddot s + c(s)\\dot s^2 + g(s)` + friction, here the robot's own
@@ -89,7 +95,7 @@ from dataclasses import replace
 import numpy as np
 
 from kinematics.energy_models import energy_metrics_and_values
-from planning import JointPath, TimedJointPath, TimeLaw, dense_joint_path, joint_path
+from planning import TimedJointPath, TimeLaw, dense_joint_path
 
 from . import _path_nlp as _nlp
 from . import _screen
@@ -101,6 +107,7 @@ from ._path_check import (
     fine_samples,
     finite_positive,
     knot_grid,
+    start_joints,
     tighten_used,
     tightening,
 )
@@ -162,6 +169,11 @@ class PathProblem:
     mid_rows : bool
         Also bound the jerk inside each piece and the tool speed at its middle (module
         docstring).
+    time_law : str
+        "constant_jerk" (Constantinescu & Croft 2000) or "linear_jerk": each piece's
+        jerk linear in time from a start to an end value of its own (the quartic
+        :class:`planning.TimeLaw`; a superset, so never slower on the same grid), whose
+        minimum time converges faster with the grid (module docstring).
     """
 
     def __init__(
@@ -179,26 +191,14 @@ class PathProblem:
         check_period_s: float = 5e-4,
         refinement_rounds: int = 8,
         mid_rows: bool = True,
+        time_law: str = "constant_jerk",
     ) -> None:
-        start = None if q_start is None else np.asarray(q_start, dtype=float)
-        if start is not None and (
-            start.shape != (robot.n_joints,) or not np.all(np.isfinite(start))
-        ):
-            raise ValueError(f"q_start must be {robot.n_joints} finite joint angles (rad), "
-                             f"got {q_start!r}")  # fmt: skip
-        if isinstance(path, JointPath):
-            if start is not None and np.max(np.abs(path.grid.q_rad[0] - start)) > 1e-6:
-                raise ValueError("q_start is not the start of the joint path (another IK branch?): "
-                                 f"{np.round(start, 6)} vs {np.round(path.grid.q_rad[0], 6)} "
-                                 "rad")  # fmt: skip
-            joints = path
-        else:
-            if start is None:
-                raise ValueError(
-                    "q_start is required to follow a pose path (it picks the IK branch)"
-                )
-            joints = joint_path(robot, path, start)
+        joints = start_joints(robot, path, q_start)
         check_grid_points(grid_points)
+        if time_law not in _nlp.JERKS_PER_PIECE:
+            raise ValueError(f"time_law must be one of {', '.join(_nlp.JERKS_PER_PIECE)}, "
+                             f"got {time_law!r}")  # fmt: skip
+        self.time_law = time_law
         for name, flag in (("jerk_limits", jerk_limits),):
             if not isinstance(flag, (bool, np.bool_)):
                 raise TypeError(f"{name} must be True or False, got {flag!r}")
@@ -242,7 +242,7 @@ class PathProblem:
         # the joint path inside each piece, where the middle rows bound the jerk
         self._inside = tuple(
             (f, joints.evaluate((1 - f) * self.knots_m[:-1] + f * self.knots_m[1:], "right"))
-            for f in (_nlp.INSIDE_FRACTIONS if self.mid_rows else ())
+            for f in (_nlp.INSIDE_FRACTIONS[self.time_law] if self.mid_rows else ())
         )
         self._check_static()
         self._fine = fine_samples(joints, limits, self.knots_m, self.check_period_s,
@@ -279,8 +279,7 @@ class PathProblem:
         return self.knots_m.size
 
     def _split(self, x):
-        n = self._n
-        return x[:n], x[n : 2 * n], x[2 * n : 3 * n - 1], x[3 * n - 1 :]
+        return _nlp.split(self, x)
 
     def _rates(self, v, a, j, sample):
         return _nlp.rates(self, v, a, j, sample)
@@ -500,9 +499,10 @@ class PathProblem:
     # --- the independent check ------------------------------------------------------
 
     def law(self, x) -> TimeLaw:
-        v, a, h, j = self._split(np.asarray(x, float))
+        v, a, h, j, je = self._split(np.asarray(x, float))
         return TimeLaw(np.concatenate([[0.0], np.cumsum(h)]), self.knots_m.copy(), v.copy(),
-                       a.copy(), j.copy(), self.joints.length_m)  # fmt: skip
+                       a.copy(), j.copy(), self.joints.length_m,
+                       None if je is None else je.copy())  # fmt: skip
 
     def trajectory(self, x) -> TimedJointPath:
         return TimedJointPath(self._dense_joints, self.law(x))

@@ -11,8 +11,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
+from test_corners import _distance_to_polyline
 
-from planning import TimeLaw
+import kinematics
+from optim import PathProblem
+from planning import TimeLaw, smooth_corners
 
 DOWN = np.diag([-1.0, 1.0, -1.0])
 POINTS = np.array([[0.80, -0.25, 1.00], [0.95, -0.25, 1.00], [0.95, -0.12, 1.02]])
@@ -85,3 +88,60 @@ def test_end_jerks_of_the_wrong_shape_or_not_finite_are_refused():
         TimeLaw(*args, law.end_jerks[:-1])
     with pytest.raises(ValueError, match="finite"):
         TimeLaw(*args, np.full(law.jerk_m_s3.size, np.nan))
+
+
+# --- PathProblem(time_law="linear_jerk") -------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def rb():
+    return kinematics.load_robot("rb08a3")
+
+
+@pytest.fixture(scope="module")
+def both(rb):
+    """{time_law: (problem, lexicographic minimum time)} on the same path and knots."""
+    path = smooth_corners(POINTS, TOL, [DOWN] * len(POINTS))
+    q_start = rb.ik_nearest(path.pose(0.0)[0], READY)
+    out = {}
+    for law in ("constant_jerk", "linear_jerk"):
+        problem = PathProblem(rb, path, q_start=q_start, grid_points=16, time_law=law)
+        out[law] = problem, problem.solve_min_time()
+    return out
+
+
+def test_linear_jerk_is_never_slower_on_the_same_knots(both):
+    (constant_problem, constant), (linear_problem, linear) = both.values()
+    np.testing.assert_array_equal(constant_problem.knots_m, linear_problem.knots_m)
+    assert constant.success and linear.success, (constant.message, linear.message)
+    # measured: 0.86761 s against 0.87471 s (28 knots)
+    assert linear.total_time_s <= constant.total_time_s * (1 + 1e-9)
+    assert linear.total_time_s < 0.995 * constant.total_time_s
+
+
+def test_linear_jerk_motion_holds_its_limits_the_tolerance_and_rests_at_both_ends(rb, both):
+    _, fastest = both["linear_jerk"]
+    assert fastest.worst_limit_ratio <= SLACK
+    law = fastest.trajectory.law
+    assert law.end_jerk_m_s3 is not None and np.any(law.end_jerks != law.jerk_m_s3)
+    # an independent dense check: every 0.2 ms, joint rates by the trajectory's chain rule
+    t = np.arange(0.0, law.duration, 2e-4)
+    motion = fastest.trajectory.motion(t)
+    lim = rb.limits
+    for rate, limit in ((motion.qd_rad_s, lim.velocity), (motion.qdd_rad_s2, lim.acceleration),
+                        (motion.qddd_rad_s3, lim.jerk)):  # fmt: skip
+        assert np.max(np.abs(rate) / limit) <= SLACK
+    tau = rb.rne(motion.q_rad, motion.qd_rad_s, motion.qdd_rad_s2)
+    assert np.max(np.abs(tau) / lim.torque) <= SLACK
+    for end in (0.0, law.duration):
+        assert abs(law.derivative([end], 1)[0]) <= 1e-9
+        assert abs(law.derivative([end], 2)[0]) <= 1e-9
+    tool = rb.fk(motion.q_rad)[:, :3, 3]
+    assert _distance_to_polyline(tool, POINTS).max() <= TOL * SLACK
+
+
+def test_an_unknown_time_law_is_refused(rb, both):
+    problem, _ = both["constant_jerk"]
+    with pytest.raises(ValueError, match="time_law must be one of constant_jerk, linear_jerk, "
+                                         "got 'quartic'"):  # fmt: skip
+        PathProblem(rb, problem.joints, time_law="quartic")
