@@ -225,7 +225,64 @@ def _energy(p, v, a, j, je, h, qd, tau):
     end_jerk = j if je is None else je
     ends = _integrand_rates(p, both, p._left, slice(1, None), v[1:], a[1:], end_jerk,
                             tau[:, 1:])  # fmt: skip
-    return ca.sum1(h * (e[:-1].T + e[1:].T) / 2 - h**2 * (ends - starts) / 12)
+    if je is None:
+        return ca.sum1(h * (e[:-1].T + e[1:].T) / 2 - h**2 * (ends - starts) / 12)
+    middle = _middle_integrand(p, v[:-1], a[:-1], j, je, h)
+    return ca.sum1(h * (7 * e[:-1].T + 16 * middle + 7 * e[1:].T) / 30
+                   - h**2 * (ends - starts) / 60)  # fmt: skip
+
+
+#: The path parameters, as fractions of each piece's s-interval, through which
+#: :func:`_middle_integrand` interpolates the joint path and the torque coefficients
+ENERGY_NODES = np.linspace(0.0, 1.0, 7)
+
+
+def _middle_integrand(p, v0, a0, j, je, h):
+    """The integrand e at the middle time of every piece of the linear-jerk law (m × 1).
+
+    The law's s there is a decision variable, so q, q' and the torque coefficients m, c,
+    g (module docstring) are interpolated in s: the polynomial through their exact values
+    at :data:`ENERGY_NODES` of the piece (both knots and five inside points, IK and
+    rne at fixed s), in the fraction u of the s-interval that the law has covered.
+    With the end rates of :func:`_energy` the rule :math:`\\frac{h}{30}(7e_k + 16e_{mid}
+    + 7e_{k+1}) + \\frac{h^2}{60}(\\dot e_k^+ - \\dot e_{k+1}^-)` is exact for quintics in
+    t. Why: the linear jerk puts :math:`(j^e - j)^2 t^4/h^2` terms into e, which the
+    trapezoid with its end correction (exact for cubics) missed: its NLP energy was 2e-5
+    off the exact one on contour12's minimum time, 2.2e-4 on the two-corner test path
+    (44 knots; with this rule 4.4e-8).
+    """
+    ds = np.diff(p.knots_m)
+    half = h / 2
+    snap = (je - j) / h
+    advance = half * (v0 + half * (a0 / 2 + half * (j / 6 + half * snap / 24)))
+    speed, acceleration, _ = _law_at(v0, a0, j, je, h, half)
+    u = advance / ca.DM(ds)
+    weights = []
+    for i, node in enumerate(ENERGY_NODES):
+        w = 1
+        for k, other in enumerate(ENERGY_NODES):
+            if k != i:
+                w = w * (u - other) / (node - other)
+        weights.append(w)
+    samples = [p.joints.evaluate((1 - f) * p.knots_m[:-1] + f * p.knots_m[1:],
+                                 "left" if f == 1.0 else "right")
+               for f in ENERGY_NODES]  # fmt: skip
+
+    def interpolated(values):  # values[i]: (m × dof) at node i
+        return sum(ca.repmat(w, 1, p.dof) * ca.DM(x) for w, x in zip(weights, values, strict=True))
+
+    coefficients = [_torque_coefficients(p, sample) for sample in samples]
+    q = interpolated([sample.q_rad for sample in samples])
+    dq = interpolated([sample.dq_rad_m for sample in samples])
+    m, c, g = (interpolated([k[i] for k in coefficients]) for i in range(3))
+    vv, aa = ca.repmat(speed, 1, p.dof), ca.repmat(acceleration, 1, p.dof)
+    qd = dq * vv
+    tau = m * aa + c * vv * vv + g
+    if p.options.friction:
+        friction = friction_casadi(p.robot)
+        tau = tau + ca.horzcat(*(friction(qd[k, :].T) for k in range(qd.shape[0]))).T
+    return ca.vertcat(*(p.energy_objective.function(q[k, :].T, qd[k, :].T, tau[k, :].T)
+                        for k in range(qd.shape[0])))  # fmt: skip
 
 
 def _integrand_rates(p, functions, sample, rows, v, a, j, tau):

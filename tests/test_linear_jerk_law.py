@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 from test_corners import _distance_to_polyline
+from test_path_energy import _energy_by_gauss_legendre, _trapezoid
 
 import kinematics
 from optim import PathProblem
@@ -145,3 +146,15 @@ def test_an_unknown_time_law_is_refused(rb, both):
     with pytest.raises(ValueError, match="time_law must be one of constant_jerk, linear_jerk, "
                                          "got 'quartic'"):  # fmt: skip
         PathProblem(rb, problem.joints, time_law="quartic")
+
+
+def test_linear_jerk_nlp_energy_is_the_exact_one(both):
+    # the quintic-exact rule with the interpolated middle (optim._path_nlp._middle_integrand)
+    # against 8 Gauss–Legendre nodes per piece along the returned law; measured 4.8e-8,
+    # the plain trapezoid 8.8e-3 (constant jerk's trapezoid with end correction: 2.8e-5)
+    problem, fastest = both["linear_jerk"]
+    x = fastest.warm_start["x0"]
+    reference = _energy_by_gauss_legendre(problem, x)
+    assert abs(fastest.nlp_objective_energy / reference - 1) <= 1e-6
+    assert abs(_trapezoid(problem, x) / reference - 1) >= 1e-3  # the rule is what corrects it
+    assert fastest.energy_N2m2s == pytest.approx(reference, rel=1e-9)
