@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from robot_variants import rb08a3_urdf
 from scipy.integrate import solve_ivp
 from test_corners import _distance_to_polyline
 from test_path_energy import _energy_by_gauss_legendre, _trapezoid
@@ -158,3 +159,12 @@ def test_linear_jerk_nlp_energy_is_the_exact_one(both):
     assert abs(fastest.nlp_objective_energy / reference - 1) <= 1e-6
     assert abs(_trapezoid(problem, x) / reference - 1) >= 1e-3  # the rule is what corrects it
     assert fastest.energy_N2m2s == pytest.approx(reference, rel=1e-9)
+
+
+def test_a_urdf_robot_gives_the_same_linear_jerk_minimum_time(tmp_path, both):
+    problem, fastest = both["linear_jerk"]
+    urdf = rb08a3_urdf(tmp_path)
+    other = PathProblem(urdf, problem.joints.path, q_start=problem.joints.grid.q_rad[0],
+                        grid_points=16, time_law="linear_jerk").solve_min_time()  # fmt: skip
+    assert other.success, other.message
+    assert other.total_time_s == pytest.approx(fastest.total_time_s, rel=1e-6)
