@@ -31,6 +31,10 @@ within a 5 mm tolerance, tool pointing down):
   pieces to follow the limits), both shapes on both grids (``--grid``, default
   PathProblem's own by the path, and ``--reference-grid``), compared grid by grid, and
   both on ``--finest-grid``;
+* with ``--linear-jerk`` (default): both shapes re-timed with
+  ``PathProblem(time_law="linear_jerk")`` at the default and the finest grid, and the
+  faster shape at the default grid against the quintic on the finest grid (re-timed with
+  the constant jerk, and with the linear jerk);
 * contour only: the paper's blended S-curve (``planning.blended_path``, its own tool
   speeds) with its joint-limit ratios by finite differences at the 2 ms controller
   period (the jerk violation at the G1 line/arc joins is shown, not hidden);
@@ -175,10 +179,11 @@ def toppra_baseline(robot, joints, gridpoints: int) -> dict:
     }
 
 
-def path_problem(robot, joints, grid: int, jerk: bool):
+def path_problem(robot, joints, grid: int, jerk: bool, time_law: str = "constant_jerk"):
     """(problem, min-time solution, build s, solve s); ``grid`` 0: PathProblem's default."""
     start = time.perf_counter()
-    problem = PathProblem(robot, joints, jerk_limits=jerk, grid_points=grid or None)
+    problem = PathProblem(robot, joints, jerk_limits=jerk, grid_points=grid or None,
+                          time_law=time_law)  # fmt: skip
     built = time.perf_counter() - start
     start = time.perf_counter()
     solution = problem.solve_min_time()
@@ -261,6 +266,34 @@ def task_rows(robot, name: str, points: int, workers: int = 1) -> list[tuple]:
     return rows
 
 
+def linear_jerk_rows(robot, case: str, joints: dict, finest: int, reference) -> list[tuple]:
+    """Both shapes' minimum time with ``time_law="linear_jerk"`` at PathProblem's default
+    grid and at ``finest`` knots (0: none), and the default grid's faster shape against
+    the quintic ``reference`` (the constant-jerk re-timing on the finest grid) and against
+    the quintic re-timed with the linear jerk on the finest grid."""
+    rows, solved = [], {}
+    for shape, grid in itertools.product(joints, (0, finest) if finest > 0 else (0,)):
+        problem, solution, _, solve_s = path_problem(robot, joints[shape], grid, True,
+                                                     "linear_jerk")  # fmt: skip
+        solved[shape, grid] = solution
+        _log(
+            f"  linear jerk, {shape}, grid {problem.grid_points}: "
+            f"T = {solution.total_time_s:.5f} s in {solve_s:.1f} s"
+        )
+        rows.append((case, f"PathProblem v,a,j,τ, linear jerk ({shape})", solution.total_time_s,
+                     solve_s, solution.worst_limit_ratio,
+                     f"grid {problem.grid_points}; {solution.iterations} IPOPT iterations; "
+                     f"success={solution.success}"))  # fmt: skip
+    best = min((solved[shape, 0] for shape in joints), key=lambda s: s.total_time_s)
+    note = f"{best.total_time_s / reference.total_time_s:.4f}"
+    if finest > 0:
+        note += f"; {best.total_time_s / solved['quintic', finest].total_time_s:.4f}"
+    rows.append((case, "linear jerk, faster shape at the default grid / quintic reference "
+                 "(constant jerk, finest grid); / quintic with linear jerk, finest grid",
+                 np.nan, np.nan, np.nan, note))  # fmt: skip
+    return rows
+
+
 def blend_search_rows(robot, case: str, args, reference_s: float) -> list[tuple]:
     """Rows of the optimiser-chosen blends: time, tolerance (dense), its candidate starts
     (the default septic and the quintic as a septic) on the grid it is judged on, gains."""
@@ -272,7 +305,8 @@ def blend_search_rows(robot, case: str, args, reference_s: float) -> list[tuple]
                                   min_step=0.05,
                                   max_evaluations=args.search_evaluations,
                                   coarse_grid=args.search_grid or None,
-                                  fine_grid=fine_grid)  # fmt: skip
+                                  fine_grid=fine_grid,
+                                  time_law=args.search_time_law)  # fmt: skip
     sol, path, grid = choice.solution, choice.path, choice.fine_grid
     search_grid = args.search_grid or grid
     _log(f"  chosen blends: T = {sol.total_time_s:.4f} s at grid {grid} ({choice.evaluations} "
@@ -284,7 +318,8 @@ def blend_search_rows(robot, case: str, args, reference_s: float) -> list[tuple]
                        for k, v in choice.values.items())  # fmt: skip
     names = ("default septic", "quintic (septic reach 13/14, spread 10/13)")
     rows = [
-        (case, "optimiser-chosen septic blends, v,a,j,τ", sol.total_time_s,
+        (case, f"optimiser-chosen septic blends, v,a,j,τ ({args.search_time_law})",
+         sol.total_time_s,
          choice.search_time_s, sol.worst_limit_ratio,
          f"grid {grid}; {choice.evaluations} search solves (grid {search_grid}) + "
          f"{choice.fine_evaluations} at grid {grid}, CPU {choice.search_cpu_s:.1f} s; from the "
@@ -348,6 +383,12 @@ def main(argv=None) -> None:
     parser.add_argument("--search-fine-grid", type=int, default=0,
                         help="grid_points the blend search is judged on, its candidate starts "
                              "(default septic, quintic) included (0: --grid)")  # fmt: skip
+    parser.add_argument("--linear-jerk", action=argparse.BooleanOptionalAction, default=True,
+                        help="also both shapes with PathProblem(time_law='linear_jerk') "
+                             "at the default and the finest grid")  # fmt: skip
+    parser.add_argument("--search-time-law", choices=("constant_jerk", "linear_jerk"),
+                        default="constant_jerk",
+                        help="PathProblem time_law of the blend search's solves")  # fmt: skip
     parser.add_argument("--search-only", action="store_true",
                         help="only the blend search rows (no reference ratio)")  # fmt: skip
     args = parser.parse_args(argv)
@@ -425,6 +466,10 @@ def main(argv=None) -> None:
                          f"{problem.grid_points}) / quintic at {args.finest_grid}: "
                          f"{jerk_on.total_time_s / finest[0].total_time_s:.4f}; "
                          f"success={[f.success for f in finest]}"))  # fmt: skip
+        if args.linear_jerk:
+            rows += linear_jerk_rows(robot, case, {"septic": joints, "quintic": ref_joints},
+                                     args.finest_grid, finest[0] if args.finest_grid > 0
+                                     else ref)  # fmt: skip
         rows.append((case, "jerk on / TOPP-RA; jerk off / TOPP-RA; septic / quintic at grid "
                      f"{grid}, at {args.reference_grid}; septic {grid} / quintic "
                      f"{args.reference_grid}", np.nan, np.nan, np.nan,
