@@ -28,6 +28,7 @@ from .pareto import knee_point as knee_point
 from .pareto import non_dominated_mask as non_dominated_mask
 from .pareto import pareto_front as pareto_front
 from .pareto import solve_point as solve_point
+from .path_problem import TIME_LAWS as TIME_LAWS
 from .path_problem import PathProblem as PathProblem
 from .problem import ReferenceSolveError as ReferenceSolveError
 from .problem import TimeEnergyProblem as TimeEnergyProblem

@@ -117,11 +117,13 @@ from .options import ProblemOptions
 from .pareto import nearest_anchor
 from .solution import Solution
 
-__all__ = ["PathProblem"]
+__all__ = ["TIME_LAWS", "PathProblem"]
 
 _log = logging.getLogger("optim.path_problem")
 
 JERK_OFF_FACTOR = _nlp.JERK_OFF_FACTOR
+#: The time laws of ``PathProblem(time_law=)`` (module docstring)
+TIME_LAWS = tuple(_nlp.JERKS_PER_PIECE)
 _T_CAP_NONE = 1e6  # s: no time cap
 # a cold start that IPOPT ends as infeasible is retried: the same guess with the adaptive
 # barrier (the contour task: 28 iterations, where the monotone one failed from the first
@@ -195,8 +197,8 @@ class PathProblem:
     ) -> None:
         joints = start_joints(robot, path, q_start)
         check_grid_points(grid_points)
-        if time_law not in _nlp.JERKS_PER_PIECE:
-            raise ValueError(f"time_law must be one of {', '.join(_nlp.JERKS_PER_PIECE)}, "
+        if time_law not in TIME_LAWS:
+            raise ValueError(f"time_law must be one of {', '.join(TIME_LAWS)}, "
                              f"got {time_law!r}")  # fmt: skip
         self.time_law = time_law
         for name, flag in (("jerk_limits", jerk_limits),):

@@ -5,8 +5,9 @@ the tool orientation (``orientation = "down"``, or ``tool_euler_deg``: one xyz E
 triple per point, SLERPed along the path), the corner tolerance (``tolerance_mm``), an
 optional tool speed limit (``tool_speed_mm_s``), and optionally ``robot`` (default
 ``"rb08a3"``), ``grid_points`` (default: :class:`optim.PathProblem`'s, sized from the
-path: 41 knots per second of a jerk-limited time estimate, 40–400) and ``front_points``
-(default 11). The path is
+path: 41 knots per second of a jerk-limited time estimate, 40–400), ``front_points``
+(default 11) and ``time_law`` (``"constant_jerk"``, the default, or ``"linear_jerk"``:
+:class:`optim.PathProblem`'s, for every plan; ``--time-law`` overrides it). The path is
 :func:`planning.smooth_corners`, followed on the IK branch nearest the robot's ``ready``
 configuration, and timed by :class:`optim.PathProblem` with the robot's velocity,
 acceleration, jerk and torque limits. Both corner shapes are timed, the default G2 septic
@@ -29,13 +30,14 @@ limit's worst ratio over the joints along s, from the problem's dense check) and
 ``joints.png`` (|q̇|, |q̈|, |q⃛|, |τ| over their limits along the minimum-time motion),
 and ``summary.md``, what the run prints. Each file is written atomically.
 
-Run: ``python -m studies.cartesian --task weld_seam [--workers 2]`` (a shipped task's name,
-or the path of a task file; ``--workers``: processes for the front, default 2).
+Run: ``python -m studies.cartesian --task weld_seam [--workers 2] [--time-law linear_jerk]``
+(a shipped task's name, or the path of a task file; ``--workers``: processes for the front,
+default 2).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -45,7 +47,7 @@ from scipy.spatial.transform import Rotation
 import kinematics
 import planning
 from kinematics.tomlfile import parse_toml
-from optim import GRID_POINTS_RANGE, PathProblem, Solution, knee_point, pareto_front
+from optim import GRID_POINTS_RANGE, TIME_LAWS, PathProblem, Solution, knee_point, pareto_front
 from studies import _figures
 from studies._cli import DEFAULT_WORKERS, make_parser, output_dir, positive_int
 from studies._common import write_atomic, write_parquet_atomic
@@ -72,6 +74,7 @@ class CartesianTask:
     tool_speed_m_s: float | None
     grid_points: int | None  # None: PathProblem's own, sized from the path
     front_points: int
+    time_law: str = "constant_jerk"  # PathProblem's (optim.TIME_LAWS)
 
 
 def load_cartesian_task(path) -> CartesianTask:
@@ -136,7 +139,11 @@ def load_cartesian_task(path) -> CartesianTask:
             most = f" and <= {high}" if high < np.inf else ""
             raise bad(key, f"must be an integer >= {low}{most}")
         counts[key] = value
+    time_law = table.get("time_law", "constant_jerk")
+    if time_law not in TIME_LAWS:
+        raise bad("time_law", f"must be one of {', '.join(map(repr, TIME_LAWS))}")
     return CartesianTask(
+        time_law=time_law,
         name=str(table.get("name", path.stem)),
         robot=str(table.get("robot", "rb08a3")),
         points_m=points,
@@ -254,7 +261,8 @@ def stop_and_go(robot, points_m, rotations, q_start, **problem_kwargs) -> StopAn
 
 def _problem(robot, joints, task, **kwargs) -> PathProblem:
     return PathProblem(robot, joints, tool_speed_m_s=task.tool_speed_m_s,
-                       grid_points=task.grid_points, **kwargs)  # fmt: skip
+                       grid_points=task.grid_points, time_law=task.time_law,
+                       **kwargs)  # fmt: skip
 
 
 def _write_figures(task, shape: str, path, problem, solution, out: Path) -> None:
@@ -340,6 +348,7 @@ def run(task: CartesianTask, out: Path, paths: dict | None = None, workers: int 
     robot = joints.robot
     front = pareto_front(problem, task.front_points, "epsilon", workers=workers)
     front.insert(0, "corner_shape", shape)
+    front.insert(1, "time_law", task.time_law)
     write_parquet_atomic(front, out / "front.parquet")
     write_atomic(out / "front.csv", front.to_csv(index=False))
     knee = knee_point(front) if front["on_front"].any() else None
@@ -352,7 +361,7 @@ def run(task: CartesianTask, out: Path, paths: dict | None = None, workers: int 
     # task's 100 knots on each 10 mm chord of glue_contour took 214 s CPU for its 29
     # lines, 69 s this way, their sum 0.08 % longer
     stops = stop_and_go(robot, task.points_m, task.rotations, joints.grid.q_rad[0],
-                        tool_speed_m_s=task.tool_speed_m_s)  # fmt: skip
+                        tool_speed_m_s=task.tool_speed_m_s, time_law=task.time_law)  # fmt: skip
     plans = [(f"{SHAPE_NAMES[item.shape]}, v/a/j/τ (PathProblem)", item.min_time,
               item is chosen) for item in timed]  # fmt: skip
     plans += [(f"{SHAPE_NAMES[shape]}, jerk limits off", free, False),
@@ -391,7 +400,8 @@ def summary_text(task: CartesianTask, result: dict) -> str:
     on_front = front.loc[front["on_front"], ["total_time_s", "energy_N2m2s"]]
     distinct = len(on_front.drop_duplicates())
     lines = [
-        f"{task.name}: tolerance {task.tolerance_m / MM:g} mm, robot {task.robot}",
+        f"{task.name}: tolerance {task.tolerance_m / MM:g} mm, robot {task.robot}, time law "
+        f"{task.time_law.replace('_', ' ')} per piece (optim.PathProblem, every plan)",
         f"  minimum time {fastest.total_time_s:.4f} s along the {shape} (the faster corner "
         f"shape; the front and the figures use it) ({fastest.message})",
         table.to_string(index=False),
@@ -426,6 +436,13 @@ def main(argv=None) -> None:
         help="output folder (default: results/cartesian/<task name>)",
     )
     parser.add_argument(
+        "--time-law",
+        choices=TIME_LAWS,
+        default=None,
+        help="optim.PathProblem's time law for every plan (default: the task's time_law, "
+        "else constant_jerk)",
+    )
+    parser.add_argument(
         "--workers",
         type=positive_int,
         default=DEFAULT_WORKERS,
@@ -437,6 +454,8 @@ def main(argv=None) -> None:
         task = load_cartesian_task(args.task)
     except CartesianTaskError as exc:
         parser.exit(2, f"error: {exc}\n")
+    if args.time_law is not None:
+        task = replace(task, time_law=args.time_law)
     out = args.out or Path("results/cartesian") / task.name
     try:
         robot = kinematics.load_robot(task.robot)

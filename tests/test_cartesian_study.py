@@ -10,6 +10,7 @@ import pytest
 
 import kinematics
 import optim.pareto as pareto
+from optim import PathProblem
 from studies import _figures
 from studies._figures import speed_figure
 from studies.cartesian import (
@@ -37,6 +38,16 @@ front_points = 3
 """
 
 
+def _recording(build, made: list):
+    """PathProblem._build that first appends the problem's time law to ``made``."""
+
+    def wrapped(problem):
+        made.append(problem.time_law)
+        return build(problem)
+
+    return wrapped
+
+
 def _ratio_lines(fig) -> dict:
     """The lower panel of a speed figure: {legend label up to " |": line}."""
     assert len(fig.axes) == 2, "speed.png: the speed panel and the limit ratio panel below it"
@@ -46,10 +57,15 @@ def _ratio_lines(fig) -> dict:
     return {line.get_label().split(" |")[0]: line for line in low.get_lines()}
 
 
-def test_study_runs_end_to_end(tmp_path, capsys, monkeypatch):
+@pytest.mark.parametrize("time_law", [None, "linear_jerk"])
+def test_study_runs_end_to_end(tmp_path, capsys, monkeypatch, time_law):
     task = tmp_path / "tiny.toml"
     # 5 points: the adaptive placement's second pass (2 caps) runs on the forked workers
     task.write_text(TASK.replace("front_points = 3", "front_points = 5"))
+    law = time_law or "constant_jerk"  # None: the task's, here the default
+    made = []  # the time law of every PathProblem the run builds
+    monkeypatch.setattr(PathProblem, "_build",
+                        _recording(PathProblem._build, made))  # fmt: skip
     out = tmp_path / "out"
     built = []  # (figure, solution) of the speed figure saved as speed.png
 
@@ -65,13 +81,17 @@ def test_study_runs_end_to_end(tmp_path, capsys, monkeypatch):
         return inner(function, items, workers)
 
     monkeypatch.setattr(pareto, "map_forked", spy)
-    main(["--task", str(task), "--out", str(out), "--workers", "2"])
-    assert forked == [(2, 2)]
+    main(["--task", str(task), "--out", str(out), "--workers", "2",
+          *(["--time-law", time_law] if time_law else [])])  # fmt: skip
+    if law == "constant_jerk":  # with the linear jerk the fastest motion is also the
+        assert forked == [(2, 2)]  # least-energy one on this path: one motion, no second pass
+    assert made and set(made) == {law}  # every plan: both shapes, jerk off, stop-and-go
     for name in ("front.parquet", "front.csv", "knee.csv", "baselines.csv", "path3d.png",
                  "speed.png", "joints.png", "summary.md"):  # fmt: skip
         assert (out / name).is_file(), name
     front = pd.read_parquet(out / "front.parquet")
     assert len(front) == 5 and front["success"].all()
+    assert front["time_law"].eq(law).all()
     assert (front["peak_tool_speed_ratio"] <= 1 + 1e-6).all()
     baselines = pd.read_csv(out / "baselines.csv").set_index("plan")
     assert baselines["success"].all()
@@ -89,6 +109,7 @@ def test_study_runs_end_to_end(tmp_path, capsys, monkeypatch):
     assert stops["total_time_s"] > fast  # two stops at the corner cost time the blend saves
     printed = capsys.readouterr().out
     assert "minimum time" in printed and "front spans T" in printed
+    assert f"time law {law.replace('_', ' ')} per piece" in printed
     assert f"along the {chosen.split(',')[0]} (the faster corner shape" in printed
     distinct = len(front.loc[front["on_front"], ["total_time_s", "energy_N2m2s"]].drop_duplicates())
     assert f"points on the front ({distinct} distinct motion" in printed
@@ -160,6 +181,10 @@ def test_trade_off_says_when_the_front_is_below_the_energy_model_s_error():
         (("front_points = 3", "front_points = 0"), "front_points"),
         (('orientation = "down"', 'orientation = "up"'), "orientation"),
         (("[950, -120, 1020]]", "[950, -120]]"), "points_mm"),
+        (
+            ("front_points = 3", "front_points = 3\ntime_law = 'cubic'"),
+            r"time_law must be one of 'constant_jerk', 'linear_jerk', got 'cubic'",
+        ),
     ],
 )
 def test_bad_task_files_name_the_key(tmp_path, edit, key):
