@@ -23,6 +23,7 @@ import casadi as ca
 import numpy as np
 
 from kinematics.dynamics import friction_casadi
+from planning import piece_law
 
 from ._path_check import sample_rows
 from .options import DEFAULT_IPOPT_OPTIONS
@@ -107,24 +108,9 @@ def rates(p, v, a, j, sample):
 
 
 def _law_at(v0, a0, j, je, h, t):
-    """(ṡ, s̈, s⃛) at time t into each piece of the law (:class:`planning.TimeLaw`): the
+    """(s − s_k, ṡ, s̈, s⃛) at time t into every piece (:func:`planning.piece_law`): the
     jerk linear in time from j to je over the piece's duration h (je None: constant j)."""
-    if je is None:
-        return v0 + a0 * t + j * t**2 / 2, a0 + j * t, j
-    snap = (je - j) / h
-    return (v0 + t * (a0 + t * (j / 2 + t * snap / 6)), a0 + t * (j + t * snap / 2),
-            j + t * snap)  # fmt: skip
-
-
-def _piece_ends(v0, a0, j, je, h):
-    """(s_{k+1} − s_k, ṡ_{k+1}, s̈_{k+1}, ṡ at the middle time) of every piece: the law's
-    integrals over its duration h, jerk from j to je (je None: constant j)."""
-    if je is None:
-        return (v0 * h + a0 * h**2 / 2 + j * h**3 / 6, v0 + a0 * h + j * h**2 / 2, a0 + j * h,
-                v0 + a0 * h / 2 + j * h**2 / 8)  # fmt: skip
-    return (v0 * h + a0 * h**2 / 2 + (3 * j + je) * h**3 / 24,
-            v0 + a0 * h + (2 * j + je) * h**2 / 6, a0 + (j + je) * h / 2,
-            v0 + a0 * h / 2 + (5 * j + je) * h**2 / 48)  # fmt: skip
+    return piece_law(v0, a0, j, None if je is None else (je - j) / h, t)
 
 
 def _inside_rows(p, v0, a0, j, je, h, order: int):
@@ -133,7 +119,7 @@ def _inside_rows(p, v0, a0, j, je, h, order: int):
     at that of its s (``p._inside``), stacked point by point ((points · pieces) × dof)."""
     rows = []
     for fraction, sample in p._inside:
-        v, a, jerk = _law_at(v0, a0, j, je, h, fraction * h)
+        _, v, a, jerk = _law_at(v0, a0, j, je, h, fraction * h)
         rows.append(rates(p, v, a, jerk if order == 2 else None, sample)[order])
     return ca.vertcat(*rows)
 
@@ -252,10 +238,7 @@ def _middle_integrand(p, v0, a0, j, je, h):
     (44 knots; with this rule 4.4e-8).
     """
     ds = np.diff(p.knots_m)
-    half = h / 2
-    snap = (je - j) / h
-    advance = half * (v0 + half * (a0 / 2 + half * (j / 6 + half * snap / 24)))
-    speed, acceleration, _ = _law_at(v0, a0, j, je, h, half)
+    advance, speed, acceleration, _ = _law_at(v0, a0, j, je, h, h / 2)
     u = advance / ca.DM(ds)
     weights = []
     for i, node in enumerate(ENERGY_NODES):
@@ -365,7 +348,8 @@ def build(p) -> None:
         kinds.append((kind, expr.numel()))
 
     v0, a0, v1, a1 = v[:-1], a[:-1], v[1:], a[1:]
-    advance, v_end, a_end, v_mid = _piece_ends(v0, a0, j, je, h)  # v_mid: at the middle time
+    advance, v_end, a_end, _ = _law_at(v0, a0, j, je, h, h)
+    v_mid = _law_at(v0, a0, j, je, h, h / 2)[1]  # ṡ at each piece's middle time
     add((advance - ds) / ds, "eq_s")
     add(v_end - v1, "eq_v")
     add(a_end - a1, "eq_a")

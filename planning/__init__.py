@@ -58,3 +58,4 @@ from .scurve import max_reachable_speed as max_reachable_speed
 from .scurve import scurve_durations as scurve_durations
 from .timed_path import TimedJointPath as TimedJointPath
 from .timed_path import TimeLaw as TimeLaw
+from .timed_path import piece_law as piece_law

@@ -24,7 +24,21 @@ import numpy as np
 
 from .joint_path import JointMotion, JointPath, chain_rule_order, joint_motion
 
-__all__ = ["TimeLaw", "TimedJointPath"]
+__all__ = ["TimeLaw", "TimedJointPath", "piece_law"]
+
+
+def piece_law(v0, a0, jerk, snap, t):
+    """(s − s_k, ṡ, s̈, s⃛) at time ``t`` into a piece of the law (module docstring) that
+    starts at ṡ = ``v0``, s̈ = ``a0`` with jerk ``jerk`` and snap d⁴s/dt⁴ ``snap`` (None:
+    a constant jerk), SI units, by Horner's rule. Arithmetic only, so the one formula of
+    the law for numpy arrays (:class:`TimeLaw`) and CasADi expressions (the path NLP's
+    rows) alike."""
+    if snap is None:
+        return (t * (v0 + t * (a0 / 2 + t * jerk / 6)), v0 + t * (a0 + t * jerk / 2),
+                a0 + t * jerk, jerk)  # fmt: skip
+    return (t * (v0 + t * (a0 / 2 + t * (jerk / 6 + t * snap / 24))),
+            v0 + t * (a0 + t * (jerk / 2 + t * snap / 6)), a0 + t * (jerk + t * snap / 2),
+            jerk + t * snap)  # fmt: skip
 
 
 @dataclass(frozen=True, eq=False)
@@ -100,7 +114,7 @@ class TimeLaw:
         snap = self.snaps[k]
 
         def residual(tau):
-            return s0 + tau * (v + tau * (a / 2 + tau * (j / 6 + tau * snap / 24))) - s
+            return s0 + piece_law(v, a, j, snap, tau)[0] - s
 
         tolerance = 4 * np.spacing(np.maximum(np.abs(s), np.abs(s0)))
         guess = h * np.clip((s - s0) / (self.s_m[k + 1] - s0), 0.0, 1.0)
@@ -112,7 +126,7 @@ class TimeLaw:
             if np.all(settled):
                 break
             lo, hi = np.where(r < 0, tau, lo), np.where(r < 0, hi, tau)
-            rate = v + tau * (a + tau * (j / 2 + tau * snap / 6))
+            rate = piece_law(v, a, j, snap, tau)[1]
             with np.errstate(divide="ignore", invalid="ignore"):
                 step = tau - r / rate
             newton = (rate > 0) & (step > lo) & (step < hi)
@@ -125,18 +139,11 @@ class TimeLaw:
         b = self.breakpoints
         k = np.clip(np.searchsorted(b, t, side=side) - 1, 0, b.size - 2)
         tau = t - b[k]
+        if order not in (0, 1, 2, 3):
+            raise ValueError(f"order must be 0, 1, 2 or 3, got {order!r}")
         s, v, a, j = self.s_m[k], self.v_m_s[k], self.a_m_s2[k], self.jerk_m_s3[k]
-        snap = self.snaps[k]
-        if order == 0:
-            position = s + tau * (v + tau * (a / 2 + tau * (j / 6 + tau * snap / 24)))
-            return np.clip(position, 0.0, self.length_m)
-        if order == 1:
-            return v + tau * (a + tau * (j / 2 + tau * snap / 6))
-        if order == 2:
-            return a + tau * (j + tau * snap / 2)
-        if order == 3:
-            return j + tau * snap
-        raise ValueError(f"order must be 0, 1, 2 or 3, got {order!r}")
+        value = piece_law(v, a, j, self.snaps[k], tau)[int(order)]
+        return np.clip(s + value, 0.0, self.length_m) if order == 0 else value
 
 
 @dataclass(frozen=True, eq=False)

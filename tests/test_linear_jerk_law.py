@@ -8,6 +8,7 @@ the robot's FK along the returned motion.
 
 from __future__ import annotations
 
+import casadi as ca
 import numpy as np
 import pytest
 from robot_variants import rb08a3_urdf
@@ -17,7 +18,7 @@ from test_path_energy import _energy_by_gauss_legendre, _trapezoid
 
 import kinematics
 from optim import PathProblem
-from planning import TimeLaw, smooth_corners
+from planning import TimeLaw, piece_law, smooth_corners
 
 DOWN = np.diag([-1.0, 1.0, -1.0])
 POINTS = np.array([[0.80, -0.25, 1.00], [0.95, -0.25, 1.00], [0.95, -0.12, 1.02]])
@@ -81,6 +82,19 @@ def test_constant_law_is_the_end_jerk_law_with_equal_ends():
     for order in range(4):
         np.testing.assert_array_equal(constant.derivative(t, order), same.derivative(t, order))
     np.testing.assert_array_equal(constant.snaps, 0.0)
+
+
+@pytest.mark.parametrize("constant", [False, True])
+def test_piece_law_is_the_same_on_numpy_and_on_casadi(constant):
+    # planning.piece_law is the one formula of the law, the TimeLaw's and the path NLP's
+    rng = np.random.default_rng(3)
+    values = rng.uniform(-3.0, 3.0, (5, 40))
+    x = ca.SX.sym("x", 5)
+    snap = None if constant else x[3]
+    graph = ca.Function("law", [x], [ca.vertcat(*piece_law(x[0], x[1], x[2], snap, x[4]))])
+    numeric = piece_law(*values[:3], None if constant else values[3], values[4])
+    np.testing.assert_allclose(np.asarray(graph.map(values.shape[1])(values)), np.array(numeric),
+                               rtol=1e-14, atol=1e-14)  # fmt: skip
 
 
 def test_end_jerks_of_the_wrong_shape_or_not_finite_are_refused():
