@@ -11,7 +11,7 @@ import pytest
 import kinematics
 import optim.pareto as pareto
 from optim import PathProblem
-from studies import _figures
+from studies import _figures, cartesian
 from studies._figures import speed_figure
 from studies.cartesian import (
     DOWN,
@@ -60,9 +60,11 @@ def _ratio_lines(fig) -> dict:
 @pytest.mark.parametrize("time_law", [None, "linear_jerk"])
 def test_study_runs_end_to_end(tmp_path, capsys, monkeypatch, time_law):
     task = tmp_path / "tiny.toml"
-    # 5 points: the adaptive placement's second pass (2 caps) runs on the forked workers
-    task.write_text(TASK.replace("front_points = 3", "front_points = 5"))
-    law = time_law or "constant_jerk"  # None: the task's, here the default
+    # 5 points: the adaptive placement's second pass (2 caps) runs on the forked workers;
+    # the linear jerk asked for by the task file (the command line's: the next test)
+    law_key = f"\ntime_law = '{time_law}'" if time_law else ""
+    task.write_text(TASK.replace("front_points = 3", "front_points = 5" + law_key))
+    law = time_law or "constant_jerk"  # None: the default
     made = []  # the time law of every PathProblem the run builds
     monkeypatch.setattr(PathProblem, "_build",
                         _recording(PathProblem._build, made))  # fmt: skip
@@ -81,8 +83,7 @@ def test_study_runs_end_to_end(tmp_path, capsys, monkeypatch, time_law):
         return inner(function, items, workers)
 
     monkeypatch.setattr(pareto, "map_forked", spy)
-    main(["--task", str(task), "--out", str(out), "--workers", "2",
-          *(["--time-law", time_law] if time_law else [])])  # fmt: skip
+    main(["--task", str(task), "--out", str(out), "--workers", "2"])
     if law == "constant_jerk":  # with the linear jerk the fastest motion is also the
         assert forked == [(2, 2)]  # least-energy one on this path: one motion, no second pass
     assert made and set(made) == {law}  # every plan: both shapes, jerk off, stop-and-go
@@ -133,6 +134,21 @@ def test_study_runs_end_to_end(tmp_path, capsys, monkeypatch, time_law):
     assert np.max(jerk) == pytest.approx(np.max(fastest.peak_jerk_ratio), rel=1e-12)
     assert "(max over joints)" in lines["jerk"].get_label()
     assert fig.axes[1].get_legend().get_title().get_text() == ""  # nothing switched off
+
+
+@pytest.mark.parametrize(("in_file", "flag", "used"), [
+    ("linear_jerk", None, "linear_jerk"), ("linear_jerk", "constant_jerk", "constant_jerk"),
+    (None, "linear_jerk", "linear_jerk"), (None, None, "constant_jerk")])  # fmt: skip
+def test_time_law_flag_overrides_the_task_file(tmp_path, monkeypatch, in_file, flag, used):
+    task = tmp_path / "tiny.toml"
+    key = f"\ntime_law = '{in_file}'" if in_file else ""
+    task.write_text(TASK.replace("front_points = 3", "front_points = 3" + key))
+    ran = []  # the task each run was given (the solves are the end-to-end test's)
+    monkeypatch.setattr(cartesian, "run", lambda t, out, paths, workers: ran.append(t) or
+                        {"summary": ""})  # fmt: skip
+    main(["--task", str(task), "--out", str(tmp_path / "out"),
+          *(["--time-law", flag] if flag else [])])  # fmt: skip
+    assert [t.time_law for t in ran] == [used]
 
 
 def test_speed_figure_says_which_limits_are_off(tmp_path):
