@@ -16,7 +16,6 @@ from scipy.integrate import solve_ivp
 from test_corners import _distance_to_polyline
 from test_path_energy import _energy_by_gauss_legendre, _trapezoid
 
-import kinematics
 from optim import PathProblem
 from planning import TimeLaw, piece_law, smooth_corners
 
@@ -110,18 +109,13 @@ def test_end_jerks_of_the_wrong_shape_or_not_finite_are_refused():
 
 
 @pytest.fixture(scope="module")
-def rb():
-    return kinematics.load_robot("rb08a3")
-
-
-@pytest.fixture(scope="module")
-def both(rb):
+def both(rb08a3):
     """{time_law: (problem, lexicographic minimum time)} on the same path and knots."""
     path = smooth_corners(POINTS, TOL, [DOWN] * len(POINTS))
-    q_start = rb.ik_nearest(path.pose(0.0)[0], READY)
+    q_start = rb08a3.ik_nearest(path.pose(0.0)[0], READY)
     out = {}
     for law in ("constant_jerk", "linear_jerk"):
-        problem = PathProblem(rb, path, q_start=q_start, grid_points=16, time_law=law)
+        problem = PathProblem(rb08a3, path, q_start=q_start, grid_points=16, time_law=law)
         out[law] = problem, problem.solve_min_time()
     return out
 
@@ -135,7 +129,7 @@ def test_linear_jerk_is_never_slower_on_the_same_knots(both):
     assert linear.total_time_s < 0.995 * constant.total_time_s
 
 
-def test_linear_jerk_motion_holds_its_limits_the_tolerance_and_rests_at_both_ends(rb, both):
+def test_linear_jerk_motion_holds_its_limits_the_tolerance_and_rests_at_both_ends(rb08a3, both):
     _, fastest = both["linear_jerk"]
     assert fastest.worst_limit_ratio <= SLACK
     law = fastest.trajectory.law
@@ -143,24 +137,24 @@ def test_linear_jerk_motion_holds_its_limits_the_tolerance_and_rests_at_both_end
     # an independent dense check: every 0.2 ms, joint rates by the trajectory's chain rule
     t = np.arange(0.0, law.duration, 2e-4)
     motion = fastest.trajectory.motion(t)
-    lim = rb.limits
+    lim = rb08a3.limits
     for rate, limit in ((motion.qd_rad_s, lim.velocity), (motion.qdd_rad_s2, lim.acceleration),
                         (motion.qddd_rad_s3, lim.jerk)):  # fmt: skip
         assert np.max(np.abs(rate) / limit) <= SLACK
-    tau = rb.rne(motion.q_rad, motion.qd_rad_s, motion.qdd_rad_s2)
+    tau = rb08a3.rne(motion.q_rad, motion.qd_rad_s, motion.qdd_rad_s2)
     assert np.max(np.abs(tau) / lim.torque) <= SLACK
     for end in (0.0, law.duration):
         assert abs(law.derivative([end], 1)[0]) <= 1e-9
         assert abs(law.derivative([end], 2)[0]) <= 1e-9
-    tool = rb.fk(motion.q_rad)[:, :3, 3]
+    tool = rb08a3.fk(motion.q_rad)[:, :3, 3]
     assert _distance_to_polyline(tool, POINTS).max() <= TOL * SLACK
 
 
-def test_an_unknown_time_law_is_refused(rb, both):
+def test_an_unknown_time_law_is_refused(rb08a3, both):
     problem, _ = both["constant_jerk"]
     with pytest.raises(ValueError, match="time_law must be one of constant_jerk, linear_jerk, "
                                          "got 'quartic'"):  # fmt: skip
-        PathProblem(rb, problem.joints, time_law="quartic")
+        PathProblem(rb08a3, problem.joints, time_law="quartic")
 
 
 def test_linear_jerk_nlp_energy_is_the_exact_one(both):
