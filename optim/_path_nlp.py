@@ -219,8 +219,9 @@ def _energy(p, v, a, j, je, h, qd, tau):
 
 
 #: The path parameters, as fractions of each piece's s-interval, through which
-#: :func:`_middle_integrand` interpolates the joint path and the torque coefficients
-ENERGY_NODES = np.linspace(0.0, 1.0, 7)
+#: :func:`_middle_integrand` interpolates the joint path and the torque coefficients: both
+#: knots and the inside points of the linear jerk's rows (their samples are reused)
+ENERGY_NODES = (0.0, *INSIDE_FRACTIONS["linear_jerk"], 1.0)
 
 
 def _middle_integrand(p, v0, a0, j, je, h):
@@ -247,9 +248,12 @@ def _middle_integrand(p, v0, a0, j, je, h):
             if k != i:
                 w = w * (u - other) / (node - other)
         weights.append(w)
-    samples = [p.joints.evaluate((1 - f) * p.knots_m[:-1] + f * p.knots_m[1:],
-                                 "left" if f == 1.0 else "right")
-               for f in ENERGY_NODES]  # fmt: skip
+    inside = dict(p._inside)  # the jerk rows' samples (none with mid_rows=False)
+    samples = [sample_rows(p._right, slice(0, -1)),
+               *(inside[f] if f in inside else
+                 p.joints.evaluate((1 - f) * p.knots_m[:-1] + f * p.knots_m[1:], "right")
+                 for f in ENERGY_NODES[1:-1]),
+               sample_rows(p._left, slice(1, None))]  # fmt: skip
 
     def interpolated(values):  # values[i]: (m × dof) at node i
         return sum(ca.repmat(w, 1, p.dof) * ca.DM(x) for w, x in zip(weights, values, strict=True))
