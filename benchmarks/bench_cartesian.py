@@ -63,7 +63,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import kinematics
 import planning
 from benchmarks._common import uptime
-from optim import PathProblem, choose_corner_blends, pareto_front
+from optim import TIME_LAWS, PathProblem, choose_corner_blends, pareto_front
 from studies._cli import DEFAULT_WORKERS, positive_int
 from studies.cartesian_blend import POINTS_MM, RADIUS, V_MAX
 from studies.cartesian_line import A_MAX, J_MAX, PERIOD_S, joint_samples
@@ -386,7 +386,7 @@ def main(argv=None) -> None:
     parser.add_argument("--linear-jerk", action=argparse.BooleanOptionalAction, default=True,
                         help="also both shapes with PathProblem(time_law='linear_jerk') "
                              "at the default and the finest grid")  # fmt: skip
-    parser.add_argument("--search-time-law", choices=("constant_jerk", "linear_jerk"),
+    parser.add_argument("--search-time-law", choices=TIME_LAWS,
                         default="constant_jerk",
                         help="PathProblem time_law of the blend search's solves")  # fmt: skip
     parser.add_argument("--search-only", action="store_true",
