@@ -219,9 +219,14 @@ def _energy(p, v, a, j, je, h, qd, tau):
 
 
 #: The path parameters, as fractions of each piece's s-interval, through which
-#: :func:`_middle_integrand` interpolates the joint path and the torque coefficients: both
-#: knots and the inside points of the linear jerk's rows (their samples are reused)
-ENERGY_NODES = (0.0, *INSIDE_FRACTIONS["linear_jerk"], 1.0)
+#: :func:`_middle_integrand` interpolates the joint path and the torque coefficients:
+#: four inside points of the linear jerk's rows (their samples are reused) around the
+#: law's s at the middle time (below the middle when the piece speeds up, as it does
+#: from rest). Through both knots and all five inside points (degree 6) the NLP energy
+#: was 4.8e-8 off the exact one on the test path (16 grid points); through these four
+#: 4.4e-8 (through 1/3, 1/2, 2/3: 1.9e-7; 1/6, 1/2, 5/6: 6.3e-7), and the Hessian of
+#: the objective takes 11.8 instead of 15.4 ms (contour12, septic, 229 knots)
+ENERGY_NODES = (1 / 6, 1 / 3, 1 / 2, 2 / 3)
 
 
 def _middle_integrand(p, v0, a0, j, je, h):
@@ -229,8 +234,8 @@ def _middle_integrand(p, v0, a0, j, je, h):
 
     The law's s there is a decision variable, so q, q' and the torque coefficients m, c,
     g (module docstring) are interpolated in s: the polynomial through their exact values
-    at :data:`ENERGY_NODES` of the piece (both knots and five inside points, IK and
-    rne at fixed s), in the fraction u of the s-interval that the law has covered.
+    at :data:`ENERGY_NODES` of the piece (IK and rne at fixed s), in the fraction u of
+    the s-interval that the law has covered.
     With the end rates of :func:`_energy` the rule :math:`\\frac{h}{30}(7e_k + 16e_{mid}
     + 7e_{k+1}) + \\frac{h^2}{60}(\\dot e_k^+ - \\dot e_{k+1}^-)` is exact for quintics in
     t. Why: the linear jerk puts :math:`(j^e - j)^2 t^4/h^2` terms into e, which the
@@ -249,11 +254,9 @@ def _middle_integrand(p, v0, a0, j, je, h):
                 w = w * (u - other) / (node - other)
         weights.append(w)
     inside = dict(p._inside)  # the jerk rows' samples (none with mid_rows=False)
-    samples = [sample_rows(p._right, slice(0, -1)),
-               *(inside[f] if f in inside else
-                 p.joints.evaluate((1 - f) * p.knots_m[:-1] + f * p.knots_m[1:], "right")
-                 for f in ENERGY_NODES[1:-1]),
-               sample_rows(p._left, slice(1, None))]  # fmt: skip
+    samples = [inside[f] if f in inside else
+               p.joints.evaluate((1 - f) * p.knots_m[:-1] + f * p.knots_m[1:], "right")
+               for f in ENERGY_NODES]  # fmt: skip
 
     def interpolated(values):  # values[i]: (m × dof) at node i
         return sum(ca.repmat(w, 1, p.dof) * ca.DM(x) for w, x in zip(weights, values, strict=True))
