@@ -66,20 +66,13 @@ def _start(robot, path):
 
 
 @pytest.fixture(scope="module")
-def rb():
-    import kinematics
-
-    return kinematics.load_robot("rb08a3")
-
-
-@pytest.fixture(scope="module")
 def seam_path():
     return _seam_path()
 
 
 @pytest.fixture(scope="module")
-def seam_joints(rb, seam_path):
-    return joint_path(rb, seam_path, _start(rb, seam_path))
+def seam_joints(rb08a3, seam_path):
+    return joint_path(rb08a3, seam_path, _start(rb08a3, seam_path))
 
 
 def _interior(path, count=400):
@@ -97,24 +90,24 @@ def _five_point(jp, s, order):
 # --- the joint path ----------------------------------------------------------------------
 
 
-def test_fk_reproduces_the_path_pose(rb, seam_path, seam_joints):
+def test_fk_reproduces_the_path_pose(rb08a3, seam_path, seam_joints):
     g = seam_joints.grid
-    np.testing.assert_allclose(rb.fk(g.q_rad), seam_path.pose(g.s_m), rtol=0, atol=1e-9)
+    np.testing.assert_allclose(rb08a3.fk(g.q_rad), seam_path.pose(g.s_m), rtol=0, atol=1e-9)
     s = np.random.default_rng(3).uniform(0, seam_path.length_m, 500)
     np.testing.assert_allclose(
-        rb.fk(seam_joints.evaluate(s).q_rad), seam_path.pose(s), rtol=0, atol=1e-9
+        rb08a3.fk(seam_joints.evaluate(s).q_rad), seam_path.pose(s), rtol=0, atol=1e-9
     )
     assert seam_joints.max_pose_error_m < 1e-9
     assert np.all(np.diff(g.s_m) <= 5 * MM + 1e-15)
     assert set(seam_path.boundaries_m) <= set(g.s_m)
 
 
-def test_stays_on_the_branch_of_q_start(rb, seam_path, seam_joints):
+def test_stays_on_the_branch_of_q_start(rb08a3, seam_path, seam_joints):
     s = np.linspace(0, seam_path.length_m, 301)
     q = seam_joints.evaluate(s).q_rad
-    nearest = rb.ik_nearest(seam_path.pose(s), q)  # closed form, independent of Newton
+    nearest = rb08a3.ik_nearest(seam_path.pose(s), q)  # closed form, independent of Newton
     np.testing.assert_allclose(q, nearest, rtol=0, atol=1e-9)
-    np.testing.assert_allclose(q[0], _start(rb, seam_path), atol=1e-12)
+    np.testing.assert_allclose(q[0], _start(rb08a3, seam_path), atol=1e-12)
     assert np.abs(np.diff(q, axis=0)).max() < 0.1  # continuous
 
 
@@ -152,27 +145,29 @@ def test_evaluation_is_vectorised(seam_joints, seam_path):
         np.testing.assert_allclose(one.d2q_rad_m2[0], rows.d2q_rad_m2[k], atol=1e-9)
 
 
-def test_paper_contour_constant_orientation(rb):
+def test_paper_contour_constant_orientation(rb08a3):
     points = POINTS_MM * MM
     path = smooth_corners(points, 5 * MM)
-    R = rb.fk(rb.configurations["ready"])[:3, :3]
+    R = rb08a3.fk(rb08a3.configurations["ready"])[:3, :3]
     np.testing.assert_allclose(R, _tool_down(points[0])[:3, :3], atol=1e-15)
-    jp = joint_path(rb, path, rb.ik_nearest(_tool_down(points[0]), rb.configurations["ready"]))
+    jp = joint_path(
+        rb08a3, path, rb08a3.ik_nearest(_tool_down(points[0]), rb08a3.configurations["ready"])
+    )
     np.testing.assert_allclose(jp.rotation, R, atol=1e-12)
     g = jp.grid
-    np.testing.assert_allclose(rb.fk(g.q_rad)[:, :3, 3], path.position(g.s_m), atol=1e-9)
+    np.testing.assert_allclose(rb08a3.fk(g.q_rad)[:, :3, 3], path.position(g.s_m), atol=1e-9)
     np.testing.assert_allclose(
-        rb.fk(g.q_rad)[:, :3, :3], np.broadcast_to(R, (g.s_m.size, 3, 3)), atol=1e-9
+        rb08a3.fk(g.q_rad)[:, :3, :3], np.broadcast_to(R, (g.s_m.size, 3, 3)), atol=1e-9
     )
 
 
 # --- URDF robots --------------------------------------------------------------------------
 
 
-def test_urdf_robot_gives_the_same_joint_path(rb, seam_path, seam_joints, tmp_path):
+def test_urdf_robot_gives_the_same_joint_path(rb08a3, seam_path, seam_joints, tmp_path):
     urdf = rb08a3_urdf(tmp_path)
     assert urdf.ik_method == "opw"
-    other = joint_path(urdf, seam_path, _start(rb, seam_path))
+    other = joint_path(urdf, seam_path, _start(rb08a3, seam_path))
     np.testing.assert_allclose(other.grid.s_m, seam_joints.grid.s_m, atol=0)
     for order in range(4):
         scale = max(1.0, np.abs(seam_joints.grid.derivative(order)).max())
@@ -195,31 +190,31 @@ def test_numerical_ik_robot_follows_the_path(seam_path, tmp_path):
 # --- errors ----------------------------------------------------------------------------------
 
 
-def test_unreachable_point_names_where_the_path_leaves_the_workspace(rb, seam_path):
+def test_unreachable_point_names_where_the_path_leaves_the_workspace(rb08a3, seam_path):
     path = smooth_corners([[0.95, -0.55, 1.0], [2.5, -0.55, 1.0]], 1 * MM)
-    q0 = rb.ik_nearest(_tool_down([0.95, -0.55, 1.0]), rb.configurations["ready"])
+    q0 = rb08a3.ik_nearest(_tool_down([0.95, -0.55, 1.0]), rb08a3.configurations["ready"])
     with pytest.raises(PathUnreachableError, match=r"leaves the workspace at s = ") as err:
-        joint_path(rb, path, q0)
+        joint_path(rb08a3, path, q0)
     assert isinstance(err.value, UnreachablePoseError)
     s_out = err.value.s_m
-    reach = rb.ik(np.stack([_tool_down(p) for p in path.position([s_out - 5 * MM, s_out])]))
+    reach = rb08a3.ik(np.stack([_tool_down(p) for p in path.position([s_out - 5 * MM, s_out])]))
     assert not np.isnan(reach[0]).all() and np.isnan(reach[1]).all()
 
 
-def test_unreachable_start_is_named(rb):
+def test_unreachable_start_is_named(rb08a3):
     path = smooth_corners([[3.0, 0.0, 1.0], [3.1, 0.0, 1.0]], 1 * MM)
     with pytest.raises(PathUnreachableError, match=r"start pose \(s = 0 m\) is out of reach"):
-        joint_path(rb, path, READY)
+        joint_path(rb08a3, path, READY)
 
 
-def test_singularity_between_grid_points_is_found_and_named(rb):
+def test_singularity_between_grid_points_is_found_and_named(rb08a3):
     # the wrist turns through q5 = 0 halfway along a symmetric path (q4 = q6 = 0)
-    qa, qb = rb.configurations["ready"].copy(), rb.configurations["ready"].copy()
+    qa, qb = rb08a3.configurations["ready"].copy(), rb08a3.configurations["ready"].copy()
     qa[4], qb[4] = -0.3, 0.3
-    Ta, Tb = rb.fk(qa), rb.fk(qb)
+    Ta, Tb = rb08a3.fk(qa), rb08a3.fk(qb)
     path = smooth_corners([Ta[:3, 3], Tb[:3, 3]], 1 * MM, [Ta[:3, :3], Tb[:3, :3]])
     with pytest.raises(SingularPathError, match=r"crosses a singularity at s = ") as err:
-        joint_path(rb, path, qa)
+        joint_path(rb08a3, path, qa)
     assert err.value.s_m == pytest.approx(0.5 * path.length_m, abs=1e-6)
     assert 0.5 * path.length_m not in joint_path_grid_points(path)
 
@@ -229,68 +224,72 @@ def joint_path_grid_points(path, step_m=5 * MM):
     return set(np.linspace(0, path.length_m, n + 1))
 
 
-def test_singular_start_is_named(rb):
-    q = rb.configurations["ready"].copy()
+def test_singular_start_is_named(rb08a3):
+    q = rb08a3.configurations["ready"].copy()
     q[4] = 0.0  # wrist singular
-    T = rb.fk(q)
+    T = rb08a3.fk(q)
     path = smooth_corners([T[:3, 3], T[:3, 3] + [0.1, 0, 0]], 1 * MM)
     with pytest.raises(SingularPathError, match=r"singular at s = 0 m: smallest singular"):
-        joint_path(rb, path, q)
+        joint_path(rb08a3, path, q)
 
 
-def test_joint_limit_names_joint_s_and_value(rb):
+def test_joint_limit_names_joint_s_and_value(rb08a3):
     # going straight down with the tool vertical needs |q5| > 135 deg below z ~ 0.5 m
     path = smooth_corners([[0.95, -0.55, 1.0], [0.95, -0.55, 0.4]], 1 * MM)
-    q0 = rb.ik_nearest(_tool_down([0.95, -0.55, 1.0]), rb.configurations["ready"])
+    q0 = rb08a3.ik_nearest(_tool_down([0.95, -0.55, 1.0]), rb08a3.configurations["ready"])
     with pytest.raises(JointLimitPathError, match=r"joint J5 leaves .* at s = 0\.31 m: q = -135\."):
-        joint_path(rb, path, q0)
+        joint_path(rb08a3, path, q0)
 
 
-def test_joint_limit_between_grid_points(rb):
+def test_joint_limit_between_grid_points(rb08a3):
     # joints have extrema where the line passes closest to the base (s = 0.4 m), between
     # the grid points of a 0.3 m step; a limit just inside such an extremum must be found.
     path = smooth_corners([[0.8, -0.4, 1.0], [0.8, 0.4, 1.0]], 1 * MM)
-    q0 = rb.ik_nearest(_tool_down([0.8, -0.4, 1.0]), rb.configurations["ready"])
-    free = joint_path(rb, path, q0, step_m=0.3)
+    q0 = rb08a3.ik_nearest(_tool_down([0.8, -0.4, 1.0]), rb08a3.configurations["ready"])
+    free = joint_path(rb08a3, path, q0, step_m=0.3)
     assert 0.4 not in set(free.grid.s_m)
     q_mid, q_grid = free.evaluate(0.4).q_rad[0], free.grid.q_rad
     above, below = q_mid - q_grid.max(axis=0), q_grid.min(axis=0) - q_mid
     j = int(np.argmax(np.maximum(above, below)))
     upper = above[j] > below[j]
     assert max(above[j], below[j]) > 1e-3  # a real interior extremum
-    position = rb.limits.position.copy()
+    position = rb08a3.limits.position.copy()
     position[j, int(upper)] = q_mid[j] - 0.5 * above[j] if upper else q_mid[j] + 0.5 * below[j]
-    tight = dataclasses.replace(rb, limits=dataclasses.replace(rb.limits, position=position))
+    tight = dataclasses.replace(
+        rb08a3, limits=dataclasses.replace(rb08a3.limits, position=position)
+    )
     assert isinstance(tight.limits, JointLimits)
     with pytest.raises(JointLimitPathError, match=rf"joint J{j + 1} leaves") as err:
         joint_path(tight, path, q0, step_m=0.3)
     assert err.value.s_m == pytest.approx(0.4, abs=0.02)
 
 
-def test_q_start_on_another_branch_names_the_distance(rb, seam_path):
-    q0 = _start(rb, seam_path)
+def test_q_start_on_another_branch_names_the_distance(rb08a3, seam_path):
+    q0 = _start(rb08a3, seam_path)
     with pytest.raises(JointPathError, match=r"not on an IK branch .* is 0\.1 rad away"):
-        joint_path(rb, seam_path, q0 + np.array([0.1, 0, 0, 0, 0, 0]))
+        joint_path(rb08a3, seam_path, q0 + np.array([0.1, 0, 0, 0, 0, 0]))
     flipped = q0 + np.array([0, 0, 0, np.pi, 0, np.pi])
     flipped[4] = -q0[4]  # the wrist-flip branch of the same pose: a valid start
-    other = joint_path(rb, seam_path, flipped)
+    other = joint_path(rb08a3, seam_path, flipped)
     np.testing.assert_allclose(
-        rb.fk(other.grid.q_rad), rb.fk(joint_path(rb, seam_path, q0).grid.q_rad), atol=1e-9
+        rb08a3.fk(other.grid.q_rad),
+        rb08a3.fk(joint_path(rb08a3, seam_path, q0).grid.q_rad),
+        atol=1e-9,
     )
     assert np.abs(other.grid.q_rad[:, 3] - q0[3]).min() > 1.0
 
 
-def test_bad_arguments(rb, seam_path):
-    q0 = _start(rb, seam_path)
+def test_bad_arguments(rb08a3, seam_path):
+    q0 = _start(rb08a3, seam_path)
     with pytest.raises(ValueError, match=r"q_start must be 6 finite joint angles"):
-        joint_path(rb, seam_path, q0[:5])
+        joint_path(rb08a3, seam_path, q0[:5])
     with pytest.raises(ValueError, match=r"step_m must be finite and > 0, got 0"):
-        joint_path(rb, seam_path, q0, step_m=0)
+        joint_path(rb08a3, seam_path, q0, step_m=0)
     with pytest.raises(ValueError, match=r"rotation is only for paths without orientations"):
-        joint_path(rb, seam_path, q0, rotation=np.eye(3))
+        joint_path(rb08a3, seam_path, q0, rotation=np.eye(3))
     timed = planning.line_path([0.8, 0, 1], [0.9, 0, 1], 0.1, 1.0, 5.0)
     with pytest.raises(ValueError, match=r"path must be a path of s .* lacks derivative"):
-        joint_path(rb, timed, q0)
+        joint_path(rb08a3, timed, q0)
 
 
 # --- timing by the chain rule -----------------------------------------------------------------
@@ -306,7 +305,7 @@ def _smooth_profile(length_m: float, duration_s: float):
     return profile
 
 
-def test_chain_rule_matches_time_differences(rb, seam_path, seam_joints):
+def test_chain_rule_matches_time_differences(rb08a3, seam_path, seam_joints):
     T = 3.0
     profile = _smooth_profile(seam_path.length_m, T)
     motion = dense_joint_check(seam_joints, profile, T)
@@ -330,9 +329,9 @@ def test_chain_rule_matches_time_differences(rb, seam_path, seam_joints):
         fd = (-f[0] + 8 * f[1] - 8 * f[2] + f[3]) / (12 * dt)
         value = getattr(exact, higher)
         np.testing.assert_allclose(fd, value, rtol=0, atol=1e-6 * np.abs(value).max())
-    ratios = motion.limit_ratios(rb.limits)
+    ratios = motion.limit_ratios(rb08a3.limits)
     np.testing.assert_allclose(
-        ratios["jerk"], np.abs(motion.qddd_rad_s3).max(axis=0) / rb.limits.jerk, rtol=1e-15
+        ratios["jerk"], np.abs(motion.qddd_rad_s3).max(axis=0) / rb08a3.limits.jerk, rtol=1e-15
     )
     assert set(ratios) == {"velocity", "acceleration", "jerk"}
 
@@ -344,11 +343,11 @@ def test_chain_rule_bad_input(seam_joints):
         dense_joint_check(seam_joints, _smooth_profile(1.0, 1.0), 1.0, period_s=0.0)
 
 
-def test_quintic_blends_give_the_same_guarantees(rb):
+def test_quintic_blends_give_the_same_guarantees(rb08a3):
     R = Rotation.from_euler("xyz", TILT_DEG, degrees=True).as_matrix()
     path = smooth_corners(SEAM_M, 5 * MM, R, shape="quintic")
-    jp = joint_path(rb, path, _start(rb, path))
-    np.testing.assert_allclose(rb.fk(jp.grid.q_rad), path.pose(jp.grid.s_m), atol=1e-9)
+    jp = joint_path(rb08a3, path, _start(rb08a3, path))
+    np.testing.assert_allclose(rb08a3.fk(jp.grid.q_rad), path.pose(jp.grid.s_m), atol=1e-9)
     s = _interior(path, 60)
     for order in (1, 2, 3):
         exact = jp.evaluate(s).derivative(order)

@@ -11,7 +11,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-import kinematics
 from optim import PathProblem
 from optim._path_check import tightening
 from optim._path_nlp import torque_rate_coefficients
@@ -24,14 +23,9 @@ READY = np.radians([0.0, -90.0, 0.0, 0.0, -90.0, 0.0])
 
 
 @pytest.fixture(scope="module")
-def rb():
-    return kinematics.load_robot("rb08a3")
-
-
-@pytest.fixture(scope="module")
-def joints(rb):
+def joints(rb08a3):
     path = smooth_corners(POINTS, 5 * MM, [DOWN] * len(POINTS))
-    return joint_path(rb, path, rb.ik_nearest(path.pose(0.0)[0], READY))
+    return joint_path(rb08a3, path, rb08a3.ik_nearest(path.pose(0.0)[0], READY))
 
 
 def _coefficients(robot, sample):
@@ -42,13 +36,13 @@ def _coefficients(robot, sample):
     return m, c, g
 
 
-def test_torque_rate_coefficients_match_finite_differences(rb, joints):
-    problem = PathProblem(rb, joints, grid_points=16)
+def test_torque_rate_coefficients_match_finite_differences(rb08a3, joints):
+    problem = PathProblem(rb08a3, joints, grid_points=16)
     s = np.linspace(0.02, joints.length_m - 0.02, 9)
     sample = joints.evaluate(s)
     exact = torque_rate_coefficients(problem, sample)
     d = 1e-5  # m: the path's pieces are much longer, so no boundary lies in [s - d, s + d]
-    ahead, behind = (_coefficients(rb, joints.evaluate(s + k * d)) for k in (1, -1))
+    ahead, behind = (_coefficients(rb08a3, joints.evaluate(s + k * d)) for k in (1, -1))
     for name, value, plus, minus in zip("mcg", exact, ahead, behind, strict=True):
         fd = (plus - minus) / (2 * d)
         scale = np.max(np.abs(fd)) + 1e-9
@@ -85,10 +79,10 @@ def _trapezoid(problem, x) -> float:
     return float(np.sum(np.diff(t) * (e[:-1] + e[1:]) / 2))
 
 
-def test_nlp_energy_converges_far_below_the_trapezoid(rb, joints):
+def test_nlp_energy_converges_far_below_the_trapezoid(rb08a3, joints):
     errors, trapezoid = [], []
     for grid in (16, 32):
-        problem = PathProblem(rb, joints, grid_points=grid)
+        problem = PathProblem(rb08a3, joints, grid_points=grid)
         fastest = problem.solve_min_time()
         assert fastest.success, fastest.message
         x = fastest.warm_start["x0"]

@@ -14,7 +14,6 @@ import numpy as np
 import pytest
 from test_path_problem import DOWN, GRID, POINTS, READY, SLACK, TOL
 
-import kinematics
 import optim.path_problem as path_problem
 from optim import PathProblem
 from optim._path_check import DEFAULT_GRID_RANGE, default_grid_points, knot_grid
@@ -22,14 +21,9 @@ from planning import joint_path, smooth_corners
 
 
 @pytest.fixture(scope="module")
-def rb():
-    return kinematics.load_robot("rb08a3")
-
-
-@pytest.fixture(scope="module")
-def joints(rb):
+def joints(rb08a3):
     path = smooth_corners(POINTS, TOL, [DOWN] * len(POINTS))
-    return joint_path(rb, path, rb.ik_nearest(path.pose(0.0)[0], READY))
+    return joint_path(rb08a3, path, rb08a3.ik_nearest(path.pose(0.0)[0], READY))
 
 
 def _in_blend(joints, knots):
@@ -37,20 +31,20 @@ def _in_blend(joints, knots):
     return int(np.sum((knots > b[1]) & (knots < b[2])))
 
 
-def test_jerk_term_puts_more_knots_into_the_corner_blend(rb, joints):
-    with_jerk = knot_grid(joints, rb.limits, GRID, True)
-    without = knot_grid(joints, rb.limits, GRID, False)
+def test_jerk_term_puts_more_knots_into_the_corner_blend(rb08a3, joints):
+    with_jerk = knot_grid(joints, rb08a3.limits, GRID, True)
+    without = knot_grid(joints, rb08a3.limits, GRID, False)
     assert with_jerk[0] == 0.0 and with_jerk[-1] == pytest.approx(joints.length_m, abs=1e-12)
     assert np.all(np.diff(with_jerk) > 0)
     assert _in_blend(joints, with_jerk) > _in_blend(joints, without)
 
 
-def test_jerk_limits_off_place_knots_by_velocity_and_acceleration_only(rb, joints):
-    problem = PathProblem(rb, joints, jerk_limits=False, grid_points=GRID)
-    np.testing.assert_array_equal(problem.knots_m, knot_grid(joints, rb.limits, GRID, False))
+def test_jerk_limits_off_place_knots_by_velocity_and_acceleration_only(rb08a3, joints):
+    problem = PathProblem(rb08a3, joints, jerk_limits=False, grid_points=GRID)
+    np.testing.assert_array_equal(problem.knots_m, knot_grid(joints, rb08a3.limits, GRID, False))
 
 
-def test_jerk_term_needs_milder_row_tightening(rb, joints, monkeypatch):
+def test_jerk_term_needs_milder_row_tightening(rb08a3, joints, monkeypatch):
     factors = {}
     for jerk in (True, False):
 
@@ -60,7 +54,7 @@ def test_jerk_term_needs_milder_row_tightening(rb, joints, monkeypatch):
         monkeypatch.setattr(path_problem, "knot_grid", grid)
         # the knot rows alone (the middle rows bound the jerk between the knots too,
         # and then neither grid needs much tightening: 0.972 and 0.996)
-        solution = PathProblem(rb, joints, grid_points=GRID, mid_rows=False).solve_min_time(
+        solution = PathProblem(rb08a3, joints, grid_points=GRID, mid_rows=False).solve_min_time(
             lexicographic=False, exact=False
         )
         assert solution.success, solution.message
@@ -70,12 +64,12 @@ def test_jerk_term_needs_milder_row_tightening(rb, joints, monkeypatch):
     assert factors[True] > factors[False]
 
 
-def test_middle_rows_need_milder_row_tightening(rb, joints):
+def test_middle_rows_need_milder_row_tightening(rb08a3, joints):
     # the jerk and its tightening at each piece's middle as well as at its knots
     # (optim._path_nlp): measured 0.972 with them, 0.957 without (16 knots), and faster
     factors, times = {}, {}
     for mid in (True, False):
-        solution = PathProblem(rb, joints, grid_points=GRID, mid_rows=mid).solve_min_time(
+        solution = PathProblem(rb08a3, joints, grid_points=GRID, mid_rows=mid).solve_min_time(
             lexicographic=False, exact=False
         )
         assert solution.success, solution.message
@@ -86,20 +80,20 @@ def test_middle_rows_need_milder_row_tightening(rb, joints):
     assert times[True] < times[False]
 
 
-def test_coarse_grid_with_a_tool_speed_limit_is_solved(rb, joints):
+def test_coarse_grid_with_a_tool_speed_limit_is_solved(rb08a3, joints):
     # 12 knots, 0.3 m/s: with the v/a density alone the refinement ended at jerk 1.007×
     # its limit after 8 rounds (a failed Solution); the jerk and tool-speed terms put
     # the knots where those limits bind
-    problem = PathProblem(rb, joints, grid_points=12, tool_speed_m_s=0.3)
+    problem = PathProblem(rb08a3, joints, grid_points=12, tool_speed_m_s=0.3)
     solution = problem.solve_min_time(lexicographic=False, exact=False)
     assert solution.success, solution.message
     assert solution.worst_limit_ratio <= SLACK
     assert np.max(solution.limit_ratios["tool_speed"]) <= SLACK
 
 
-def test_default_grid_keeps_the_knot_density_in_time(rb, joints):
+def test_default_grid_keeps_the_knot_density_in_time(rb08a3, joints):
     # limits ×c, ×c², ×c³ make every local time 1/c as long: the default knots scale so
-    lim = rb.limits
+    lim = rb08a3.limits
 
     def scaled(c):
         return replace(lim, velocity=c * lim.velocity, acceleration=c**2 * lim.acceleration,
@@ -108,14 +102,14 @@ def test_default_grid_keeps_the_knot_density_in_time(rb, joints):
     slow, fast = default_grid_points(joints, scaled(0.25)), default_grid_points(joints, scaled(0.5))
     assert DEFAULT_GRID_RANGE[0] < fast < slow < DEFAULT_GRID_RANGE[1]
     assert fast == pytest.approx(slow / 2, abs=1)
-    problem = PathProblem(rb, joints)  # grid_points=None: the default
+    problem = PathProblem(rb08a3, joints)  # grid_points=None: the default
     assert problem.grid_points == default_grid_points(joints, lim)
     np.testing.assert_array_equal(
         problem.knots_m, knot_grid(joints, lim, problem.grid_points, True)
     )
 
 
-def test_default_grid_gives_a_path_with_more_corners_more_knots(rb):
+def test_default_grid_gives_a_path_with_more_corners_more_knots(rb08a3):
     # the same length, one corner or three: the corners' jerk-limited time asks for knots
     one = np.array([[0.80, -0.25, 1.00], [0.95, -0.25, 1.00], [0.95, -0.10, 1.00]])
     three = np.array([[0.80, -0.25, 1.00], [0.875, -0.25, 1.00], [0.875, -0.175, 1.0],
@@ -125,13 +119,13 @@ def test_default_grid_gives_a_path_with_more_corners_more_knots(rb):
         path = smooth_corners(points, TOL, [DOWN] * len(points))
         counts.append(
             default_grid_points(
-                joint_path(rb, path, rb.ik_nearest(path.pose(0.0)[0], READY)), rb.limits
+                joint_path(rb08a3, path, rb08a3.ik_nearest(path.pose(0.0)[0], READY)), rb08a3.limits
             )
         )
     assert counts[1] > counts[0]
 
 
-def test_grid_points_is_checked(rb, joints):
+def test_grid_points_is_checked(rb08a3, joints):
     for bad in (7, 5001, 12.0, True, "auto"):
         with pytest.raises(ValueError, match="grid_points"):
-            PathProblem(rb, joints, grid_points=bad)
+            PathProblem(rb08a3, joints, grid_points=bad)

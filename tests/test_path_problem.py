@@ -15,7 +15,6 @@ import pytest
 from robot_variants import rb08a3_urdf
 from test_corners import _distance_to_polyline
 
-import kinematics
 from optim import PathProblem, pareto_front
 from planning import JointPathError, joint_path, smooth_corners
 
@@ -30,23 +29,18 @@ SLACK = 1 + 1e-6
 
 
 @pytest.fixture(scope="module")
-def rb():
-    return kinematics.load_robot("rb08a3")
-
-
-@pytest.fixture(scope="module")
 def path():
     return smooth_corners(POINTS, TOL, [DOWN] * len(POINTS))
 
 
 @pytest.fixture(scope="module")
-def q_start(rb, path):
-    return rb.ik_nearest(path.pose(0.0)[0], READY)
+def q_start(rb08a3, path):
+    return rb08a3.ik_nearest(path.pose(0.0)[0], READY)
 
 
 @pytest.fixture(scope="module")
-def problem(rb, path, q_start):
-    return PathProblem(rb, path, q_start=q_start, grid_points=GRID)
+def problem(rb08a3, path, q_start):
+    return PathProblem(rb08a3, path, q_start=q_start, grid_points=GRID)
 
 
 @pytest.fixture(scope="module")
@@ -70,9 +64,9 @@ def _dense(problem, solution):
     return t, g.q_rad, qd, qdd, qddd, tau
 
 
-def test_limits_hold_every_half_millisecond(problem, fastest, rb):
+def test_limits_hold_every_half_millisecond(problem, fastest, rb08a3):
     _, _, qd, qdd, qddd, tau = _dense(problem, fastest)
-    lim = rb.limits
+    lim = rb08a3.limits
     for name, x, limit in (("velocity", qd, lim.velocity), ("acceleration", qdd, lim.acceleration),
                            ("jerk", qddd, lim.jerk), ("torque", tau, lim.torque)):  # fmt: skip
         ratio = np.max(np.abs(x) / limit)
@@ -102,10 +96,10 @@ def test_rest_with_zero_acceleration_at_both_ends(fastest, problem):
     assert law.derivative([traj.duration], 0)[0] == pytest.approx(problem.joints.length_m, abs=1e-9)
 
 
-def test_tolerance_held_by_fk_of_the_joint_trajectory(fastest, rb):
+def test_tolerance_held_by_fk_of_the_joint_trajectory(fastest, rb08a3):
     traj = fastest.trajectory
     t = np.linspace(0.0, traj.duration, 2001)
-    tool = rb.fk(traj.evaluate(t, 0))[:, :3, 3]
+    tool = rb08a3.fk(traj.evaluate(t, 0))[:, :3, 3]
     assert np.max(_distance_to_polyline(tool, POINTS)) <= TOL * SLACK
     assert np.linalg.norm(tool[0] - POINTS[0]) < 1e-9
     assert np.linalg.norm(tool[-1] - POINTS[-1]) < 1e-9
@@ -118,8 +112,8 @@ def test_urdf_robot_gives_the_same_minimum_time(tmp_path, path, q_start, fastest
     assert other.total_time_s == pytest.approx(fastest.total_time_s, rel=1e-6)
 
 
-def test_jerk_limits_cost_time(rb, problem, fastest):
-    free = PathProblem(rb, problem.joints, jerk_limits=False, grid_points=GRID).solve_min_time()
+def test_jerk_limits_cost_time(rb08a3, problem, fastest):
+    free = PathProblem(rb08a3, problem.joints, jerk_limits=False, grid_points=GRID).solve_min_time()
     assert free.success, free.message
     assert free.total_time_s < fastest.total_time_s
     assert np.max(free.peak_acceleration_ratio) <= SLACK
@@ -137,10 +131,10 @@ def test_min_energy_at_a_looser_cap_uses_no_more_energy(problem, fastest):
     assert slow.energy_N2m2s <= fastest.energy_N2m2s * (1 + 1e-3)
 
 
-def test_min_energy_of_positive_work_is_lower_at_a_looser_cap(rb, problem):
+def test_min_energy_of_positive_work_is_lower_at_a_looser_cap(rb08a3, problem):
     # positive mechanical work ∫ Σ max(τ q̇, 0) dt: friction work and the work of
     # accelerating fall as the motion slows (both values exact, the same model)
-    other = PathProblem(rb, problem.joints, grid_points=GRID, energy="mechanical_positive_work")
+    other = PathProblem(rb08a3, problem.joints, grid_points=GRID, energy="mechanical_positive_work")
     quick = other.solve_min_time()
     slow = other.solve_min_energy(1.5 * quick.total_time_s, warm_start=quick)
     assert quick.success and slow.success, (quick.message, slow.message)
@@ -165,30 +159,30 @@ def test_min_time_is_lexicographic(problem, fastest):
     assert fastest.energy_N2m2s == plain.energy_N2m2s
 
 
-def test_bad_inputs_raise_clear_errors(rb, path, q_start, problem):
+def test_bad_inputs_raise_clear_errors(rb08a3, path, q_start, problem):
     with pytest.raises(ValueError, match="q_start"):
-        PathProblem(rb, path, q_start=[np.nan] * 6)
+        PathProblem(rb08a3, path, q_start=[np.nan] * 6)
     with pytest.raises(ValueError, match="q_start is required"):
-        PathProblem(rb, path)
+        PathProblem(rb08a3, path)
     with pytest.raises(ValueError, match="grid_points"):
-        PathProblem(rb, problem.joints, grid_points=3)
+        PathProblem(rb08a3, problem.joints, grid_points=3)
     with pytest.raises(ValueError, match="tool_speed_m_s"):
-        PathProblem(rb, problem.joints, tool_speed_m_s=-1.0)
+        PathProblem(rb08a3, problem.joints, tool_speed_m_s=-1.0)
     with pytest.raises(ValueError, match="tool_speed_m_s"):
-        PathProblem(rb, problem.joints, tool_speed_m_s=float("inf"))
+        PathProblem(rb08a3, problem.joints, tool_speed_m_s=float("inf"))
     # another IK branch of the same start pose (elbow flipped): not this joint path's start
-    others = [q for q in rb.ik(path.pose(0.0)[0]) if np.linalg.norm(q - q_start) > 0.1]
+    others = [q for q in rb08a3.ik(path.pose(0.0)[0]) if np.linalg.norm(q - q_start) > 0.1]
     with pytest.raises(ValueError, match="another IK branch"):
-        PathProblem(rb, problem.joints, q_start=others[0])
+        PathProblem(rb08a3, problem.joints, q_start=others[0])
     with pytest.raises(JointPathError, match="q_start is not on an IK branch"):
-        PathProblem(rb, path, q_start=q_start + 0.05)
+        PathProblem(rb08a3, path, q_start=q_start + 0.05)
 
 
-def test_impossible_torque_limits_raise(rb, problem):
+def test_impossible_torque_limits_raise(rb08a3, problem):
     import dataclasses
 
-    limits = dataclasses.replace(rb.limits, torque=rb.limits.torque * 1e-3)
-    weak = dataclasses.replace(rb, limits=limits)
+    limits = dataclasses.replace(rb08a3.limits, torque=rb08a3.limits.torque * 1e-3)
+    weak = dataclasses.replace(rb08a3, limits=limits)
     with pytest.raises(ValueError, match="gravity torque of joint"):
         PathProblem(weak, joint_path(weak, problem.joints.path, problem.joints.grid.q_rad[0]))
 
@@ -230,7 +224,7 @@ def test_screened_check_reports_the_exact_peaks(problem, fastest):
         assert np.max(r2) == pytest.approx(np.max(r), abs=1e-9), name
 
 
-def test_torque_rows_equal_the_robots_rne_at_the_knots(rb, problem):
+def test_torque_rows_equal_the_robots_rne_at_the_knots(rb08a3, problem):
     import casadi as ca
 
     from optim import _path_nlp
@@ -244,20 +238,20 @@ def test_torque_rows_equal_the_robots_rne_at_the_knots(rb, problem):
     r = problem._right
     qd = r.dq_rad_m * v[:, None]
     qdd = r.d2q_rad_m2 * v[:, None] ** 2 + r.dq_rad_m * a[:, None]
-    rne = rb.rne_casadi(friction=True)  # the recursion itself, smooth Coulomb friction
+    rne = rb08a3.rne_casadi(friction=True)  # the recursion itself, smooth Coulomb friction
     expected = np.array([rne(r.q_rad[k], qd[k], qdd[k]).full().ravel() for k in range(n)])
     np.testing.assert_allclose(rows(v, a).full(), expected, rtol=0, atol=1e-9)
 
 
-def test_friction_casadi_is_the_friction_part_of_rne_casadi(rb):
+def test_friction_casadi_is_the_friction_part_of_rne_casadi(rb08a3):
     from kinematics.dynamics import friction_casadi
 
     rng = np.random.default_rng(4)
     q, qd, qdd = (rng.uniform(-1.0, 1.0, 6) for _ in range(3))
     qd[2] = 1e-3  # inside the smoothing band of tanh(q̇/ε)
-    full = rb.rne_casadi(friction=True)(q, qd, qdd).full().ravel()
-    bare = rb.rne_casadi(friction=False)(q, qd, qdd).full().ravel()
-    np.testing.assert_allclose(friction_casadi(rb)(qd).full().ravel(), full - bare, atol=1e-10)
+    full = rb08a3.rne_casadi(friction=True)(q, qd, qdd).full().ravel()
+    bare = rb08a3.rne_casadi(friction=False)(q, qd, qdd).full().ravel()
+    np.testing.assert_allclose(friction_casadi(rb08a3)(qd).full().ravel(), full - bare, atol=1e-10)
 
 
 def test_fill_splits_every_long_gap_as_linspace():
@@ -274,13 +268,13 @@ def test_fill_splits_every_long_gap_as_linspace():
 
 
 def test_a_min_energy_solve_above_the_fastest_makes_the_front_that_one_point(
-    rb, path, q_start, fastest, monkeypatch
+    rb08a3, path, q_start, fastest, monkeypatch
 ):
     # the minimum-energy solve ending with more exact energy than the fastest motion (a
     # local minimum after its refinement rounds; measured on glue_contour) is replaced by
     # the fastest motion, and a front between identical ends solves nothing: every ε cap
     # is T_min, where solve_min_time is already the least energy
-    problem = PathProblem(rb, path, q_start=q_start, grid_points=GRID)
+    problem = PathProblem(rb08a3, path, q_start=q_start, grid_points=GRID)
     problem._build()
     problem._min_time = fastest  # the cold minimum time of the same problem
     worse = replace(fastest, energy_values={k: 1.01 * v for k, v in fastest.energy_values.items()},

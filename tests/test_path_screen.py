@@ -15,7 +15,6 @@ import numpy as np
 import pandas as pd
 import pytest
 
-import kinematics
 import optim._path_nlp as path_nlp
 import optim._screen as screen
 from optim import PathProblem, pareto_front
@@ -28,23 +27,18 @@ READY = np.radians([0.0, -90.0, 0.0, 0.0, -90.0, 0.0])
 SLACK = 1 + 1e-6
 
 
-@pytest.fixture(scope="module")
-def rb():
-    return kinematics.load_robot("rb08a3")
-
-
-def _problem(rb):
+def _problem(rb08a3):
     path = smooth_corners(POINTS, 5e-3, [DOWN] * len(POINTS))
-    q_start = rb.ik_nearest(path.pose(0.0)[0], READY)
-    problem = PathProblem(rb, path, q_start=q_start, grid_points=16, tool_speed_m_s=0.5)
+    q_start = rb08a3.ik_nearest(path.pose(0.0)[0], READY)
+    problem = PathProblem(rb08a3, path, q_start=q_start, grid_points=16, tool_speed_m_s=0.5)
     assert problem.solve_min_time().success  # cached (a cold start: its first round on all rows)
     return problem
 
 
 @pytest.fixture(scope="module")
-def problems(rb):
+def problems(rb08a3):
     """(screened, reference): two problems of the same path with their minimum time."""
-    return _problem(rb), _problem(rb)
+    return _problem(rb08a3), _problem(rb08a3)
 
 
 def _without_anchors(problem):
@@ -152,14 +146,14 @@ def test_screened_weighted_solve_is_the_full_optimum(problems, monkeypatch, call
     _same(screened, full)
 
 
-def test_screened_path_solves_are_bit_identical_in_any_order(rb, problems):
+def test_screened_path_solves_are_bit_identical_in_any_order(rb08a3, problems):
     problem = problems[0]
     fastest = problem.solve_min_time()
     caps = fastest.total_time_s * np.array([1.01, 1.05])
     first = [problem.solve_min_energy(c, warm_start=fastest) for c in caps]
     screen.screening(problem)._solvers.clear()  # the reduced solvers made anew
     again = [problem.solve_min_energy(c, warm_start=fastest) for c in caps[::-1]][::-1]
-    other = _problem(rb)  # a fresh problem: its own solvers and screening
+    other = _problem(rb08a3)  # a fresh problem: its own solvers and screening
     fresh = [other.solve_min_energy(c, warm_start=other.solve_min_time()) for c in caps]
     for a, b, c in zip(first, again, fresh, strict=True):
         assert a.success, a.message
@@ -189,12 +183,12 @@ def test_workers_must_be_a_positive_integer(problems, workers):
 
 
 def test_the_minimum_time_s_warm_rounds_are_screened_and_reach_the_same_optimum(
-    rb, monkeypatch, calls
+    rb08a3, monkeypatch, calls
 ):
     # its refinement rounds after a tightening and its lexicographic stage 2 start from a
     # primal-dual point: screened, against the same minimum time on all rows
-    reference = _unscreened(monkeypatch, _problem, rb).solve_min_time()
+    reference = _unscreened(monkeypatch, _problem, rb08a3).solve_min_time()
     assert not calls
-    fastest = _problem(rb).solve_min_time()
+    fastest = _problem(rb08a3).solve_min_time()
     assert calls and fastest.iterations < reference.iterations
     _same(fastest, reference)
