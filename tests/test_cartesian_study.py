@@ -286,3 +286,11 @@ def test_a_shipped_task_loads_by_its_name_and_a_missing_one_lists_them():
     shipped = "shipped tasks: contour12, glue_contour, weld_seam"
     with pytest.raises(CartesianTaskError, match=shipped):
         load_cartesian_task("no_such_task")
+
+
+def test_every_shipped_task_loads_with_the_time_law_the_guide_gives():
+    """Each shipped file parses; glue_contour (0.5 mm) asks for the linear jerk, the others
+    take the default (README, docs/how-to/cartesian.md)."""
+    laws = {path.stem: load_cartesian_task(path).time_law for path in sorted(TASKS.glob("*.toml"))}
+    assert laws == {"contour12": "constant_jerk", "glue_contour": "linear_jerk",
+                    "weld_seam": "constant_jerk"}  # fmt: skip
