@@ -226,7 +226,7 @@ def _energy(p, v, a, j, je, h, qd, tau):
 #: was 4.8e-8 off the exact one on the test path (16 grid points); through these four
 #: 4.4e-8 (through 1/3, 1/2, 2/3: 1.9e-7; 1/6, 1/2, 5/6: 6.3e-7), and the Hessian of
 #: the objective takes 11.8 instead of 15.4 ms (contour12, septic, 229 knots)
-ENERGY_NODES = (1 / 6, 1 / 3, 1 / 2, 2 / 3)
+ENERGY_NODES = INSIDE_FRACTIONS["linear_jerk"][:4]  # 1/6, 1/3, 1/2, 2/3
 
 
 def _middle_integrand(p, v0, a0, j, je, h):
