@@ -139,7 +139,7 @@ def load_cartesian_task(path) -> CartesianTask:
             most = f" and <= {high}" if high < np.inf else ""
             raise bad(key, f"must be an integer >= {low}{most}")
         counts[key] = value
-    time_law = table.get("time_law", "constant_jerk")
+    time_law = table.get("time_law", CartesianTask.time_law)
     if time_law not in TIME_LAWS:
         raise bad("time_law", f"must be one of {', '.join(map(repr, TIME_LAWS))}")
     return CartesianTask(
