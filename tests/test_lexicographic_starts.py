@@ -20,7 +20,10 @@ from types import SimpleNamespace
 
 import casadi as ca
 import numpy as np
+import pytest
+import scipy.linalg
 
+import optim._active_set as _active_set
 import optim._lexicographic as lexicographic
 from optim import TimeEnergyProblem
 from optim._active_set import sliver_test
@@ -163,3 +166,36 @@ def test_a_flat_minimum_time_set_is_a_manifold():
                                 lambda z: (z[0] - 1.5) ** 2 + z[1] ** 2, 1e-9)  # fmt: skip
     test = sliver_test(problem, first, 1e-9, 1e-8)
     assert test.kind == "manifold" and not test.unique
+
+
+def test_the_null_space_basis_spans_scipy_s(rng):
+    # a rank-deficient wide matrix (rank 7 of 9 rows, 15 columns) and an empty one
+    a = rng.standard_normal((9, 7)) @ rng.standard_normal((7, 15))
+    basis, reference = _active_set._null_space(a), scipy.linalg.null_space(a)
+    assert basis.shape == reference.shape == (15, 8)
+    np.testing.assert_allclose(basis.T @ basis, np.eye(8), atol=1e-12)
+    np.testing.assert_allclose(basis @ basis.T, reference @ reference.T, atol=1e-12)
+    np.testing.assert_array_equal(_active_set._null_space(np.zeros((0, 4))), np.eye(4))
+
+
+@pytest.mark.parametrize(
+    ("energy", "slack"),
+    [
+        # the two-minima cap with a tilt along the sharp direction (full margin −1.7)
+        (lambda z: 5 - (z[0] - z[1]) ** 2 + 0.01 * (z[0] - z[1]) + (z[0] + z[1]), 1e-3),
+        # the curved limit's linear energy, tilted until the margin falls below 10 (8.55)
+        (lambda z: 7 * z[0] + 6 * z[1], 1e-5),
+    ],
+)
+def test_a_bounded_margin_is_above_the_margin_it_skips(monkeypatch, energy, slack):
+    # where the bound on the margin's second term already fails the test, it is reported
+    # instead of the margin; with the early exit off (MARGIN = -inf) the full margin is
+    # computed, and it is below that bound
+    problem, first, _, _ = _toy(*_DISK, energy, slack)
+    bounded = sliver_test(problem, first, slack, 1e-8)
+    assert bounded.margin_is_bound and not bounded.unique, bounded
+    assert "margin ≤" in bounded.describe()
+    monkeypatch.setattr(_active_set, "MARGIN", -np.inf)
+    full = sliver_test(problem, first, slack, 1e-8)
+    assert not full.margin_is_bound and np.isfinite(full.margin)
+    assert full.margin <= bounded.margin
