@@ -1,8 +1,8 @@
 """How near the optimum the optimiser gets: lexicographic T_min, ε check, cold iterations.
 
 Run: ``PYTHONPATH=. python benchmarks/bench_optimum.py [--tasks pick_and_place random_1 random_2]
-[--families hybrid535 quintic septic] [--intervals 20] [--starts | --profile | --curve TASK
-FAMILY]``
+[--families hybrid535 quintic septic] [--intervals 20] [--starts | --profile | --sliver N
+[N ...] | --curve TASK FAMILY]``
 
 For each task (``random_<seed>``: the held-out :func:`studies.families.random_task`) and
 family it prints, in one run: the cold lexicographic minimum time
@@ -33,6 +33,11 @@ torque refinement round (``a+b``: a second round of b iterations after a new nod
 stage-2 start's exact energy (a start above the cap by any amount does not count), the
 winner, the returned T and exact E and the CPU seconds.
 
+``--sliver N [N ...]`` prints instead, for random walks of N waypoints (the walk of
+``bench_long_path.py`` from ``long_path``'s start, seed 0; the 5-3-5, lifted) with torque
+limits on and off, stage 1 of the minimum time (CPU s, iterations) and the single-minimum
+test at its point (:func:`optim._active_set.sliver_test`): its CPU seconds and verdict.
+
 ``--curve TASK FAMILY`` prints instead the least energy at caps T₁·(1 + d) near the
 minimum time (torque limits on), each an ε solve warm from stage 1's point (independent
 of the path stage 2 took), against solve_min_time's energy: the front's slope at T_min,
@@ -49,9 +54,11 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np
 from _common import uptime
+from bench_long_path import random_walk
 
 import optim._lexicographic as lexicographic
-from optim import reference_min_time, time_lower_bound
+from optim import TimeEnergyProblem, reference_min_time, time_lower_bound
+from optim._active_set import sliver_test
 from optim._lexicographic import _energy_starts
 from optim._solve import solve_rounds
 from optim.options import ENERGY_STARTS
@@ -218,6 +225,28 @@ def _profile_table(tasks, families) -> None:
                       f"| {won} | {cpu:.1f} |", flush=True)  # fmt: skip
 
 
+def _sliver_table(counts) -> None:
+    """Stage 1 and the single-minimum test at its point, per random walk and torque on/off."""
+    task = load_task("long_path")
+    print("| waypoints | τ | stage 1 CPU s | stage 1 iterations | test CPU s | verdict |")
+    print("|---:|---|---:|---:|---:|---|")
+    for n in counts:
+        walk = random_walk(task.waypoints_rad[0], task.limits.position, n, 0)
+        for torque in (True, False):
+            problem = TimeEnergyProblem(task.robot, walk, task.limits, torque_limits=torque,
+                                        formulation="lifted", **task.boundary_kwargs())  # fmt: skip
+            problem.build_solver()
+            cpu = time.process_time()
+            first = solve_rounds(problem, 1.0, 1.0, 1.0, np.inf, False, weight=1.0)
+            stage_cpu, cpu = time.process_time() - cpu, time.process_time()
+            test = sliver_test(problem, first, lexicographic.TIME_SLACK, lexicographic.ENERGY_TIE)
+            print(
+                f"| {n} | {'on' if torque else 'off'} | {stage_cpu:.1f} | {first.iterations} "
+                f"| {time.process_time() - cpu:.2f} | {test.describe()} |",
+                flush=True,
+            )
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = make_parser("python benchmarks/bench_optimum.py", __doc__)
     parser.add_argument("--tasks", nargs="+", default=["pick_and_place", "random_1", "random_2"],
@@ -234,8 +263,16 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--profile", action="store_true",
                         help="print where the cold minimum time's iterations go (each "
                              "stage, start and refinement round) instead of the table")  # fmt: skip
+    parser.add_argument("--sliver", nargs="+", type=int, metavar="N",
+                        help="print the single-minimum test's time and verdict on random "
+                             "walks of N waypoints instead of the table "
+                             "(default: %(default)s, the table)")  # fmt: skip
     args = parser.parse_args(argv)
     print(f"<!-- {uptime()} -->")
+    if args.sliver:
+        _sliver_table(args.sliver)
+        print(f"<!-- {uptime()} -->")
+        return
     if args.starts:
         _starts_table(args.tasks, args.families)
         print(f"<!-- {uptime()} -->")
