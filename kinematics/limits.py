@@ -33,16 +33,22 @@ class JointLimits:
     torque: np.ndarray | None = None
 
     def __post_init__(self) -> None:
-        n = np.asarray(self.velocity).shape[0]
-        object.__setattr__(self, "position", readonly_array(self.position, (n, 2)))
+        shape = np.shape(self.velocity)
+        if len(shape) != 1:
+            raise ValueError(f"velocity limits need one value per joint, shape (n,), got "
+                             f"shape {shape}")  # fmt: skip
+        n = shape[0]
+        object.__setattr__(self, "position", _field("position", self.position, (n, 2)))
         for name in ("velocity", "acceleration", "jerk", "torque"):
             value = getattr(self, name)
             if value is None:
                 continue
-            array = readonly_array(value, (n,))
+            array = _field(name, value, (n,))
             if not np.all(np.isfinite(array)) or np.any(array <= 0.0):
                 raise ValueError(f"{name} limits must be finite and positive, got {array}")
             object.__setattr__(self, name, array)
+        if not np.all(np.isfinite(self.position)):
+            raise ValueError(f"position limits must be finite, got {self.position}")
         if np.any(self.position[:, 0] >= self.position[:, 1]):
             raise ValueError(f"position limits need min < max per joint, got {self.position}")
 
@@ -60,3 +66,11 @@ class JointLimits:
             acceleration=self.acceleration * factor,
             jerk=self.jerk * factor,
         )
+
+
+def _field(name: str, values, shape: tuple[int, ...]) -> np.ndarray:
+    """``values`` as the read-only float array of limit ``name``; an error names it."""
+    try:
+        return readonly_array(values, shape)
+    except (ValueError, TypeError) as exc:
+        raise ValueError(f"{name} limits: {exc}") from None

@@ -119,6 +119,15 @@ def test_limits_dataclass(rb08a3):
         limits.velocity[0] = 1.0  # read-only
     with pytest.raises(ValueError, match="velocity limits must be finite and positive"):
         JointLimits(limits.position, -limits.velocity, limits.acceleration, limits.jerk)
+    position = limits.position.copy()
+    position[0, 0] = np.nan  # min >= max is False for NaN: caught by its own check
+    with pytest.raises(ValueError, match="position limits must be finite"):
+        JointLimits(position, limits.velocity, limits.acceleration, limits.jerk)
+    with pytest.raises(ValueError, match=r"velocity limits need one value per joint"):
+        JointLimits(limits.position, 2.0, limits.acceleration, limits.jerk)
+    with pytest.raises(ValueError, match=r"position limits: expected shape \(5, 2\)"):
+        JointLimits(limits.position, limits.velocity[:5], limits.acceleration[:5],
+                    limits.jerk[:5])  # fmt: skip
 
 
 def test_within_limits(rb08a3):
