@@ -8,6 +8,7 @@ the robot's FK against the polyline (the corner tolerance); kinematics' rne for 
 
 from __future__ import annotations
 
+import re
 from dataclasses import replace
 
 import numpy as np
@@ -176,6 +177,14 @@ def test_bad_inputs_raise_clear_errors(rb08a3, path, q_start, problem):
         PathProblem(rb08a3, problem.joints, q_start=others[0])
     with pytest.raises(JointPathError, match="q_start is not on an IK branch"):
         PathProblem(rb08a3, path, q_start=q_start + 0.05)
+    for rounds in (-1, 2.7, "x", True):
+        message = re.escape(f"refinement_rounds must be an integer >= 0, got {rounds!r}")
+        with pytest.raises(ValueError, match=message):
+            PathProblem(rb08a3, problem.joints, refinement_rounds=rounds)
+    with pytest.raises(TypeError, match="mid_rows must be True or False, got 'no'"):
+        PathProblem(rb08a3, problem.joints, mid_rows="no")
+    with pytest.raises(TypeError, match=r"options must be an optim\.ProblemOptions"):
+        PathProblem(rb08a3, problem.joints, options={"friction": False})
 
 
 def test_impossible_torque_limits_raise(rb08a3, problem):
