@@ -21,6 +21,7 @@ from .lower_bound import time_lower_bound as time_lower_bound
 from .objective import EnergyObjective as EnergyObjective
 from .objective import energy_objective as energy_objective
 from .options import ProblemOptions as ProblemOptions
+from .pareto import MAX_FRONT_POINTS as MAX_FRONT_POINTS
 from .pareto import Chain as Chain
 from .pareto import front_chains as front_chains
 from .pareto import hypervolume_2d as hypervolume_2d

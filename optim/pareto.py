@@ -53,6 +53,8 @@ __all__ = [
 ]
 
 METHODS = ("weighted", "epsilon")
+#: the most points a front may have (a bound, so that a typo cannot exhaust the memory)
+MAX_FRONT_POINTS = 10_000
 SPACINGS = ("adaptive", "even", "hypervolume")
 _DOMINANCE_RTOL = 1e-9  # pareto_front: differences below this x the objective's scale are ties
 
@@ -199,8 +201,13 @@ def sweep_parameters(method: str, points: int) -> np.ndarray:
     """
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
-    if int(points) != points or points < 1:
-        raise ValueError(f"points must be a positive integer, got {points!r}")
+    if (
+        isinstance(points, (bool, np.bool_))
+        or not isinstance(points, (int, np.integer, float))
+        or int(points) != points
+        or not 1 <= points <= MAX_FRONT_POINTS
+    ):
+        raise ValueError(f"points must be an integer in [1, {MAX_FRONT_POINTS}], got {points!r}")
     if points == 1:
         return np.array([1.0 if method == "weighted" else 0.0])
     grid = np.linspace(0.0, 1.0, int(points))
@@ -481,6 +488,8 @@ def pareto_front(
     """
     if spacing is not None and spacing not in SPACINGS:
         raise ValueError(f"spacing must be one of {SPACINGS}, got {spacing!r}")
+    if method not in (*METHODS, "both"):
+        raise ValueError(f"method must be one of {(*METHODS, 'both')}, got {method!r}")
     check_workers(workers)
     if method == "both":
         parts = [pareto_front(problem, points, m, spacing=spacing if m == "epsilon" else None,

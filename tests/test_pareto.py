@@ -99,6 +99,10 @@ def test_sweep_parameters():
         sweep_parameters("nsga", 3)
     with pytest.raises(ValueError, match="points"):
         sweep_parameters("weighted", 0)
+    # bounded, so that a typo cannot allocate gigabytes; True is not a count
+    for points in (10**9, True, 2.5):
+        with pytest.raises(ValueError, match=r"points must be an integer in \[1, 10000\]"):
+            sweep_parameters("epsilon", points)
 
 
 # --- sweeps on an analytic fake problem -----------------------------------------------
@@ -307,6 +311,11 @@ def test_hypervolume_spacing_beats_even_caps_on_the_analytic_front():
     again = pareto_front(AnalyticProblem(), points=7, method="epsilon", spacing="hypervolume")
     pd.testing.assert_frame_equal(greedy.drop(columns="wall_time_s"),
                                   again.drop(columns="wall_time_s"))  # fmt: skip
+
+
+def test_an_unknown_method_names_every_method():
+    with pytest.raises(ValueError, match=r"\('weighted', 'epsilon', 'both'\), got 'foo'"):
+        pareto_front(AnalyticProblem(), points=3, method="foo")
 
 
 def test_spacing_is_checked():
