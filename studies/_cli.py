@@ -21,6 +21,7 @@ import sys
 from pathlib import Path
 
 from optim._compiled import CompileError, EnvironmentSettingError, check_environment
+from optim.pareto import MAX_FRONT_POINTS
 from studies.tasks import load_task
 
 __all__ = [
@@ -103,16 +104,17 @@ def make_parser(prog: str, doc: str | None, solves: bool = True) -> argparse.Arg
     return kind(prog=prog, description=description, formatter_class=HelpFormatter)
 
 
-def int_at_least(minimum: int):
-    """An argparse ``type``: an integer ≥ ``minimum``."""
+def int_at_least(minimum: int, maximum: int | None = None):
+    """An argparse ``type``: an integer ≥ ``minimum`` (and ≤ ``maximum`` when given)."""
 
     def parse(text: str) -> int:
         try:
             value = int(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"must be an integer, got {text!r}") from None
-        if value < minimum:
-            raise argparse.ArgumentTypeError(f"must be an integer >= {minimum}, got {value}")
+        if value < minimum or (maximum is not None and value > maximum):
+            most = "" if maximum is None else f" and <= {maximum}"
+            raise argparse.ArgumentTypeError(f"must be an integer >= {minimum}{most}, got {value}")
         return value
 
     parse.__name__ = f"int>={minimum}"
@@ -120,6 +122,8 @@ def int_at_least(minimum: int):
 
 
 positive_int = int_at_least(1)
+#: a front's ``--points``: 2 to :data:`optim.MAX_FRONT_POINTS`
+front_points = int_at_least(2, MAX_FRONT_POINTS)
 
 #: The default ``--workers`` of the studies that solve on local processes: two, or one
 #: on a one-core machine
@@ -182,10 +186,16 @@ def run_tag(task, robot: str | None) -> str:
 
 
 def output_dir(text: str) -> Path:
-    """An argparse ``type``: a folder to write into (missing is fine, a file is not)."""
+    """An argparse ``type``: a folder to write into (missing is fine, a file is not, nor a
+    file on the way to it: the folders are made after the solves)."""
     path = Path(text)
-    if path.exists() and not path.is_dir():
-        raise argparse.ArgumentTypeError(f"{text!r} exists and is not a folder")
+    for part in (path, *path.parents):
+        if part.exists():
+            if part.is_dir():
+                break
+            if part == path:
+                raise argparse.ArgumentTypeError(f"{text!r} exists and is not a folder")
+            raise argparse.ArgumentTypeError(f"{text!r} cannot be made: {str(part)!r} is a file")
     return path
 
 

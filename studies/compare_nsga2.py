@@ -40,7 +40,14 @@ import pandas as pd
 from optim import hypervolume_2d, non_dominated_mask
 from optim._verify import verified
 from optim.pareto import SPACINGS
-from studies._cli import int_at_least, make_parser, output_dir, positive_int, task_spec
+from studies._cli import (
+    front_points,
+    int_at_least,
+    make_parser,
+    output_dir,
+    positive_int,
+    task_spec,
+)
 from studies._common import build_problem, fronts_with_progress, write_atomic, write_frame_atomic
 from studies.tasks import load_task
 
@@ -280,7 +287,7 @@ def main(argv: list[str] | None = None) -> int:
         "--population", type=int_at_least(2), default=100, help="NSGA-II population"
     )
     parser.add_argument(
-        "--points", type=int_at_least(2), default=21, help="framework front points per method"
+        "--points", type=front_points, default=21, help="framework front points per method"
     )
     parser.add_argument(
         "--method",

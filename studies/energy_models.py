@@ -43,7 +43,7 @@ from optim.pareto import flag_dominated, knee_point
 from studies import _figures
 from studies._cli import (
     add_robot_option,
-    int_at_least,
+    front_points,
     load_task_or_exit,
     make_parser,
     output_dir,
@@ -364,7 +364,7 @@ def run_study(
 def main(argv: list[str] | None = None) -> int:
     parser = make_parser("python -m studies.energy_models", __doc__)
     parser.add_argument("--task", required=True, type=task_spec, help="task name or TOML file")
-    parser.add_argument("--points", type=int_at_least(2), default=9, help="points per front")
+    parser.add_argument("--points", type=front_points, default=9, help="points per front")
     parser.add_argument("--method", choices=["epsilon", "weighted"], default="epsilon",
                         help="sweep of every front")  # fmt: skip
     parser.add_argument(

@@ -11,12 +11,12 @@ import sys
 from pathlib import Path
 
 if __name__ == "__main__":  # run as a script (not in a notebook, not through runpy)
-    from studies._cli import int_at_least, make_parser, output_dir
+    from studies._cli import front_points, make_parser, output_dir
 
     _parser = make_parser("python -m studies.example_notebook", "The notebook tour as a script.")
     _parser.add_argument("--out", type=output_dir, default=Path("results/example"),
                          help="folder for the figures")  # fmt: skip
-    _parser.add_argument("--points", type=int_at_least(2), default=11, help="front points")
+    _parser.add_argument("--points", type=front_points, default=11, help="front points")
     _args = _parser.parse_args(sys.argv[1:])
     os.environ["EXAMPLE_OUT"], os.environ["EXAMPLE_POINTS"] = str(_args.out), str(_args.points)
 

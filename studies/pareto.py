@@ -57,7 +57,7 @@ from optim import knee_point
 from studies import _figures
 from studies._cli import (
     add_robot_option,
-    int_at_least,
+    front_points,
     load_task_or_exit,
     make_parser,
     output_dir,
@@ -421,7 +421,7 @@ def _summary(task, problem, front, picks, bases, timings, points, methods) -> di
 def main(argv: list[str] | None = None) -> int:
     parser = make_parser("python -m studies.pareto", __doc__)
     parser.add_argument("--task", required=True, type=task_spec, help="task name or TOML file")
-    parser.add_argument("--points", type=int_at_least(2), default=21, help="points per method")
+    parser.add_argument("--points", type=front_points, default=21, help="points per method")
     parser.add_argument(
         "--method", choices=["weighted", "epsilon", "both"], default="both", help="sweep(s) to run"
     )

@@ -91,7 +91,7 @@ from studies._cli import (
     DEFAULT_WORKERS,
     add_robot_option,
     connect_scheduler,
-    int_at_least,
+    front_points,
     load_task_or_exit,
     make_parser,
     output_dir,
@@ -710,7 +710,7 @@ def main(argv: list[str] | None = None) -> int:
         "--tasks", nargs="+", required=True, type=task_spec, help="task names or TOML files"
     )
     parser.add_argument(
-        "--points", type=int_at_least(2), default=21, help="points per task and method"
+        "--points", type=front_points, default=21, help="points per task and method"
     )
     parser.add_argument(
         "--method", choices=["weighted", "epsilon", "both"], default="both", help="sweep(s) to run"

@@ -109,13 +109,18 @@ def test_points_below_two_and_out_a_file_are_argparse_errors(name, capsys, tmp_p
     main = importlib.import_module(f"studies.{name}").main
     flag = "--tasks" if name == "sweep" else "--task"
     line = _error(main, [flag, "paper_joints123", "--points", "1"], capsys)
-    assert "argument --points: must be an integer >= 2, got 1" in line
+    assert "argument --points: must be an integer >= 2 and <= 10000, got 1" in line
+    line = _error(main, [flag, "paper_joints123", "--points", "1000000000"], capsys)
+    assert "argument --points: must be an integer >= 2 and <= 10000, got 1000000000" in line
     line = _error(main, [flag, "paper_joints123", "--points", "many"], capsys)
     assert "argument --points: must be an integer, got 'many'" in line
     a_file = tmp_path / "front.csv"
     a_file.write_text("x\n")
     line = _error(main, [flag, "paper_joints123", "--out", str(a_file)], capsys)
     assert "argument --out" in line and "exists and is not a folder" in line
+    # a folder below a file cannot be made: refused before any solve, not after it
+    line = _error(main, [flag, "paper_joints123", "--out", str(a_file / "sub")], capsys)
+    assert "argument --out" in line and f"cannot be made: {str(a_file)!r} is a file" in line
 
 
 @pytest.mark.parametrize("workers", ["0", "-3"])
