@@ -7,7 +7,8 @@ optional tool speed limit (``tool_speed_mm_s``), and optionally ``robot`` (defau
 ``"rb08a3"``), ``grid_points`` (default: :class:`optim.PathProblem`'s, sized from the
 path: 41 knots per second of a jerk-limited time estimate, 40–400), ``front_points``
 (default 11) and ``time_law`` (``"constant_jerk"``, the default, or ``"linear_jerk"``:
-:class:`optim.PathProblem`'s, for every plan; ``--time-law`` overrides it). The path is
+:class:`optim.PathProblem`'s, for every plan; ``--time-law`` overrides it); ``name``
+(default: the file's stem). Any other key is an error that names it. The path is
 :func:`planning.smooth_corners`, followed on the IK branch nearest the robot's ``ready``
 configuration, and timed by :class:`optim.PathProblem` with the robot's velocity,
 acceleration, jerk and torque limits. Both corner shapes are timed, the default G2 septic
@@ -37,6 +38,7 @@ default 2).
 
 from __future__ import annotations
 
+import difflib
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -47,7 +49,15 @@ from scipy.spatial.transform import Rotation
 import kinematics
 import planning
 from kinematics.tomlfile import parse_toml
-from optim import GRID_POINTS_RANGE, TIME_LAWS, PathProblem, Solution, knee_point, pareto_front
+from optim import (
+    GRID_POINTS_RANGE,
+    MAX_FRONT_POINTS,
+    TIME_LAWS,
+    PathProblem,
+    Solution,
+    knee_point,
+    pareto_front,
+)
 from studies import _figures
 from studies._cli import DEFAULT_WORKERS, make_parser, output_dir, positive_int
 from studies._common import write_atomic, write_parquet_atomic
@@ -77,6 +87,11 @@ class CartesianTask:
     time_law: str = "constant_jerk"  # PathProblem's (optim.TIME_LAWS)
 
 
+#: The keys of a task file's ``[cartesian]`` table; any other is refused, with the closest
+TASK_KEYS = ("front_points", "grid_points", "name", "orientation", "points_mm", "robot",
+             "time_law", "tolerance_mm", "tool_euler_deg", "tool_speed_mm_s")  # fmt: skip
+
+
 def load_cartesian_task(path) -> CartesianTask:
     """Read and check a task file (module docstring), or a shipped task by its name
     (``studies/tasks/cartesian/<name>.toml``); errors name the file and key."""
@@ -90,9 +105,18 @@ def load_cartesian_task(path) -> CartesianTask:
         names = ", ".join(sorted(p.stem for p in TASKS.glob("*.toml")))
         raise CartesianTaskError(f"{path}: cannot read the task file ({exc}); shipped "
                                  f"tasks: {names}") from exc  # fmt: skip
-    table = parse_toml(text, path, CartesianTaskError).get("cartesian")
+    data = parse_toml(text, path, CartesianTaskError)
+    table = data.get("cartesian")
     if not isinstance(table, dict):
         raise CartesianTaskError(f"{path}: no [cartesian] table")
+    for key in sorted(set(data) - {"cartesian"}):
+        raise CartesianTaskError(f"{path}: {key}: unknown key; a Cartesian task has only "
+                                 "the [cartesian] table")  # fmt: skip
+    for key in sorted(set(table) - set(TASK_KEYS)):
+        close = difflib.get_close_matches(key, TASK_KEYS, n=1)
+        hint = f"did you mean '{close[0]}'? " if close else ""
+        raise CartesianTaskError(f"{path}: [cartesian] {key}: unknown key; {hint}allowed "
+                                 f"keys: {', '.join(TASK_KEYS)}")  # fmt: skip
 
     def bad(key, why):
         return CartesianTaskError(f"{path}: [cartesian] {key} {why}, got {table.get(key)!r}")
@@ -130,7 +154,7 @@ def load_cartesian_task(path) -> CartesianTask:
         raise bad("tool_speed_mm_s", "must be a finite number > 0")
     counts = {}
     for key, default, (low, high) in (("grid_points", None, GRID_POINTS_RANGE),
-                                      ("front_points", 11, (1, np.inf))):  # fmt: skip
+                                      ("front_points", 11, (1, MAX_FRONT_POINTS))):  # fmt: skip
         value = table.get(key, default)
         if value is None and key == "grid_points":
             counts[key] = None

@@ -201,6 +201,13 @@ def test_trade_off_says_when_the_front_is_below_the_energy_model_s_error():
             ("front_points = 3", "front_points = 3\ntime_law = 'cubic'"),
             r"time_law must be one of 'constant_jerk', 'linear_jerk', got 'cubic'",
         ),
+        # a typo is refused, not silently dropped (the study would run on the defaults)
+        (
+            ("front_points = 3", "front_pionts = 3"),
+            r"\[cartesian\] front_pionts: unknown key; did you mean 'front_points'\?",
+        ),
+        (("[cartesian]", "speed = 1\n[cartesian]"), "speed: unknown key; a Cartesian task"),
+        (("front_points = 3", "front_points = 100000"), "front_points must be .* <= 10000"),
     ],
 )
 def test_bad_task_files_name_the_key(tmp_path, edit, key):
