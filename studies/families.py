@@ -51,6 +51,7 @@ from optim.pareto import flag_dominated, solve_point, sweep_parameters
 from studies import _figures
 from studies._cli import (
     add_robot_option,
+    front_points,
     int_at_least,
     load_task_or_exit,
     make_parser,
@@ -411,15 +412,17 @@ def main(argv: list[str] | None = None) -> int:
                        help="a random RB08A3 task (6-10 waypoints) from this seed")  # fmt: skip
     parser.add_argument("--families", nargs="+", choices=FAMILIES, default=list(FAMILIES),
                         help="families to compare (hybrid535 is always solved)")  # fmt: skip
-    parser.add_argument("--points", type=int_at_least(2), default=7,
+    parser.add_argument("--points", type=front_points, default=7,
                         help="ε-front points per family")  # fmt: skip
     parser.add_argument("--via-points", type=int_at_least(0), default=0,
                         help="quintic, septic also with k via knots per segment (slow: minutes)",
     )  # fmt: skip
-    parser.add_argument("--torque-limits", action="store_true", default=None,
+    torque = parser.add_mutually_exclusive_group()
+    torque.add_argument("--torque-limits", action="store_true", default=None,
                         help="enforce the torque limits (default: the task's setting)")  # fmt: skip
-    parser.add_argument("--no-torque-limits", dest="torque_limits", action="store_false",
-                        help="do not enforce the torque limits (still reported)")  # fmt: skip
+    torque.add_argument("--no-torque-limits", dest="torque_limits", action="store_false",
+                        default=None, help="do not enforce the torque limits (still reported; "
+                        "default: the task's setting)")  # fmt: skip
     parser.add_argument("--reference-intervals", type=int_at_least(1),
                         default=REFERENCE_INTERVALS,
                         help="jerk intervals per segment of the reference",

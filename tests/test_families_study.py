@@ -92,7 +92,8 @@ def test_random_task_is_reproducible_and_inside_the_limits():
 @pytest.mark.parametrize(
     "argv",
     [[], ["--task", "pick_and_place", "--random-seed", "1"], ["--task", "nope"],
-     ["--random-seed", "1", "--families", "cubic"], ["--random-seed", "1", "--points", "1"]],
+     ["--random-seed", "1", "--families", "cubic"], ["--random-seed", "1", "--points", "1"],
+     ["--random-seed", "1", "--torque-limits", "--no-torque-limits"]],
 )  # fmt: skip
 def test_bad_arguments_are_one_line_errors(argv, capsys):
     with pytest.raises(SystemExit) as exc:
