@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from importlib import resources
 from pathlib import Path
 
@@ -38,6 +39,9 @@ def load_robot(
     RobotModelError
         If the file is missing or malformed; the message names file and key.
     """
+    if not isinstance(name_or_path, (str, os.PathLike)):
+        raise TypeError(f"name_or_path must be a robot name or a file path (str or Path), "
+                        f"got {type(name_or_path).__name__} {name_or_path!r}")  # fmt: skip
     text_path = str(name_or_path)
     if text_path.lower().endswith(".urdf"):
         return load_urdf(name_or_path, base_link, tip_link, **urdf)

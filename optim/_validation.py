@@ -14,6 +14,8 @@ import numpy as np
 
 from kinematics import JointLimits, Robot
 
+from .solution import Solution
+
 __all__ = ["MAX_SEGMENT_TIME_S", "SIZE_LIMITS"]
 
 # Sizes of the NLP, each far above real use (the 5-3-5 paper uses 8 quadrature nodes,
@@ -245,3 +247,12 @@ def check_waypoints(
             "well-defined duration (remove the repeated waypoint)"
         )
     return W
+
+
+def check_warm_start(warm_start) -> None:
+    """A solve's ``warm_start``: None, True, False, a :class:`optim.Solution` or a
+    decision vector (a string such as "no" was truthy: the last solve's point)."""
+    if warm_start is None or isinstance(warm_start, (bool, np.bool_, np.ndarray, Solution)):
+        return
+    raise TypeError(f"warm_start must be None, True, False, a Solution or a decision vector, "
+                    f"got {type(warm_start).__name__} {warm_start!r}")  # fmt: skip

@@ -141,6 +141,9 @@ def knee_point(front: pd.DataFrame) -> pd.Series:
     pandas.Series
         The knee row (its index label in ``.name``).
     """
+    if not isinstance(front, pd.DataFrame):
+        raise TypeError(f"front must be a pandas.DataFrame of pareto_front rows, got "
+                        f"{type(front).__name__}")  # fmt: skip
     for column in ("total_time_s", "energy_N2m2s"):
         if column not in front.columns:
             raise ValueError(f"front has no column {column!r}")

@@ -131,7 +131,14 @@ from ._compiled import use_compiled
 from ._durations import duration_bounds, initial_durations
 from ._lexicographic import min_time, optima
 from ._solve import decision_vector, make_solver, solve_rounds
-from ._validation import as_real_array, check_limits, check_robot, check_size, check_waypoints
+from ._validation import (
+    as_real_array,
+    check_limits,
+    check_robot,
+    check_size,
+    check_warm_start,
+    check_waypoints,
+)
 from ._verify import failed
 from .constraints import limit_parts
 from .families import family_spec
@@ -423,6 +430,7 @@ class TimeEnergyProblem:
         If the normalisers cannot be computed the result is a failed Solution with
         status ``Reference_Failed``.
         """
+        check_warm_start(warm_start)
         weight = float(weight)
         if not np.isfinite(weight) or not 0.0 <= weight <= 1.0:
             raise ValueError(f"weight must be in [0, 1], got {weight}")
@@ -448,6 +456,7 @@ class TimeEnergyProblem:
         cold solve is a pure function of the problem, so it is solved once and kept (the
         fronts' time anchor reuses it).
         """
+        check_warm_start(warm_start)
         if warm_start is not None and warm_start is not False:
             return min_time(self, warm_start)
         if self._cold_min_time is None:
@@ -470,6 +479,9 @@ class TimeEnergyProblem:
         single-objective optimum (cap in the faster half of [T_min, T(E_min)]: the
         minimum-time one); otherwise as in :meth:`solve`.
         """
+        check_warm_start(warm_start)
+        if isinstance(max_time_s, (str, bytes, bool, np.bool_)):
+            raise TypeError(f"max_time_s must be a number of seconds or None, got {max_time_s!r}")
         cap = _T_CAP_NONE if max_time_s is None else float(max_time_s)
         if np.isnan(cap) or cap <= 0:
             raise ValueError(f"max_time_s must be > 0, got {max_time_s}")

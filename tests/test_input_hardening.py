@@ -17,7 +17,7 @@ import pytest
 import kinematics
 from kinematics import LinkInertia, RobotModelError
 from kinematics.energy import energy_metrics
-from optim import TimeEnergyProblem
+from optim import TimeEnergyProblem, knee_point
 from optim.solution import Solution
 from planning.joint_stop_and_go import joint_stop_and_go
 from studies.sweep import SweepFileWarning, plan_points, point_path, row_problem, run_sweep
@@ -448,3 +448,24 @@ def test_evaluate_rejects_an_empty_batch_and_bad_rows():
     with pytest.raises(ValueError, match=r"finite positive durations, row 2 is \[-1\."):
         problem.evaluate(bad)
     assert problem.evaluate(np.ones((2, n))).total_time_s.shape == (2,)
+
+
+def test_a_warm_start_or_time_cap_of_the_wrong_kind_is_refused_before_any_solve(rb08a3):
+    # "no" was truthy (the previous solve's point), "3" a cap of 3 s: refused, not read
+    waypoints = load_task("pick_and_place").waypoints_rad[:4]
+    problem = TimeEnergyProblem(rb08a3, waypoints, rb08a3.limits)
+    for call in (lambda: problem.solve_min_time(warm_start="no"),
+                 lambda: problem.solve(0.5, warm_start="yes"),
+                 lambda: problem.solve_min_energy(4.0, warm_start=[1.0, 2.0])):  # fmt: skip
+        with pytest.raises(TypeError, match="warm_start must be None, True, False, a Solution"):
+            call()
+    with pytest.raises(TypeError, match="max_time_s must be a number of seconds or None, got '3'"):
+        problem.solve_min_energy("3")
+    assert "_solver" not in problem.__dict__  # nothing was solved (or built) for them
+
+
+def test_load_robot_and_knee_point_name_the_wrong_kind_of_argument():
+    with pytest.raises(TypeError, match=r"a robot name or a file path .* got NoneType None"):
+        kinematics.load_robot(None)
+    with pytest.raises(TypeError, match=r"front must be a pandas\.DataFrame .* got list"):
+        knee_point([1, 2, 3])
