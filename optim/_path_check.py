@@ -15,6 +15,7 @@ import numpy as np
 from planning import JointPath, TimedJointPath, chain_rule, joint_path
 
 from ._verify import LIMIT_TOLERANCE
+from .options import ProblemOptions
 
 __all__ = [
     "default_grid_points",
@@ -50,6 +51,26 @@ def start_joints(robot, path, q_start) -> JointPath:
 
 #: The knot counts ``PathProblem(grid_points=)`` accepts (and task files may ask for)
 GRID_POINTS_RANGE = (8, 5000)
+
+
+def check_arguments(*, jerk_limits, torque_limits, mid_rows, refinement_rounds, options,
+                    time_law, time_laws) -> None:  # fmt: skip
+    """:class:`optim.PathProblem`'s flags, counts, options and time law, checked before any
+    IK: each error names the argument and the value."""
+    for name, flag in (("jerk_limits", jerk_limits), ("mid_rows", mid_rows)):
+        if not isinstance(flag, (bool, np.bool_)):
+            raise TypeError(f"{name} must be True or False, got {flag!r}")
+    if torque_limits is not None and not isinstance(torque_limits, (bool, np.bool_)):
+        raise TypeError(f"torque_limits must be True, False or None, got {torque_limits!r}")
+    count = isinstance(refinement_rounds, (int, np.integer)) and not isinstance(
+        refinement_rounds, (bool, np.bool_)
+    )
+    if not count or refinement_rounds < 0:
+        raise ValueError(f"refinement_rounds must be an integer >= 0, got {refinement_rounds!r}")
+    if options is not None and not isinstance(options, ProblemOptions):
+        raise TypeError(f"options must be an optim.ProblemOptions, got {options!r}")
+    if time_law not in time_laws:
+        raise ValueError(f"time_law must be one of {', '.join(time_laws)}, got {time_law!r}")
 
 
 def check_grid_points(grid_points) -> None:

@@ -256,3 +256,13 @@ def check_warm_start(warm_start) -> None:
         return
     raise TypeError(f"warm_start must be None, True, False, a Solution or a decision vector, "
                     f"got {type(warm_start).__name__} {warm_start!r}")  # fmt: skip
+
+
+def check_time_cap(max_time_s) -> float:
+    """A solve's ``max_time_s`` as its time cap, s: a number > 0, or None (no cap: inf)."""
+    if isinstance(max_time_s, (str, bytes, bool, np.bool_)):
+        raise TypeError(f"max_time_s must be a number of seconds or None, got {max_time_s!r}")
+    cap = np.inf if max_time_s is None else float(max_time_s)
+    if np.isnan(cap) or cap <= 0:
+        raise ValueError(f"max_time_s must be > 0, got {max_time_s}")
+    return cap

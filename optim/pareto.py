@@ -39,6 +39,7 @@ import pandas as pd
 
 from ._parallel import check_workers, map_forked
 from ._placement import first_pass, model_fractions, spans
+from ._validation import check_count
 
 __all__ = [
     "Chain",
@@ -204,13 +205,8 @@ def sweep_parameters(method: str, points: int) -> np.ndarray:
     """
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
-    if (
-        isinstance(points, (bool, np.bool_))
-        or not isinstance(points, (int, np.integer, float))
-        or int(points) != points
-        or not 1 <= points <= MAX_FRONT_POINTS
-    ):
-        raise ValueError(f"points must be an integer in [1, {MAX_FRONT_POINTS}], got {points!r}")
+    if check_count(points, "points") > MAX_FRONT_POINTS:
+        raise ValueError(f"points must be at most {MAX_FRONT_POINTS}, got {points!r}")
     if points == 1:
         return np.array([1.0 if method == "weighted" else 0.0])
     grid = np.linspace(0.0, 1.0, int(points))
@@ -284,13 +280,8 @@ def front_chains(method: str, points: int) -> tuple[Chain, ...]:
 
 
 def _failed_row(status: str, message: str) -> dict[str, Any]:
-    return {
-        "success": False,
-        "status": status,
-        "message": message,
-        "total_time_s": np.nan,
-        "energy_N2m2s": np.nan,
-    }
+    return {"success": False, "status": status, "message": message,
+            "total_time_s": np.nan, "energy_N2m2s": np.nan}  # fmt: skip
 
 
 def solve_point(
@@ -508,16 +499,9 @@ def pareto_front(
         anchors = epsilon_anchors(problem)
     except Exception as exc:  # recorded on every point below
         message = f"{type(exc).__name__}: {exc}"
-        rows = [
-            {
-                **_failed_row("Exception", message),
-                "method": method,
-                "parameter": float(p),
-                "weight": float(p) if method == "weighted" else np.nan,
-                "max_time_s": np.nan,
-            }
-            for p in parameters
-        ]
+        rows = [{**_failed_row("Exception", message), "method": method, "parameter": float(p),
+                 "weight": float(p) if method == "weighted" else np.nan, "max_time_s": np.nan}
+                for p in parameters]  # fmt: skip
         return flag_dominated(pd.DataFrame(rows))
     if spacing == "hypervolume":
         return flag_dominated(pd.DataFrame(_hypervolume_rows(problem, points, anchors)))

@@ -101,6 +101,7 @@ from . import _path_nlp as _nlp
 from . import _screen
 from ._lexicographic import TIME_SLACK
 from ._path_check import (
+    check_arguments,
     check_grid_points,
     default_grid_points,
     dense_ratios,
@@ -195,26 +196,12 @@ class PathProblem:
         mid_rows: bool = True,
         time_law: str = "constant_jerk",
     ) -> None:
-        for name, flag in (("jerk_limits", jerk_limits), ("mid_rows", mid_rows)):
-            if not isinstance(flag, (bool, np.bool_)):
-                raise TypeError(f"{name} must be True or False, got {flag!r}")
-        if (
-            isinstance(refinement_rounds, (bool, np.bool_))
-            or not isinstance(refinement_rounds, (int, np.integer))
-            or refinement_rounds < 0
-        ):
-            raise ValueError(f"refinement_rounds must be an integer >= 0, got "
-                             f"{refinement_rounds!r}")  # fmt: skip
-        if options is not None and not isinstance(options, ProblemOptions):
-            raise TypeError(f"options must be an optim.ProblemOptions, got {options!r}")
+        check_arguments(jerk_limits=jerk_limits, torque_limits=torque_limits, mid_rows=mid_rows,
+                        refinement_rounds=refinement_rounds, options=options,
+                        time_law=time_law, time_laws=TIME_LAWS)  # fmt: skip
         joints = start_joints(robot, path, q_start)
         check_grid_points(grid_points)
-        if time_law not in TIME_LAWS:
-            raise ValueError(f"time_law must be one of {', '.join(TIME_LAWS)}, "
-                             f"got {time_law!r}")  # fmt: skip
         self.time_law = time_law
-        if torque_limits is not None and not isinstance(torque_limits, (bool, np.bool_)):
-            raise TypeError(f"torque_limits must be True, False or None, got {torque_limits!r}")
         limits = robot.limits
         if torque_limits is None:
             torque_limits = limits.torque is not None

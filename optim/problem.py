@@ -136,6 +136,7 @@ from ._validation import (
     check_limits,
     check_robot,
     check_size,
+    check_time_cap,
     check_warm_start,
     check_waypoints,
 )
@@ -480,11 +481,7 @@ class TimeEnergyProblem:
         minimum-time one); otherwise as in :meth:`solve`.
         """
         check_warm_start(warm_start)
-        if isinstance(max_time_s, (str, bytes, bool, np.bool_)):
-            raise TypeError(f"max_time_s must be a number of seconds or None, got {max_time_s!r}")
-        cap = _T_CAP_NONE if max_time_s is None else float(max_time_s)
-        if np.isnan(cap) or cap <= 0:
-            raise ValueError(f"max_time_s must be > 0, got {max_time_s}")
+        cap = check_time_cap(max_time_s)  # None: no cap, inf
         if warm_start is None:
             fastest, cheapest = self.single_objective_optima()
             if fastest.success and cheapest.success and np.isfinite(cap):

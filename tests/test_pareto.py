@@ -100,9 +100,12 @@ def test_sweep_parameters():
     with pytest.raises(ValueError, match="points"):
         sweep_parameters("weighted", 0)
     # bounded, so that a typo cannot allocate gigabytes; True is not a count
-    for points in (10**9, True, 2.5):
-        with pytest.raises(ValueError, match=r"points must be an integer in \[1, 10000\]"):
-            sweep_parameters("epsilon", points)
+    with pytest.raises(ValueError, match="points must be at most 10000, got 1000000000"):
+        sweep_parameters("epsilon", 10**9)
+    with pytest.raises(TypeError, match="points must be a positive integer, got bool True"):
+        sweep_parameters("epsilon", True)
+    with pytest.raises(ValueError, match=r"points must be a positive integer, got 2\.5"):
+        sweep_parameters("epsilon", 2.5)
 
 
 # --- sweeps on an analytic fake problem -----------------------------------------------
