@@ -216,7 +216,7 @@ def _null_space(a: np.ndarray) -> np.ndarray:
     pivoted QR of aᵀ, the rank where |diag R| falls to ``scipy.linalg.null_space``'s
     default tolerance. The same subspace (projectors within 5e-14 on a 200-waypoint path's
     1 200 × 1 399 continuity rows) in 0.4 of the SVD's time."""
-    if a.shape[0] == 0:
+    if 0 in a.shape:  # no rows: every direction; no columns: none
         return np.eye(a.shape[1])
     q, r, _ = scipy.linalg.qr(a.T, mode="full", pivoting=True)
     d = np.abs(np.diag(r))

@@ -176,6 +176,7 @@ def test_the_null_space_basis_spans_scipy_s(rng):
     np.testing.assert_allclose(basis.T @ basis, np.eye(8), atol=1e-12)
     np.testing.assert_allclose(basis @ basis.T, reference @ reference.T, atol=1e-12)
     np.testing.assert_array_equal(_active_set._null_space(np.zeros((0, 4))), np.eye(4))
+    assert _active_set._null_space(np.zeros((3, 0))).shape == (0, 0)
 
 
 @pytest.mark.parametrize(
