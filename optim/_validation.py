@@ -251,7 +251,8 @@ def check_waypoints(
 
 def check_warm_start(warm_start) -> None:
     """A solve's ``warm_start``: None, True, False, a :class:`optim.Solution` or a
-    decision vector (a string such as "no" was truthy: the last solve's point)."""
+    decision vector (anything else, e.g. the string "no", would be read as its truth
+    value)."""
     if warm_start is None or isinstance(warm_start, (bool, np.bool_, np.ndarray, Solution)):
         return
     raise TypeError(f"warm_start must be None, True, False, a Solution or a decision vector, "
