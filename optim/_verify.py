@@ -30,6 +30,15 @@ LIMIT_TOLERANCE = 1e-6  # relative: a success must satisfy every limit to this
 _NAMED_FIELDS = ("position", "velocity", "acceleration", "jerk")
 
 
+def below_minimum(t_cap: float, fastest) -> str:
+    """Why a capped solve failed, when it is known: ": time cap … s is below the minimum
+    time … s" if ``fastest`` (a minimum-time Solution of the problem, or None) succeeded
+    and is slower than the cap, else ""."""
+    if fastest and fastest.success and np.isfinite(t_cap) and t_cap < fastest.total_time_s:
+        return f": time cap {t_cap:.6g} s is below the minimum time {fastest.total_time_s:.6g} s"
+    return ""
+
+
 def verified(problem, x, converged, status, iterations, weight, max_time_s, t_cap, start,
              extra_nodes, nodal_bound=1.0):  # fmt: skip
     """Check an IPOPT result independently of the NLP; (Solution, torque violations).
@@ -68,12 +77,8 @@ def verified(problem, x, converged, status, iterations, weight, max_time_s, t_ca
         message += f" and tightening the nodal torque bound to {nodal_bound:.9f}"
     success, violations = converged, None
     if not converged:
-        message = f"IPOPT did not converge ({status})"
         optima = problem._optima
-        if np.isfinite(t_cap) and optima is not None and optima[0].success:
-            t_min = optima[0].total_time_s
-            if t_cap < t_min:
-                message += f": time cap {t_cap:.6g} s is below the minimum time {t_min:.6g} s"
+        message = f"IPOPT did not converge ({status}){below_minimum(t_cap, optima and optima[0])}"
     elif worst > 1.0 + LIMIT_TOLERANCE:
         success, status = False, "Limit_Violation"
         message = f"independent check: peak/limit ratio {worst:.9f} > 1 ({worst_name})"

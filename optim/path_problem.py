@@ -112,7 +112,7 @@ from ._path_check import (
     tighten_used,
     tightening,
 )
-from ._verify import LIMIT_TOLERANCE, _energy_value_dict, failed
+from ._verify import LIMIT_TOLERANCE, _energy_value_dict, below_minimum, failed
 from .objective import objective_part
 from .options import ProblemOptions
 from .pareto import nearest_anchor
@@ -558,7 +558,9 @@ class PathProblem:
                    f"{self.check_period_s * 1e3:g} ms "
                    f"sample and both sides of every knot (chain rule, rne)")  # fmt: skip
         if not converged:
-            message = f"IPOPT did not converge ({status})"
+            fastest = self._min_time if self._optima is None else self._optima[0]
+            cap_s = cap if cap < _T_CAP_NONE else np.inf
+            message = f"IPOPT did not converge ({status}){below_minimum(cap_s, fastest)}"
         elif worst > 1.0 + LIMIT_TOLERANCE:
             success, status = False, "Limit_Violation"
             message = (f"independent dense check: peak/limit ratio {worst:.9f} > 1 ({worst_name}) "

@@ -132,6 +132,15 @@ def test_min_energy_at_a_looser_cap_uses_no_more_energy(problem, fastest):
     assert slow.energy_N2m2s <= fastest.energy_N2m2s * (1 + 1e-3)
 
 
+def test_a_cap_below_the_minimum_time_fails_and_says_so(problem, fastest):
+    cap = 0.9 * fastest.total_time_s
+    capped = problem.solve_min_energy(cap, warm_start=fastest)
+    assert not capped.success
+    assert f"time cap {cap:.6g} s is below the minimum time {fastest.total_time_s:.6g} s" in (
+        capped.message
+    ), capped.message
+
+
 def test_min_energy_of_positive_work_is_lower_at_a_looser_cap(rb08a3, problem):
     # positive mechanical work ∫ Σ max(τ q̇, 0) dt: friction work and the work of
     # accelerating fall as the motion slows (both values exact, the same model)
