@@ -38,7 +38,6 @@ default 2).
 
 from __future__ import annotations
 
-import difflib
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -48,7 +47,7 @@ from scipy.spatial.transform import Rotation
 
 import kinematics
 import planning
-from kinematics.tomlfile import parse_toml
+from kinematics.tomlfile import TomlReader, parse_toml
 from optim import (
     GRID_POINTS_RANGE,
     MAX_FRONT_POINTS,
@@ -109,14 +108,10 @@ def load_cartesian_task(path) -> CartesianTask:
     table = data.get("cartesian")
     if not isinstance(table, dict):
         raise CartesianTaskError(f"{path}: no [cartesian] table")
-    for key in sorted(set(data) - {"cartesian"}):
-        raise CartesianTaskError(f"{path}: {key}: unknown key; a Cartesian task has only "
-                                 "the [cartesian] table")  # fmt: skip
-    for key in sorted(set(table) - set(TASK_KEYS)):
-        close = difflib.get_close_matches(key, TASK_KEYS, n=1)
-        hint = f"did you mean '{close[0]}'? " if close else ""
-        raise CartesianTaskError(f"{path}: [cartesian] {key}: unknown key; {hint}allowed "
-                                 f"keys: {', '.join(TASK_KEYS)}")  # fmt: skip
+    # unknown keys: the same error (closest key, allowed keys) as the joint task files'
+    reader = TomlReader(data, path, CartesianTaskError)
+    reader.check_keys("", data, ("cartesian",))
+    reader.check_keys("cartesian", table, TASK_KEYS)
 
     def bad(key, why):
         return CartesianTaskError(f"{path}: [cartesian] {key} {why}, got {table.get(key)!r}")

@@ -204,9 +204,9 @@ def test_trade_off_says_when_the_front_is_below_the_energy_model_s_error():
         # a typo is refused, not silently dropped (the study would run on the defaults)
         (
             ("front_points = 3", "front_pionts = 3"),
-            r"\[cartesian\] front_pionts: unknown key; did you mean 'front_points'\?",
+            r"key 'cartesian.front_pionts': unknown key; did you mean 'front_points'\?",
         ),
-        (("[cartesian]", "speed = 1\n[cartesian]"), "speed: unknown key; a Cartesian task"),
+        (("[cartesian]", "speed = 1\n[cartesian]"), "key 'speed': unknown key; .*cartesian"),
         (("front_points = 3", "front_points = 100000"), "front_points must be .* <= 10000"),
     ],
 )
