@@ -61,8 +61,7 @@ _DOMINANCE_RTOL = 1e-9  # pareto_front: differences below this x the objective's
 
 
 def _as_objectives(times, energies) -> tuple[np.ndarray, np.ndarray]:
-    T = np.asarray(times, dtype=float).ravel()
-    E = np.asarray(energies, dtype=float).ravel()
+    T, E = (np.asarray(values, dtype=float).ravel() for values in (times, energies))
     if T.shape != E.shape:
         raise ValueError(f"times and energies must have the same length, got {T.size}, {E.size}")
     return T, E
@@ -468,8 +467,9 @@ def pareto_front(
         only on the problem and ``points``.
     workers : int
         Processes forked from this one (:mod:`optim._parallel`) for the front's
-        independent parts: the two chains (``"even"``, weighted) and ``"adaptive"``'s
-        second pass. The rows are the same bits for every ``workers``.
+        independent parts: the two chains (``"even"``, weighted), the bisection's open
+        gaps (``"hypervolume"``, ``"adaptive"``'s first pass: :func:`_bisection`) and
+        ``"adaptive"``'s second pass. The rows are the same bits for every ``workers``.
 
     Returns
     -------
@@ -504,7 +504,7 @@ def pareto_front(
                 for p in parameters]  # fmt: skip
         return flag_dominated(pd.DataFrame(rows))
     if spacing == "hypervolume":
-        return flag_dominated(pd.DataFrame(_hypervolume_rows(problem, points, anchors)))
+        return flag_dominated(pd.DataFrame(_hypervolume_rows(problem, points, anchors, workers)))
     if spacing == "adaptive":
         return flag_dominated(pd.DataFrame(_adaptive_rows(problem, points, anchors, workers)))
 
@@ -521,42 +521,47 @@ def pareto_front(
     return flag_dominated(pd.DataFrame([by_parameter[float(p)] for p in parameters]))
 
 
-def _hypervolume_rows(problem, points: int, anchors) -> list[dict[str, Any]]:
+def _hypervolume_rows(problem, points: int, anchors, workers: int = 1) -> list[dict[str, Any]]:
     """ε rows placed greedily where the front's staircase loses the most hypervolume:
     the ends (f = 0 and 1) first, each warm from its anchor; then, ``points`` − 2 times,
     the gap between neighbours (by f) with the largest rectangle (ΔT / T_span)·(ΔE /
     E_span) (next to a failed point: Δf²; ties: the faster gap) gets a point at its middle
     f, warm from the faster neighbour's primal-dual point (T below the cap: feasible).
     Returns the rows sorted by f."""
-    return [row for _, row, _ in _bisection(problem, points, anchors)]
+    return [row for _, row, _ in _bisection(problem, points, anchors, workers=workers)]
 
 
-def _bisection(problem, points: int, anchors, solved=None) -> list[tuple[float, dict, Any]]:
+def _bisection(problem, points: int, anchors, solved=None, workers: int = 1) -> list[tuple]:
     """(f, row, chain state) of :func:`_hypervolume_rows`, sorted by f; ``solved``: such
-    a list to go on from (default: the two ends)."""
-    if solved is None:
-        first = solve_link(problem, "epsilon", 0.0, anchors, 0)
-        if points == 1:
-            return [(0.0, *first)]
-        solved = [(0.0, *first), (1.0, *solve_link(problem, "epsilon", 1.0, anchors, 1))]
+    a list to go on from (default: the two ends). With ``workers`` > 1, each step's solve
+    runs beside those of the next largest open gaps, kept until the greedy order reaches
+    them: a gap's point depends on its two ends alone, so the rows are the same bits."""
+    if solved is None:  # the ends (one for one point): the anchors (_end_of_front)
+        solved = [(float(end), *solve_link(problem, "epsilon", float(end), anchors, end))
+                  for end in (0, 1)[:points]]  # fmt: skip
     span_t, span_e = spans(anchors)
 
     def area(left, right) -> float:
         (fa, a, _), (fb, b, _) = left, right
         if not (a["success"] and b["success"]) or span_t <= 0 or span_e <= 0:
             return (fb - fa) ** 2
-        return (
-            (b["total_time_s"] - a["total_time_s"])
-            / span_t
-            * ((a["energy_N2m2s"] - b["energy_N2m2s"]) / span_e)
-        )
+        dt, de = b["total_time_s"] - a["total_time_s"], a["energy_N2m2s"] - b["energy_N2m2s"]
+        return dt / span_t * (de / span_e)
 
+    def gap(i: int) -> tuple[float, float]:  # (f at its faster end, f at its middle)
+        return solved[i][0], 0.5 * (solved[i][0] + solved[i + 1][0])
+
+    ahead: dict[tuple[float, float], tuple] = {}  # gap -> (row, state), solved ahead
     while len(solved) < points:
-        gaps = [area(solved[i], solved[i + 1]) for i in range(len(solved) - 1)]
+        gaps = np.array([area(solved[i], solved[i + 1]) for i in range(len(solved) - 1)])
         i = int(np.argmax(gaps))
-        f = 0.5 * (solved[i][0] + solved[i + 1][0])
-        row, state = solve_link(problem, "epsilon", f, anchors, 0, solved[i][2])
-        solved.insert(i + 1, (f, row, state))
+        if gap(i) not in ahead:
+            others = [k for k in np.argsort(-gaps, kind="stable") if gap(k) not in ahead]
+            batch = [i, *(k for k in others if k != i)][: min(workers, points - len(solved))]
+            links = map_forked(lambda k: solve_link(problem, "epsilon", gap(k)[1], anchors, 0,
+                                                    solved[k][2]), batch, workers)  # fmt: skip
+            ahead.update(zip([gap(k) for k in batch], links, strict=True))
+        solved.insert(i + 1, (gap(i)[1], *ahead.pop(gap(i))))
     return solved
 
 
@@ -570,7 +575,7 @@ def _adaptive_rows(problem, points: int, anchors, workers: int = 1) -> list[dict
     (:func:`optim._parallel.map_forked`). When the model cannot be made (a degenerate
     front, fewer than two usable points), bisection goes on. Returns the rows sorted by f.
     """
-    solved = _bisection(problem, first_pass(points), anchors)
+    solved = _bisection(problem, first_pass(points), anchors, workers=workers)
     span_t, span_e = spans(anchors)
     ok = [(f, r, s) for f, r, s in solved if r["success"]]
     x = np.array([(r["total_time_s"] - anchors[0].total_time_s) / span_t if span_t > 0 else 0
@@ -582,7 +587,7 @@ def _adaptive_rows(problem, points: int, anchors, workers: int = 1) -> list[dict
     x, y = x[order], y[order]
     usable = usable and bool(np.all(np.diff(x - y) > 0))
     if not usable:
-        return [row for _, row, _ in _bisection(problem, points, anchors, solved)]
+        return [row for _, row, _ in _bisection(problem, points, anchors, solved, workers)]
     starts = [ok[i][2] for i in order]
     fractions = [float(f) for f in model_fractions(x, y, points - len(solved))]
 

@@ -164,12 +164,14 @@ def test_screened_path_solves_are_bit_identical_in_any_order(rb08a3, problems):
 
 @pytest.mark.skipif(not can_fork(), reason="no fork here: workers > 1 runs serially")
 def test_a_front_on_two_forked_workers_is_the_same_bits(problems):
-    # the adaptive placement's second pass (4 of 7 caps here) on two processes forked
-    # from this one, against the serial front of the other problem of the same path
+    # the adaptive placement on two processes forked from this one, against the serial
+    # front of the other problem of the same path: of its 11 caps, the first pass's
+    # bisection solves the middle, then two gaps side by side (the largest, and the next
+    # one ahead), then its last; the second pass solves the other 6, 3 per process
     problem, reference = map(_without_anchors, problems)
-    parallel = pareto_front(problem, 7, "epsilon", workers=2)
-    serial = pareto_front(reference, 7, "epsilon")
-    assert parallel["success"].all() and len(parallel) == 7
+    parallel = pareto_front(problem, 11, "epsilon", workers=2)
+    serial = pareto_front(reference, 11, "epsilon")
+    assert parallel["success"].all() and len(parallel) == 11
     clocks = ["wall_time_s", "solve_time_s"]
     columns = [c for c in serial.columns if c not in clocks]
     pd.testing.assert_frame_equal(parallel[columns], serial[columns], check_exact=True)
