@@ -16,6 +16,7 @@ from planning import JointPath, TimedJointPath, chain_rule, joint_path
 
 from ._verify import LIMIT_TOLERANCE
 from .options import ProblemOptions
+from .solution import Solution
 
 __all__ = [
     "default_grid_points",
@@ -82,6 +83,15 @@ def check_grid_points(grid_points) -> None:
         or not low <= grid_points <= high
     ):
         raise ValueError(f"grid_points must be an int in [{low}, {high}], got {grid_points!r}")
+
+
+def check_warm_start(warm_start) -> None:
+    """A :class:`optim.PathProblem` solve's ``warm_start``: None, a Solution of the problem
+    or its ``warm_start`` dict (anything else, e.g. True, would start cold unsaid)."""
+    if warm_start is None or isinstance(warm_start, (Solution, dict)):
+        return
+    raise TypeError(f"warm_start must be None, a Solution or its warm_start dict, got "
+                    f"{type(warm_start).__name__} {warm_start!r}")  # fmt: skip
 
 
 def finite_positive(value, name: str) -> float:

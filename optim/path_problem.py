@@ -103,6 +103,7 @@ from ._lexicographic import TIME_SLACK
 from ._path_check import (
     check_arguments,
     check_grid_points,
+    check_warm_start,
     default_grid_points,
     dense_ratios,
     fine_samples,
@@ -112,6 +113,7 @@ from ._path_check import (
     tighten_used,
     tightening,
 )
+from ._validation import check_time_cap
 from ._verify import LIMIT_TOLERANCE, _energy_value_dict, below_minimum, failed
 from .objective import objective_part
 from .options import ProblemOptions
@@ -211,9 +213,8 @@ class PathProblem:
             values = np.asarray(getattr(limits, name), float)
             if not (np.all(np.isfinite(values)) and np.all(values > 0)):
                 raise ValueError(f"robot {name} limits must be finite and > 0, got {values}")
-        self.tool_speed_m_s = (
-            None if tool_speed_m_s is None else finite_positive(tool_speed_m_s, "tool_speed_m_s")
-        )
+        speed = tool_speed_m_s
+        self.tool_speed_m_s = None if speed is None else finite_positive(speed, "tool_speed_m_s")
         self.check_period_s = finite_positive(check_period_s, "check_period_s")
         self.robot, self.joints, self.limits = robot, joints, limits
         self.jerk_limits, self.torque_limits = bool(jerk_limits), bool(torque_limits)
@@ -315,6 +316,7 @@ class PathProblem:
         T ≤ T_min (1 + :data:`optim._lexicographic.TIME_SLACK`) from the first stage's optimum
         (``lexicographic=False``: the first stage alone, whichever fastest motion IPOPT
         ends at, with exact energies unless ``exact=False``: NaN, a cheaper T_min)."""
+        check_warm_start(warm_start)
         if not lexicographic:
             return self._solve(1.0, 1.0, 1.0, _T_CAP_NONE, warm_start, weight=1.0, exact=exact)
         if warm_start is None:  # cold: a pure function of the problem, solved once
@@ -338,8 +340,7 @@ class PathProblem:
         second = self._solve(0.0, 1.0, self._energy_scale, cap, fastest, weight=1.0,
                              t_cap_label=cap)  # fmt: skip
         kept = second.success and second.nlp_objective_energy <= e1
-        # else the first stage's optimum as it is, now with its exact energies (re-solving it
-        # for them took 47 IPOPT iterations on weld_seam's quintic, an eighth of the total)
+        # else stage 1's optimum, now with exact energies (re-solved: 47 iterations, weld_seam)
         final = second if kept else self._verified(
             fastest.warm_start["x0"], True, fastest.status, 0, 1.0, None, _T_CAP_NONE,
             time.perf_counter(), fastest.warm_start, trajectory=fastest.trajectory)  # fmt: skip
@@ -362,9 +363,11 @@ class PathProblem:
         )
 
     def solve_min_energy(self, max_time_s: float | None = None, *, warm_start=None) -> Solution:
-        """Minimise E subject to T ≤ ``max_time_s`` (None: no cap)."""
-        cap = _T_CAP_NONE if max_time_s is None else finite_positive(max_time_s, "max_time_s")
-        if warm_start is None and max_time_s is not None:
+        """Minimise E subject to T ≤ ``max_time_s`` (None or inf: no cap)."""
+        check_warm_start(warm_start)
+        limit = check_time_cap(max_time_s)  # inf: no cap, the NLP's bound _T_CAP_NONE
+        cap = min(limit, _T_CAP_NONE)
+        if warm_start is None and np.isfinite(limit):
             fastest, cheapest = self.single_objective_optima()
             if fastest.success and cheapest.success:
                 span = max(cheapest.total_time_s - fastest.total_time_s, 0.0)
@@ -374,6 +377,7 @@ class PathProblem:
 
     def solve(self, weight: float, *, warm_start=None) -> Solution:
         """Minimise w·T/T_ref + (1 − w)·E/E_ref."""
+        check_warm_start(warm_start)
         weight = float(weight)
         if not (np.isfinite(weight) and 0.0 <= weight <= 1.0):
             raise ValueError(f"weight must be in [0, 1], got {weight}")
@@ -575,7 +579,7 @@ class PathProblem:
         ratios = {k: peaks[k] for k in ("position", "velocity", "acceleration", "jerk")}
         if self.tool_speed_m_s is not None:
             ratios["tool_speed"] = peaks["tool_speed"]
-        solution = Solution(
+        return Solution(
             success=success, status=status, message=message, weight=weight, max_time_s=max_time_s,
             durations_s=trajectory.durations.copy(), total_time_s=total,
             energy_N2m2s=float(metrics.torque_squared_N2m2s) if exact else np.nan,
@@ -590,7 +594,6 @@ class PathProblem:
             energy_values=_energy_value_dict(values) if exact else None, nlp_objective_energy=E_nlp,
             limit_ratios=ratios, time_cap_ratio=cap_ratio,
         )  # fmt: skip
-        return solution
 
     def _failed(self, status, message, weight, max_time_s, start, iterations=0) -> Solution:
         """A failed Solution that says why (:func:`optim._verify.failed`)."""

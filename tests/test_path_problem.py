@@ -141,6 +141,24 @@ def test_a_cap_below_the_minimum_time_fails_and_says_so(problem, fastest):
     ), capped.message
 
 
+def test_an_infinite_cap_is_no_cap_and_a_bad_warm_start_is_refused(problem, fastest):
+    # inf means no cap, as in TimeEnergyProblem (it was refused here); "3" is no cap of
+    # 3 s, and True or "no" would have started cold without a word
+    uncapped = problem.solve_min_energy(warm_start=fastest)
+    infinite = problem.solve_min_energy(np.inf, warm_start=fastest)
+    assert uncapped.success, uncapped.message
+    np.testing.assert_array_equal(infinite.durations_s, uncapped.durations_s)
+    assert infinite.energy_N2m2s == uncapped.energy_N2m2s
+    with pytest.raises(TypeError, match="max_time_s must be a number of seconds or None"):
+        problem.solve_min_energy("3")
+    for call in (lambda: problem.solve_min_time(warm_start=True),
+                 lambda: problem.solve(0.5, warm_start="no"),
+                 lambda: problem.solve_min_energy(1.0, warm_start=[1.0, 2.0])):  # fmt: skip
+        with pytest.raises(TypeError, match="warm_start must be None, a Solution or its "
+                                            "warm_start dict, got"):  # fmt: skip
+            call()
+
+
 def test_min_energy_of_positive_work_is_lower_at_a_looser_cap(rb08a3, problem):
     # positive mechanical work ∫ Σ max(τ q̇, 0) dt: friction work and the work of
     # accelerating fall as the motion slows (both values exact, the same model)
