@@ -57,6 +57,8 @@ class JointLimits:
 
         Position and torque limits are unchanged.
         """
+        if isinstance(factor, (str, bytes, bool, np.bool_)):  # float("2") would be 2
+            raise TypeError(f"limit scale factor must be a number, got {factor!r}")
         factor = float(factor)
         if not np.isfinite(factor) or factor <= 0.0:
             raise ValueError(f"limit scale factor must be finite and > 0, got {factor}")

@@ -115,6 +115,9 @@ def test_limits_dataclass(rb08a3):
     assert limits.velocity[0] == pytest.approx(170 * DEG)  # file says deg/s
     with pytest.raises(ValueError, match="scale factor"):
         limits.scaled(0.0)
+    for factor in ("2", True):  # numbers of the wrong kind, not read as 2 and 1
+        with pytest.raises(TypeError, match=f"scale factor must be a number, got {factor!r}"):
+            limits.scaled(factor)
     with pytest.raises(ValueError):
         limits.velocity[0] = 1.0  # read-only
     with pytest.raises(ValueError, match="velocity limits must be finite and positive"):
