@@ -463,7 +463,7 @@ def pareto_front(
         :mod:`studies.sweep` solves). ``"hypervolume"``: both ends first, then each new
         cap bisects the gap between neighbouring points whose staircase leaves the
         largest area undominated, (ΔT/T_span)·(ΔE/E_span), warm from the faster
-        neighbour (:func:`_hypervolume_rows`). All are deterministic: the caps depend
+        neighbour (:func:`_bisection`). All are deterministic: the caps depend
         only on the problem and ``points``.
     workers : int
         Processes forked from this one (:mod:`optim._parallel`) for the front's
@@ -504,7 +504,8 @@ def pareto_front(
                 for p in parameters]  # fmt: skip
         return flag_dominated(pd.DataFrame(rows))
     if spacing == "hypervolume":
-        return flag_dominated(pd.DataFrame(_hypervolume_rows(problem, points, anchors, workers)))
+        rows = [row for _, row, _ in _bisection(problem, points, anchors, workers=workers)]
+        return flag_dominated(pd.DataFrame(rows))
     if spacing == "adaptive":
         return flag_dominated(pd.DataFrame(_adaptive_rows(problem, points, anchors, workers)))
 
@@ -521,21 +522,15 @@ def pareto_front(
     return flag_dominated(pd.DataFrame([by_parameter[float(p)] for p in parameters]))
 
 
-def _hypervolume_rows(problem, points: int, anchors, workers: int = 1) -> list[dict[str, Any]]:
-    """ε rows placed greedily where the front's staircase loses the most hypervolume:
-    the ends (f = 0 and 1) first, each warm from its anchor; then, ``points`` − 2 times,
-    the gap between neighbours (by f) with the largest rectangle (ΔT / T_span)·(ΔE /
-    E_span) (next to a failed point: Δf²; ties: the faster gap) gets a point at its middle
-    f, warm from the faster neighbour's primal-dual point (T below the cap: feasible).
-    Returns the rows sorted by f."""
-    return [row for _, row, _ in _bisection(problem, points, anchors, workers=workers)]
-
-
 def _bisection(problem, points: int, anchors, solved=None, workers: int = 1) -> list[tuple]:
-    """(f, row, chain state) of :func:`_hypervolume_rows`, sorted by f; ``solved``: such
-    a list to go on from (default: the two ends). With ``workers`` > 1, each step's solve
-    runs beside those of the next largest open gaps, kept until the greedy order reaches
-    them: a gap's point depends on its two ends alone, so the rows are the same bits."""
+    """(f, row, chain state) of ε points placed greedily where the front's staircase loses
+    the most hypervolume, sorted by f: from the ends (the anchors) or ``solved`` (such a
+    list), the gap between neighbours with the largest (ΔT / T_span)·(ΔE / E_span) (by a
+    failed point: Δf²; ties: the faster) gets a point at its middle f, warm from the
+    faster neighbour (T below the cap: feasible), until there are ``points``. Beside
+    each solve, the other ``workers`` solve the likeliest next picks whose faster end is
+    solved (open gaps by area, this one's left half at a quarter of its area) for when
+    the greedy order reaches them: a point depends on its gap's ends alone (same bits)."""
     if solved is None:  # the ends (one for one point): the anchors (_end_of_front)
         solved = [(float(end), *solve_link(problem, "epsilon", float(end), anchors, end))
                   for end in (0, 1)[:points]]  # fmt: skip
@@ -551,16 +546,21 @@ def _bisection(problem, points: int, anchors, solved=None, workers: int = 1) -> 
     def gap(i: int) -> tuple[float, float]:  # (f at its faster end, f at its middle)
         return solved[i][0], 0.5 * (solved[i][0] + solved[i + 1][0])
 
+    def link(job: tuple) -> tuple:  # job: (its gap, the index of its faster end)
+        return solve_link(problem, "epsilon", job[0][1], anchors, 0, solved[job[1]][2])
+
     ahead: dict[tuple[float, float], tuple] = {}  # gap -> (row, state), solved ahead
     while len(solved) < points:
-        gaps = np.array([area(solved[i], solved[i + 1]) for i in range(len(solved) - 1)])
+        gaps = [area(solved[k], solved[k + 1]) for k in range(len(solved) - 1)]
         i = int(np.argmax(gaps))
         if gap(i) not in ahead:
-            others = [k for k in np.argsort(-gaps, kind="stable") if gap(k) not in ahead]
-            batch = [i, *(k for k in others if k != i)][: min(workers, points - len(solved))]
-            links = map_forked(lambda k: solve_link(problem, "epsilon", gap(k)[1], anchors, 0,
-                                                    solved[k][2]), batch, workers)  # fmt: skip
-            ahead.update(zip([gap(k) for k in batch], links, strict=True))
+            left_half = (gap(i)[0], 0.5 * (gap(i)[0] + gap(i)[1]))  # its left end: solved[i]
+            guesses = [(gaps[k], gap(k), k) for k in range(len(gaps)) if k != i]
+            guesses = sorted([g for g in [*guesses, (gaps[i] / 4, left_half, i)]
+                              if g[1] not in ahead], key=lambda g: -g[0])  # fmt: skip
+            jobs = [(gap(i), i), *(g[1:] for g in guesses)][: min(workers, points - len(solved))]
+            links = map_forked(link, jobs, workers)
+            ahead.update(zip([key for key, _ in jobs], links, strict=True))
         solved.insert(i + 1, (gap(i)[1], *ahead.pop(gap(i))))
     return solved
 
