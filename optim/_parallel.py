@@ -4,7 +4,9 @@ A front's independent parts (its two chains; the second pass of the adaptive ε
 placement, each point warm from a first-pass point) are solved by :func:`map_forked`:
 ``workers`` processes forked from this one, so each inherits the built problem (its
 CasADi solvers, caches and anchors; building ``PathProblem``'s NLP again takes
-seconds) and nothing but the item's index and the returned rows cross a pipe.
+seconds) and nothing but the item's index and the returned rows cross a pipe. The
+bisection's points, whose inputs appear one step at a time, are submitted one by one
+to a :func:`forked_pool` (forked once; each item carries its own warm start).
 
 Pure: each item's result is a function of the problem and the item alone (the solvers
 a worker builds, e.g. the row screening's, are functions of their inputs), so the rows
@@ -17,8 +19,10 @@ from __future__ import annotations
 
 import multiprocessing
 import sys
-from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import Future, ProcessPoolExecutor
+from contextlib import contextmanager
+from dataclasses import dataclass
 from typing import Any
 
 #: (function, items) of the running :func:`map_forked`: what the forked workers read
@@ -56,5 +60,43 @@ def map_forked(function: Callable[[Any], Any], items: Sequence[Any], workers: in
         context = multiprocessing.get_context("fork")
         with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
             return list(pool.map(_run, range(len(items))))
+    finally:
+        _JOB = None
+
+
+def _call(item: Any) -> Any:
+    return _JOB[0](item)
+
+
+@dataclass(frozen=True)
+class ForkedPool:
+    """:func:`forked_pool`'s handle: ``submit(item)`` → a Future of ``function(item)``."""
+
+    submit: Callable[[Any], Future]
+    workers: int  # 1: solved here, at once
+
+
+@contextmanager
+def forked_pool(function: Callable[[Any], Any], workers: int) -> Iterator[ForkedPool]:
+    """A pool of ``workers`` processes forked from this one when they start, each
+    inheriting its state then (what changes later must travel in the items, which are
+    pickled, as the results are; ``function`` never is). With one worker, or where
+    :func:`map_forked` cannot fork, each item is solved at once, here. Leaving the
+    block waits for the items still running. ``function`` must not raise."""
+    global _JOB
+    if check_workers(workers) <= 1 or not can_fork():
+
+        def submit(item: Any) -> Future:
+            done: Future = Future()
+            done.set_result(function(item))
+            return done
+
+        yield ForkedPool(submit, 1)
+        return
+    _JOB = (function, ())
+    try:
+        context = multiprocessing.get_context("fork")
+        with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+            yield ForkedPool(lambda item: pool.submit(_call, item), workers)
     finally:
         _JOB = None

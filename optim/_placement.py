@@ -1,8 +1,9 @@
 """Where the ε caps of a front go: the hypervolume-optimal placement on a model of the front.
 
-Pure numpy, no solver. :func:`optim.pareto_front` (``spacing="adaptive"``) solves a first
-pass of caps by hypervolume bisection, then asks :func:`model_fractions` where the
-remaining caps add the most hypervolume on a model of the front through the first pass.
+No solver of its own. :func:`optim.pareto_front` (``spacing="adaptive"``) solves a first
+pass of caps by hypervolume bisection (:func:`bisect`, the solves passed in), then asks
+:func:`model_fractions` where the remaining caps add the most hypervolume on a model of
+the front through the first pass.
 
 Coordinates are normalised by the front's ends: x = (T − T_min)/(T(E_min) − T_min) and
 y = (E − E_min)/(E(T_min) − E_min), both in [0, 1]; x is the ε fraction of the cap.
@@ -21,7 +22,11 @@ out between the gaps by a second dynamic programme over the gaps' gain tables.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
+
+from ._parallel import forked_pool
 
 #: samples of the model inside each gap (positions are chosen among them)
 GAP_SAMPLES = 160
@@ -163,3 +168,47 @@ def spans(anchors) -> tuple[float, float]:
     span_t = max(anchors[1].total_time_s - anchors[0].total_time_s, 0.0)
     span_e = max(anchors[0].energy_N2m2s - anchors[1].energy_N2m2s, 0.0)
     return span_t, span_e
+
+
+def bisect(link: Callable, solved: list, points: int, span_t: float, span_e: float,
+           workers: int = 1) -> list:  # fmt: skip
+    """Greedy hypervolume bisection: ``solved``, (f, row, state) sorted by f, grown in
+    place to ``points`` entries and returned. Each step the gap between neighbours with
+    the largest (ΔT / span_t)·(ΔE / span_e) (by a failed point: Δf²; ties: the faster)
+    gets a point at its middle f, ``link((f, state))`` → (row, state) warm from the
+    faster neighbour's state (T below the cap: feasible); ``link`` never raises.
+
+    On ``workers`` > 1 (:func:`optim._parallel.forked_pool`) the idle workers solve the
+    likeliest next picks whose faster end is solved (the open gaps by area, this one's
+    left half at a quarter of its area), never more solves at once than points still
+    missing, and a pick waits only for its own solve. A point depends on its gap's ends alone (its f
+    on both, its start on the faster), so the rows are the same bits for every
+    ``workers``; points solved ahead and never picked are dropped."""
+
+    def area(left, right) -> float:
+        (fa, a, _), (fb, b, _) = left, right
+        if not (a["success"] and b["success"]) or span_t <= 0 or span_e <= 0:
+            return (fb - fa) ** 2
+        dt, de = b["total_time_s"] - a["total_time_s"], a["energy_N2m2s"] - b["energy_N2m2s"]
+        return dt / span_t * (de / span_e)
+
+    def gap(i: int) -> tuple[float, float]:  # (f at its faster end, f at its middle)
+        return solved[i][0], 0.5 * (solved[i][0] + solved[i + 1][0])
+
+    with forked_pool(link, workers) as pool:
+        running = {}  # gap -> Future of its point's (row, state)
+        while len(solved) < points:
+            gaps = [area(solved[k], solved[k + 1]) for k in range(len(solved) - 1)]
+            i = int(np.argmax(gaps))
+            if gap(i) not in running:
+                running[gap(i)] = pool.submit((gap(i)[1], solved[i][2]))
+            half = (gap(i)[0], 0.5 * (gap(i)[0] + gap(i)[1]))  # its left end: solved[i]
+            guesses = [(gaps[k], gap(k), k) for k in range(len(gaps)) if k != i]
+            guesses = sorted([g for g in [*guesses, (gaps[i] / 4, half, i)]
+                              if g[1] not in running], key=lambda g: -g[0])  # fmt: skip
+            busy = sum(not future.done() for future in running.values())
+            room = min(pool.workers, points - len(solved)) - busy
+            for _, key, k in guesses[: max(room, 0) if pool.workers > 1 else 0]:
+                running[key] = pool.submit((key[1], solved[k][2]))
+            solved.insert(i + 1, (gap(i)[1], *running.pop(gap(i)).result()))
+    return solved

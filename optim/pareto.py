@@ -38,7 +38,7 @@ import numpy as np
 import pandas as pd
 
 from ._parallel import check_workers, map_forked
-from ._placement import first_pass, model_fractions, spans
+from ._placement import bisect, first_pass, model_fractions, spans
 from ._validation import check_count
 
 __all__ = [
@@ -524,45 +524,13 @@ def pareto_front(
 
 def _bisection(problem, points: int, anchors, solved=None, workers: int = 1) -> list[tuple]:
     """(f, row, chain state) of ε points placed greedily where the front's staircase loses
-    the most hypervolume, sorted by f: from the ends (the anchors) or ``solved`` (such a
-    list), the gap between neighbours with the largest (ΔT / T_span)·(ΔE / E_span) (by a
-    failed point: Δf²; ties: the faster) gets a point at its middle f, warm from the
-    faster neighbour (T below the cap: feasible), until there are ``points``. Beside
-    each solve, the other ``workers`` solve the likeliest next picks whose faster end is
-    solved (open gaps by area, this one's left half at a quarter of its area) for when
-    the greedy order reaches them: a point depends on its gap's ends alone (same bits)."""
+    the most hypervolume (:func:`optim._placement.bisect`, on ``workers``), sorted by f:
+    from the ends (the anchors) or ``solved`` (such a list), until there are ``points``."""
     if solved is None:  # the ends (one for one point): the anchors (_end_of_front)
         solved = [(float(end), *solve_link(problem, "epsilon", float(end), anchors, end))
                   for end in (0, 1)[:points]]  # fmt: skip
-    span_t, span_e = spans(anchors)
-
-    def area(left, right) -> float:
-        (fa, a, _), (fb, b, _) = left, right
-        if not (a["success"] and b["success"]) or span_t <= 0 or span_e <= 0:
-            return (fb - fa) ** 2
-        dt, de = b["total_time_s"] - a["total_time_s"], a["energy_N2m2s"] - b["energy_N2m2s"]
-        return dt / span_t * (de / span_e)
-
-    def gap(i: int) -> tuple[float, float]:  # (f at its faster end, f at its middle)
-        return solved[i][0], 0.5 * (solved[i][0] + solved[i + 1][0])
-
-    def link(job: tuple) -> tuple:  # job: (its gap, the index of its faster end)
-        return solve_link(problem, "epsilon", job[0][1], anchors, 0, solved[job[1]][2])
-
-    ahead: dict[tuple[float, float], tuple] = {}  # gap -> (row, state), solved ahead
-    while len(solved) < points:
-        gaps = [area(solved[k], solved[k + 1]) for k in range(len(solved) - 1)]
-        i = int(np.argmax(gaps))
-        if gap(i) not in ahead:
-            left_half = (gap(i)[0], 0.5 * (gap(i)[0] + gap(i)[1]))  # its left end: solved[i]
-            guesses = [(gaps[k], gap(k), k) for k in range(len(gaps)) if k != i]
-            guesses = sorted([g for g in [*guesses, (gaps[i] / 4, left_half, i)]
-                              if g[1] not in ahead], key=lambda g: -g[0])  # fmt: skip
-            jobs = [(gap(i), i), *(g[1:] for g in guesses)][: min(workers, points - len(solved))]
-            links = map_forked(link, jobs, workers)
-            ahead.update(zip([key for key, _ in jobs], links, strict=True))
-        solved.insert(i + 1, (gap(i)[1], *ahead.pop(gap(i))))
-    return solved
+    return bisect(lambda job: solve_link(problem, "epsilon", job[0], anchors, 0, job[1]),
+                  solved, points, *spans(anchors), workers)  # fmt: skip
 
 
 def _adaptive_rows(problem, points: int, anchors, workers: int = 1) -> list[dict[str, Any]]:

@@ -76,7 +76,7 @@ def test_study_runs_end_to_end(tmp_path, capsys, monkeypatch, time_law):
         return built[-1][0]
 
     monkeypatch.setattr(_figures, "speed_figure", record)
-    forked, inner = [], pareto.map_forked  # (items, workers) of each map
+    forked, inner = [], pareto.map_forked  # (items, workers) of each map: the second pass
 
     def spy(function, items, workers):
         forked.append((len(items), workers))
@@ -84,9 +84,8 @@ def test_study_runs_end_to_end(tmp_path, capsys, monkeypatch, time_law):
 
     monkeypatch.setattr(pareto, "map_forked", spy)
     main(["--task", str(task), "--out", str(out), "--workers", "2"])
-    if law == "constant_jerk":  # the first pass's middle (alone: its last point), then the
-        assert forked == [(1, 2), (2, 2)]  # second pass; with the linear jerk the fastest
-        # motion is also the least-energy one on this path: one motion, no front to place
+    if law == "constant_jerk":  # with the linear jerk the fastest motion is also the
+        assert forked == [(2, 2)]  # least-energy one on this path: one motion, no second pass
     assert made and set(made) == {law}  # every plan: both shapes, jerk off, stop-and-go
     for name in ("front.parquet", "front.csv", "knee.csv", "baselines.csv", "path3d.png",
                  "speed.png", "joints.png", "summary.md"):  # fmt: skip
