@@ -181,9 +181,9 @@ def bisect(link: Callable, solved: list, points: int, span_t: float, span_e: flo
     On ``workers`` > 1 (:func:`optim._parallel.forked_pool`) the idle workers solve the
     likeliest next picks whose faster end is solved (the open gaps by area, this one's
     left half at a quarter of its area), never more solves at once than points still
-    missing, and a pick waits only for its own solve. A point depends on its gap's ends alone (its f
-    on both, its start on the faster), so the rows are the same bits for every
-    ``workers``; points solved ahead and never picked are dropped."""
+    missing, and a pick waits only for its own solve. A point depends on its gap's ends
+    alone (its f on both, its start on the faster), so the rows are the same bits for
+    every ``workers``; points solved ahead and never picked are dropped."""
 
     def area(left, right) -> float:
         (fa, a, _), (fb, b, _) = left, right

@@ -166,8 +166,8 @@ def test_screened_path_solves_are_bit_identical_in_any_order(rb08a3, problems):
 def test_a_front_on_two_forked_workers_is_the_same_bits(problems):
     # the adaptive placement on two processes forked from this one, against the serial
     # front of the other problem of the same path: of its 11 caps, the first pass's
-    # bisection solves the middle, then two gaps side by side (the largest, and the next
-    # one ahead), then its last; the second pass solves the other 6, 3 per process
+    # bisection (3 between the ends) solves a guess beside its first pick, and uses it
+    # (a wrong start for the guesses fails this test); the second pass solves the other 6
     problem, reference = map(_without_anchors, problems)
     parallel = pareto_front(problem, 11, "epsilon", workers=2)
     serial = pareto_front(reference, 11, "epsilon")
