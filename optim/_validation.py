@@ -259,6 +259,16 @@ def check_warm_start(warm_start) -> None:
                     f"got {type(warm_start).__name__} {warm_start!r}")  # fmt: skip
 
 
+def check_weight(weight) -> float:
+    """A weighted solve's ``weight`` w as a float in [0, 1] (a string or bool refused)."""
+    if isinstance(weight, (str, bytes, bool, np.bool_)):
+        raise TypeError(f"weight must be a number in [0, 1], got {weight!r}")
+    w = float(weight)
+    if not np.isfinite(w) or not 0.0 <= w <= 1.0:
+        raise ValueError(f"weight must be in [0, 1], got {w}")
+    return w
+
+
 def check_time_cap(max_time_s) -> float:
     """A solve's ``max_time_s`` as its time cap, s: a number > 0, or None (no cap: inf)."""
     if isinstance(max_time_s, (str, bytes, bool, np.bool_)):

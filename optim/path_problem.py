@@ -113,7 +113,7 @@ from ._path_check import (
     tighten_used,
     tightening,
 )
-from ._validation import check_time_cap
+from ._validation import check_time_cap, check_weight
 from ._verify import LIMIT_TOLERANCE, _energy_value_dict, below_minimum, failed
 from .objective import objective_part
 from .options import ProblemOptions
@@ -378,9 +378,7 @@ class PathProblem:
     def solve(self, weight: float, *, warm_start=None) -> Solution:
         """Minimise w·T/T_ref + (1 − w)·E/E_ref."""
         check_warm_start(warm_start)
-        weight = float(weight)
-        if not (np.isfinite(weight) and 0.0 <= weight <= 1.0):
-            raise ValueError(f"weight must be in [0, 1], got {weight}")
+        weight = check_weight(weight)
         t_ref, e_ref = self.references
         if warm_start is None:
             warm_start = nearest_anchor("weighted", weight, self.single_objective_optima())

@@ -139,6 +139,7 @@ from ._validation import (
     check_time_cap,
     check_warm_start,
     check_waypoints,
+    check_weight,
 )
 from ._verify import failed
 from .constraints import limit_parts
@@ -432,9 +433,7 @@ class TimeEnergyProblem:
         status ``Reference_Failed``.
         """
         check_warm_start(warm_start)
-        weight = float(weight)
-        if not np.isfinite(weight) or not 0.0 <= weight <= 1.0:
-            raise ValueError(f"weight must be in [0, 1], got {weight}")
+        weight = check_weight(weight)
         if self._infeasible_reason is not None:  # the solve reports it
             return self._solve(weight, 1.0, 1.0, _T_CAP_NONE, False, weight=weight)
         try:

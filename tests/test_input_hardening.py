@@ -461,6 +461,8 @@ def test_a_warm_start_or_time_cap_of_the_wrong_kind_is_refused_before_any_solve(
             call()
     with pytest.raises(TypeError, match="max_time_s must be a number of seconds or None, got '3'"):
         problem.solve_min_energy("3")
+    with pytest.raises(TypeError, match=r"weight must be a number in \[0, 1\], got '0\.5'"):
+        problem.solve("0.5")  # not read as w = 0.5 (the same check as PathProblem's)
     assert "_solver" not in problem.__dict__  # nothing was solved (or built) for them
 
 

@@ -151,6 +151,8 @@ def test_an_infinite_cap_is_no_cap_and_a_bad_warm_start_is_refused(problem, fast
     assert infinite.energy_N2m2s == uncapped.energy_N2m2s
     with pytest.raises(TypeError, match="max_time_s must be a number of seconds or None"):
         problem.solve_min_energy("3")
+    with pytest.raises(TypeError, match=re.escape("weight must be a number in [0, 1], got '0.5'")):
+        problem.solve("0.5")
     for call in (lambda: problem.solve_min_time(warm_start=True),
                  lambda: problem.solve(0.5, warm_start="no"),
                  lambda: problem.solve_min_energy(1.0, warm_start=[1.0, 2.0])):  # fmt: skip
