@@ -1,12 +1,12 @@
 """Independent solves of one built problem on forked worker processes.
 
 A front's independent parts (its two chains; the second pass of the adaptive ε
-placement, each point warm from a first-pass point) are solved by :func:`map_forked`:
-``workers`` processes forked from this one, so each inherits the built problem (its
-CasADi solvers, caches and anchors; building ``PathProblem``'s NLP again takes
-seconds) and nothing but the item's index and the returned rows cross a pipe. The
-bisection's points, whose inputs appear one step at a time, are submitted one by one
-to a :func:`forked_pool` (forked once; each item carries its own warm start).
+placement, each point warm from a first-pass point) are solved by :func:`map_forked`,
+and the bisection's points, whose inputs appear one step at a time, are submitted one by
+one to a :func:`forked_pool`: ``workers`` processes forked from this one, so each
+inherits the built problem (its CasADi solvers, caches and anchors; building
+``PathProblem``'s NLP again takes seconds) and nothing but the items (each with its own
+warm start) and the returned rows cross a pipe.
 
 Pure: each item's result is a function of the problem and the item alone (the solvers
 a worker builds, e.g. the row screening's, are functions of their inputs), so the rows
@@ -25,12 +25,13 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any
 
-#: (function, items) of the running :func:`map_forked`: what the forked workers read
-_JOB: tuple[Callable[[Any], Any], Sequence[Any]] | None = None
+#: the function of the running :func:`forked_pool`: what the forked workers call
+_JOB: Callable[[Any], Any] | None = None
 
 
 def can_fork() -> bool:
-    """Whether :func:`map_forked` runs items on forked processes here."""
+    """Whether :func:`forked_pool` (and so :func:`map_forked`) solves on forked processes
+    here."""
     return sys.platform.startswith("linux") and "fork" in multiprocessing.get_all_start_methods()
 
 
@@ -41,31 +42,17 @@ def check_workers(workers) -> int:
     return workers
 
 
-def _run(index: int) -> Any:
-    function, items = _JOB
-    return function(items[index])
-
-
 def map_forked(function: Callable[[Any], Any], items: Sequence[Any], workers: int) -> list:
-    """``[function(item) for item in items]``, on up to ``workers`` forked processes.
-
-    ``function`` must not raise (a front's solves turn failures into rows); it and
-    ``items`` are never pickled, only the results are."""
-    global _JOB
-    workers = min(check_workers(workers), len(items))
-    if workers <= 1 or not can_fork():
-        return [function(item) for item in items]
-    _JOB = (function, items)
-    try:
-        context = multiprocessing.get_context("fork")
-        with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
-            return list(pool.map(_run, range(len(items))))
-    finally:
-        _JOB = None
+    """``[function(item) for item in items]``, on up to ``workers`` processes of a
+    :func:`forked_pool` (``function`` must not raise: a front's solves turn failures into
+    rows; it is never pickled, the items and results are)."""
+    with forked_pool(function, min(check_workers(workers), max(len(items), 1))) as pool:
+        futures = [pool.submit(item) for item in items]
+        return [future.result() for future in futures]
 
 
 def _call(item: Any) -> Any:
-    return _JOB[0](item)
+    return _JOB(item)
 
 
 @dataclass(frozen=True)
@@ -80,8 +67,8 @@ class ForkedPool:
 def forked_pool(function: Callable[[Any], Any], workers: int) -> Iterator[ForkedPool]:
     """A pool of ``workers`` processes forked from this one when they start, each
     inheriting its state then (what changes later must travel in the items, which are
-    pickled, as the results are; ``function`` never is). With one worker, or where
-    :func:`map_forked` cannot fork, each item is solved at once, here. Leaving the
+    pickled, as the results are; ``function`` never is). With one worker, or where it
+    cannot fork (:func:`can_fork`), each item is solved at once, here. Leaving the
     block waits for the items still running. ``function`` must not raise."""
     global _JOB
     if check_workers(workers) <= 1 or not can_fork():
@@ -93,7 +80,7 @@ def forked_pool(function: Callable[[Any], Any], workers: int) -> Iterator[Forked
 
         yield ForkedPool(submit, 1)
         return
-    _JOB = (function, ())
+    _JOB = function
     try:
         context = multiprocessing.get_context("fork")
         with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
