@@ -259,10 +259,16 @@ def check_warm_start(warm_start) -> None:
                     f"got {type(warm_start).__name__} {warm_start!r}")  # fmt: skip
 
 
+def _not_text(value, name: str, kind: str) -> None:
+    """TypeError "``name`` must be ``kind``" for a string or bool, which float() would take
+    ("3" as 3, True as 1)."""
+    if isinstance(value, (str, bytes, bool, np.bool_)):
+        raise TypeError(f"{name} must be {kind}, got {value!r}")
+
+
 def check_weight(weight) -> float:
     """A weighted solve's ``weight`` w as a float in [0, 1] (a string or bool refused)."""
-    if isinstance(weight, (str, bytes, bool, np.bool_)):
-        raise TypeError(f"weight must be a number in [0, 1], got {weight!r}")
+    _not_text(weight, "weight", "a number in [0, 1]")
     w = float(weight)
     if not np.isfinite(w) or not 0.0 <= w <= 1.0:
         raise ValueError(f"weight must be in [0, 1], got {w}")
@@ -271,8 +277,7 @@ def check_weight(weight) -> float:
 
 def check_time_cap(max_time_s) -> float:
     """A solve's ``max_time_s`` as its time cap, s: a number > 0, or None (no cap: inf)."""
-    if isinstance(max_time_s, (str, bytes, bool, np.bool_)):
-        raise TypeError(f"max_time_s must be a number of seconds or None, got {max_time_s!r}")
+    _not_text(max_time_s, "max_time_s", "a number of seconds or None")
     cap = np.inf if max_time_s is None else float(max_time_s)
     if np.isnan(cap) or cap <= 0:
         raise ValueError(f"max_time_s must be > 0, got {max_time_s}")

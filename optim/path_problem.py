@@ -561,8 +561,7 @@ class PathProblem:
                    f"sample and both sides of every knot (chain rule, rne)")  # fmt: skip
         if not converged:
             fastest = self._min_time if self._optima is None else self._optima[0]
-            cap_s = cap if cap < _T_CAP_NONE else np.inf
-            message = f"IPOPT did not converge ({status}){below_minimum(cap_s, fastest)}"
+            message = f"IPOPT did not converge ({status}){below_minimum(cap, fastest)}"
         elif worst > 1.0 + LIMIT_TOLERANCE:
             success, status = False, "Limit_Violation"
             message = (f"independent dense check: peak/limit ratio {worst:.9f} > 1 ({worst_name}) "
