@@ -141,11 +141,19 @@ def default_grid_points(joints: JointPath, limits, tool_speed_m_s=None) -> int:
     return int(np.clip(round(KNOTS_PER_S * estimate), low, high))
 
 
+#: The time between rest knots (:func:`_rest_knots`) as a fraction of the density's time
+#: per knot (1/41 s), which overestimates the solved pieces' (on the 5-corner seam a
+#: median of 14 ms): with 1 the seam's rest pieces took 24.5 ms each and weld_seam's
+#: T_min was 5.108577 s against 5.108157 s before; with 2/3, 16.4 ms and 5.107814 s
+REST_KNOT_TIME = 2 / 3
+
+
 def knot_grid(
     joints: JointPath, limits, points: int, jerk: bool = True, tool_speed_m_s=None
 ) -> np.ndarray:
     """Knots: the path's piece boundaries plus ``points`` knots equidistributed in the time
-    the joint limits allow locally, refined geometrically towards both ends (start-up).
+    the joint limits allow locally, and at both ends the knots of a start from rest
+    (:func:`_rest_knots`).
 
     The density is 1/v_cap(s), v_cap = min over joints of v_max/|q'| and √(a_max/|q''|)
     and, with a tool speed limit, v_tool/|p'| (the tiny study task at 0.3 m/s: solved
@@ -162,13 +170,49 @@ def knot_grid(
     base = np.interp(np.linspace(0.0, cum[-1], points), cum, g.s_m)
     length = joints.length_m
     step = length / points
-    ends = step * np.geomspace(0.02, 0.5, 5)
+    if jerk:
+        tau, room = REST_KNOT_TIME * cum[-1] / points, 0.5 * length - step
+        middle, spacing = 0.5 * (base[1:] + base[:-1]), np.diff(base)
+
+        def base_spacing(s_m):
+            return np.interp(s_m, middle, spacing)
+
+        start = _rest_knots(g.dq_rad_m[0], limits, tau, room, base_spacing)
+        stop = length - _rest_knots(g.dq_rad_m[-1], limits, tau, room,
+                                    lambda d: base_spacing(length - d))[::-1]  # fmt: skip
+    else:  # geometric: the rest knots cost the seam's T_min 1.8700 -> 1.8718 s without jerk
+        start = step * np.geomspace(0.02, 0.5, 5)
+        stop = length - start[::-1]
     boundaries = np.asarray(getattr(joints.path, "boundaries_m", [0.0, length]), float)
-    fixed = np.unique(np.concatenate([ends, length - ends, boundaries, [0.0, length]]))
+    fixed = np.unique(np.concatenate([start, stop, boundaries, [0.0, length]]))
     # a base knot next to a fixed one would make a sliver piece (its row (Δs − …)/Δs is
     # then scaled by 1/Δs: IPOPT declared the seam infeasible with a 1e-8 m piece)
     near = np.min(np.abs(base[:, None] - fixed[None, :]), axis=1) < 0.3 * np.min(np.diff(base))
+    if jerk:  # the rest knots' own zones
+        near |= (base < start[-1]) | (base > stop[0])
     return np.union1d(fixed, base[~near])
+
+
+def _rest_knots(dq_end, limits, tau: float, room: float, base_spacing) -> np.ndarray:
+    """Distances (m) from a rest end of the knots of a jerk-limited start from rest, one
+    every ``tau`` seconds: s_k = J (kτ)³/6 with J = min over joints of j_max/|q'_j| at that
+    end (at rest the joint jerk is q' s⃛), as long as their spacing stays within that of
+    the base knots there (``base_spacing(d)``, d the distance from the end) and s_k within
+    ``room`` (> 0); at least one knot.
+
+    From rest ṡ grows like t², so knots equidistributed in s there (and geometric ones)
+    made the first pieces 1.5–5× longer in time than the median (on the 5-corner seam the
+    first six 0.0114–0.0774 s, the median 0.014 s) and the start and stop slower. With
+    these at about the same number of pieces, T_min 2.60617 -> 2.59899 s on the seam
+    (152, 154 pieces), 4.03387 -> 4.02777 s on the 12-point contour (236, 240), septic
+    blends of ``benchmarks/bench_cartesian.py``.
+    """
+    path_jerk = np.min(limits.jerk / np.maximum(np.abs(dq_end), 1e-12))
+    s = path_jerk * (np.arange(1, 1001) * tau) ** 3 / 6
+    spacing = np.diff(np.concatenate([[0.0], s]))
+    keep = np.cumprod((spacing <= base_spacing(s)) & (s <= room)).astype(bool)
+    keep[0] = True
+    return np.minimum(s[keep], room)
 
 
 #: Largest step of the fine samples, m: the Hermite interpolant between them

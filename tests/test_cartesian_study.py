@@ -61,9 +61,12 @@ def _ratio_lines(fig) -> dict:
 def test_study_runs_end_to_end(tmp_path, capsys, monkeypatch, time_law):
     task = tmp_path / "tiny.toml"
     # 5 points: the adaptive placement's second pass (2 caps) runs on the forked workers;
-    # the linear jerk asked for by the task file (the command line's: the next test)
+    # the linear jerk asked for by the task file (the command line's: the next test).
+    # At 400 mm/s the constant jerk's fastest motion is not its least-energy one (at 300
+    # they are one motion: 1.169773 s both, septic)
     law_key = f"\ntime_law = '{time_law}'" if time_law else ""
-    task.write_text(TASK.replace("front_points = 3", "front_points = 5" + law_key))
+    task.write_text(TASK.replace("front_points = 3", "front_points = 5" + law_key)
+                    .replace("tool_speed_mm_s = 300.0", "tool_speed_mm_s = 400.0"))  # fmt: skip
     law = time_law or "constant_jerk"  # None: the default
     made = []  # the time law of every PathProblem the run builds
     monkeypatch.setattr(PathProblem, "_build",
@@ -84,8 +87,8 @@ def test_study_runs_end_to_end(tmp_path, capsys, monkeypatch, time_law):
 
     monkeypatch.setattr(pareto, "map_forked", spy)
     main(["--task", str(task), "--out", str(out), "--workers", "2"])
-    if law == "constant_jerk":  # with the linear jerk the fastest motion is also the
-        assert forked == [(2, 2)]  # least-energy one on this path: one motion, no second pass
+    if law == "constant_jerk":  # the linear jerk's front spans 5e-7 of E here: not asserted
+        assert forked == [(2, 2)]
     assert made and set(made) == {law}  # every plan: both shapes, jerk off, stop-and-go
     for name in ("front.parquet", "front.csv", "knee.csv", "baselines.csv", "path3d.png",
                  "speed.png", "joints.png", "summary.md"):  # fmt: skip
@@ -218,11 +221,12 @@ def test_bad_task_files_name_the_key(tmp_path, edit, key):
 
 
 # T_min (s) and exact E (N²·m²·s) of the shipped weld seam along its septic blends, as
-# studies.cartesian solves them (PathProblem's grid sized from the path, 318 knots, and
-# the task's tool speed; 5.137936 s and 452 173.8 on the task file's former 100 knots).
+# studies.cartesian solves them (PathProblem's grid sized from the path, 318 pieces, and
+# the task's tool speed; 5.137936 s and 452 173.8 on the task file's former 100 knots,
+# 5.109400 s and 449 986.1 before the knots of the start from rest and the stop).
 # A change that makes either worse fails; one that makes it better fails too, to be
 # pinned anew with its commit saying why.
-WELD_SEAM_GOLDEN = (5.109399513726421, 449986.1150795098)
+WELD_SEAM_GOLDEN = (5.109041656376838, 449967.7945570055)
 
 
 def test_shipped_weld_seam_minimum_time_is_pinned():

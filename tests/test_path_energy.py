@@ -91,10 +91,13 @@ def test_nlp_energy_converges_far_below_the_trapezoid(rb08a3, joints):
         trapezoid.append(abs(_trapezoid(problem, x) - reference) / reference)
         # the Solution's exact energy is computed apart from the NLP: the same value
         assert fastest.energy_N2m2s == pytest.approx(reference, rel=1e-9)
-    # measured: 2.8e-5 and 2.7e-6 (28 and 44 knots), the trapezoid 7.5e-3 and 2.3e-3
+    # measured: 1.3e-5 and 4.8e-7, the trapezoid 7.6e-4 and 3.8e-4 (with the geometric
+    # end knots before the knots of the start from rest: 2.8e-5 and 2.7e-6, the
+    # trapezoid 7.5e-3 and 2.3e-3, its error then mostly in the long first pieces)
     assert errors[1] < errors[0] / 4, errors
+    assert errors[0] <= 3e-5 and errors[1] <= 3e-6, errors
     for corrected, plain in zip(errors, trapezoid, strict=True):
-        assert corrected <= plain / 100, (errors, trapezoid)
+        assert corrected <= plain / 30, (errors, trapezoid)
 
 
 def test_tightening_is_per_joint_and_per_piece():
