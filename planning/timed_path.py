@@ -135,15 +135,19 @@ class TimeLaw:
 
     def derivative(self, t, order: int = 0, side: str = "right") -> np.ndarray:
         """d^order s / dt^order at times ``t`` (M,), order 0…3; ``side`` at a knot."""
+        if order not in (0, 1, 2, 3):
+            raise ValueError(f"order must be 0, 1, 2 or 3, got {order!r}")
+        return self.derivatives(t, (order,), side)[0]
+
+    def derivatives(self, t, orders=(0, 1, 2, 3), side: str = "right") -> tuple[np.ndarray, ...]:
+        """:meth:`derivative` of each order in ``orders`` (each 0…3) at times ``t`` (M,),
+        the pieces looked up once (the same bits as one call per order)."""
         t = np.clip(np.atleast_1d(np.asarray(t, float)), 0.0, self.duration)
         b = self.breakpoints
         k = np.clip(np.searchsorted(b, t, side=side) - 1, 0, b.size - 2)
-        tau = t - b[k]
-        if order not in (0, 1, 2, 3):
-            raise ValueError(f"order must be 0, 1, 2 or 3, got {order!r}")
-        s, v, a, j = self.s_m[k], self.v_m_s[k], self.a_m_s2[k], self.jerk_m_s3[k]
-        value = piece_law(v, a, j, self.snaps[k], tau)[int(order)]
-        return np.clip(s + value, 0.0, self.length_m) if order == 0 else value
+        law = piece_law(self.v_m_s[k], self.a_m_s2[k], self.jerk_m_s3[k], self.snaps[k], t - b[k])
+        return tuple(np.clip(self.s_m[k] + law[0], 0.0, self.length_m) if order == 0
+                     else law[order] for order in orders)  # fmt: skip
 
 
 @dataclass(frozen=True, eq=False)
@@ -183,7 +187,7 @@ class TimedJointPath:
     def motion(self, t, side: str = "right") -> JointMotion:
         """q, q̇, q̈, q⃛ at times ``t`` (M,) by the chain rule; ``side`` at a knot."""
         t = np.clip(np.atleast_1d(np.asarray(t, float)), 0.0, self.duration)
-        law = [self.law.derivative(t, k, side) for k in range(4)]
+        law = self.law.derivatives(t, (0, 1, 2, 3), side)
         m = joint_motion(self.joints, t, *law, side=side)
         self._zero_held(m.qd_rad_s, m.qdd_rad_s2, m.qddd_rad_s3)
         return m
@@ -207,7 +211,7 @@ class TimedJointPath:
         the chain rule of :meth:`motion` on the s-derivatives it needs only, the same bits
         (the energy pass's q̇ alone in its root finding, q, q̇, q̈ elsewhere: no q‴, q⃛)."""
         t = np.clip(np.atleast_1d(np.asarray(t, float)), 0.0, self.duration)
-        s, v, a = (self.law.derivative(t, k) for k in range(3))
+        s, v, a = self.law.derivatives(t, (0, 1, 2))
         orders = sorted(set().union(*({0: {0}, 1: {1}, 2: {1, 2}}[d] for d in derivatives)))
         g = dict(zip(orders, self.joints.derivatives(s, orders), strict=True))
         v_, a_ = v[:, None], a[:, None]

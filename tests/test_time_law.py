@@ -1,5 +1,6 @@
-"""planning.TimeLaw.time_at: t(s) of a constant-jerk law, against scipy's brentq on each
-sample's cubic (an independent root finder) and against s(t) = s itself."""
+"""planning.TimeLaw: t(s) of a constant-jerk law, against scipy's brentq on each sample's
+cubic (an independent root finder) and against s(t) = s itself; s(t) and its derivatives
+against the Taylor polynomial of each piece written out."""
 
 from __future__ import annotations
 
@@ -64,3 +65,41 @@ def test_time_at_past_a_piece_end_gives_the_end():
                     law.length_m)  # fmt: skip
     t = short.time_at(short.s_m[1:] - 1e-10)  # in piece k, beyond its cubic's reach
     np.testing.assert_array_equal(t, short.breakpoints[1:])
+
+
+def _taylor(law: TimeLaw, t: float, side: str) -> list[float]:
+    """s, ṡ, s̈, s⃛ at t from the piece's Taylor polynomial, one sample at a time (the
+    piece found by a loop: at a knot the one after it for ``side="right"``)."""
+    b = law.breakpoints
+    i = 0
+    while i < b.size - 2 and (t > b[i + 1] or (side == "right" and t == b[i + 1])):
+        i += 1
+    x = t - b[i]
+    s0, v, a, j, e = (float(c[i]) for c in (law.s_m, law.v_m_s, law.a_m_s2, law.jerk_m_s3,
+                                            law.end_jerks))  # fmt: skip
+    snap = (e - j) / law.durations[i]
+    return [min(max(s0 + v * x + a * x**2 / 2 + j * x**3 / 6 + snap * x**4 / 24, 0.0),
+                law.length_m),
+            v + a * x + j * x**2 / 2 + snap * x**3 / 6, a + j * x + snap * x**2 / 2,
+            j + snap * x]  # fmt: skip
+
+
+def test_derivatives_are_the_taylor_polynomials_of_the_pieces():
+    law = _rest_to_rest_law(3)
+    # a jerk linear in each piece (its knots not integrated: each piece on its own)
+    end_jerks = law.jerk_m_s3 * (1 + 0.3 * np.sin(np.arange(law.jerk_m_s3.size)))
+    linear = TimeLaw(law.breakpoints, law.s_m, law.v_m_s, law.a_m_s2, law.jerk_m_s3,
+                     law.length_m, end_jerks)  # fmt: skip
+    t = np.concatenate([np.linspace(0.0, law.duration, 301), law.breakpoints])
+    for each in (law, linear):
+        for side in ("left", "right"):
+            reference = np.array([_taylor(each, float(x), side) for x in t])
+            values = each.derivatives(t, (0, 1, 2, 3), side)
+            for order in range(4):
+                scale = np.max(np.abs(reference[:, order]))
+                np.testing.assert_allclose(values[order], reference[:, order], rtol=0,
+                                           atol=1e-13 * scale)  # fmt: skip
+                # one order alone: the same bits as that order among all four
+                np.testing.assert_array_equal(each.derivative(t, order, side), values[order])
+            np.testing.assert_array_equal(each.derivatives(t, (2, 0), side),
+                                          (values[2], values[0]))  # fmt: skip
