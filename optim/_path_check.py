@@ -143,7 +143,7 @@ def default_grid_points(joints: JointPath, limits, tool_speed_m_s=None) -> int:
 
 #: The time between rest knots (:func:`_rest_knots`) as a fraction of the density's time
 #: per knot (1/41 s), which overestimates the solved pieces' (on the 5-corner seam a
-#: median of 14 ms): with 1 the seam's rest pieces took 24.5 ms each and weld_seam's
+#: median of 14 ms): with 1 the seam's rest pieces took 24.5 ms each and weld_seam's quintic
 #: T_min was 5.108577 s against 5.108157 s before; with 2/3, 16.4 ms and 5.107814 s
 REST_KNOT_TIME = 2 / 3
 
@@ -269,10 +269,9 @@ def dense_ratios(
     t_fine[np.searchsorted(fine.s_m, knots_m)] = law.breakpoints  # knots exactly
     t_fill = _fill(t_fine, check_period_s)
     parts = [
-        (chain_rule(fine, t_fine, *(law.derivative(t_fine, k) for k in (1, 2, 3))), "right", None),
+        (chain_rule(fine, t_fine, *law.derivatives(t_fine, (1, 2, 3))), "right", None),
         (chain_rule(sample_rows(left, slice(1, None)), law.breakpoints[1:],
-                    *(law.derivative(law.breakpoints[1:], k, "left") for k in (1, 2, 3))),
-         "left", None),
+                    *law.derivatives(law.breakpoints[1:], (1, 2, 3), "left")), "left", None),
     ]  # fmt: skip
     lim = limits
     middle, half = lim.position.mean(axis=1), np.diff(lim.position, axis=1).ravel() / 2
@@ -287,12 +286,11 @@ def dense_ratios(
         if lim.torque is not None:
             tau = robot.rne(m.q_rad, m.qd_rad_s, m.qdd_rad_s2, friction=friction)
             values["torque"] = np.abs(tau) / lim.torque
+        s_dot = law.derivative(m.time_s, 1, side)
         if tool_speed_m_s is not None:
             speed = np.linalg.norm(path.derivative(m.s_m, 1, side), axis=1)
-            values["tool_speed"] = (speed * law.derivative(m.time_s, 1, side) / tool_speed_m_s)[
-                :, None
-            ]
-        values["s_dot"] = -law.derivative(m.time_s, 1, side)[:, None]
+            values["tool_speed"] = (speed * s_dot / tool_speed_m_s)[:, None]
+        values["s_dot"] = -s_dot[:, None]
         return values
 
     out: dict[str, list] = {}
@@ -325,7 +323,7 @@ def dense_ratios(
 def _interpolation_margin(bound, law, t, lim, half) -> dict[str, np.ndarray]:
     """Bounds of the ratio errors from q^(k) errors ``bound`` (4, n) by the chain rule:
     |Δq̇| ≤ e₁|ṡ|, |Δq̈| ≤ e₂ṡ² + e₁|s̈|, |Δq⃛| ≤ e₃|ṡ|³ + 3e₂|ṡ s̈| + e₁|s⃛|, |Δq| ≤ e₀."""
-    v, a, j = (np.abs(law.derivative(t, k))[:, None] for k in (1, 2, 3))
+    v, a, j = (np.abs(d)[:, None] for d in law.derivatives(t, (1, 2, 3)))
     e0, e1, e2, e3 = bound
     return {
         "velocity": e1 * v / lim.velocity,
