@@ -141,6 +141,10 @@ def default_grid_points(joints: JointPath, limits, tool_speed_m_s=None) -> int:
     return int(np.clip(round(KNOTS_PER_S * estimate), low, high))
 
 
+#: The knots next to each end, × the mean knot spacing: without jerk limits (knots of an
+#: acceleration-limited start, s_k = A (kτ)²/2, cost the seam's T_min 1.8700 -> 1.8718 s)
+#: and where a start from rest does not end within half the path (:func:`_rest_knots`)
+GEOMETRIC_ENDS = np.geomspace(0.02, 0.5, 5)
 #: The time between rest knots (:func:`_rest_knots`) as a fraction of the density's time
 #: per knot (1/41 s), which overestimates the solved pieces' (on the 5-corner seam a
 #: median of 14 ms): with 1 the seam's rest pieces took 24.5 ms each and weld_seam's quintic
@@ -170,35 +174,39 @@ def knot_grid(
     base = np.interp(np.linspace(0.0, cum[-1], points), cum, g.s_m)
     length = joints.length_m
     step = length / points
+    ends = [step * GEOMETRIC_ENDS] * 2
     if jerk:
         tau, room = REST_KNOT_TIME * cum[-1] / points, 0.5 * length - step
         middle, spacing = 0.5 * (base[1:] + base[:-1]), np.diff(base)
 
-        def base_spacing(s_m):
-            return np.interp(s_m, middle, spacing)
+        def base_spacing(d, end):  # d: distance from the end
+            return np.interp(d if end == 0 else length - d, middle, spacing)
 
-        start = _rest_knots(g.dq_rad_m[0], limits, tau, room, base_spacing)
-        stop = length - _rest_knots(g.dq_rad_m[-1], limits, tau, room,
-                                    lambda d: base_spacing(length - d))[::-1]  # fmt: skip
-    else:  # geometric: the rest knots cost the seam's T_min 1.8700 -> 1.8718 s without jerk
-        start = step * np.geomspace(0.02, 0.5, 5)
-        stop = length - start[::-1]
+        ends = [_rest_knots(g.dq_rad_m[-end], limits, tau, room,
+                            lambda d, end=end: base_spacing(d, end)) for end in (0, 1)]  # fmt: skip
+    geometric = [e is None for e in ends]  # a path too short to end its start from rest
+    ends = [step * GEOMETRIC_ENDS if e is None else e for e in ends]
+    start, stop = ends[0], length - ends[1][::-1]
     boundaries = np.asarray(getattr(joints.path, "boundaries_m", [0.0, length]), float)
     fixed = np.unique(np.concatenate([start, stop, boundaries, [0.0, length]]))
     # a base knot next to a fixed one would make a sliver piece (its row (Δs − …)/Δs is
     # then scaled by 1/Δs: IPOPT declared the seam infeasible with a 1e-8 m piece)
     near = np.min(np.abs(base[:, None] - fixed[None, :]), axis=1) < 0.3 * np.min(np.diff(base))
-    if jerk:  # the rest knots' own zones
-        near |= (base < start[-1]) | (base > stop[0])
+    if not geometric[0]:  # the rest knots' own zones
+        near |= base < start[-1]
+    if not geometric[1]:
+        near |= base > stop[0]
     return np.union1d(fixed, base[~near])
 
 
-def _rest_knots(dq_end, limits, tau: float, room: float, base_spacing) -> np.ndarray:
+def _rest_knots(dq_end, limits, tau: float, room: float, base_spacing) -> np.ndarray | None:
     """Distances (m) from a rest end of the knots of a jerk-limited start from rest, one
     every ``tau`` seconds: s_k = J (kτ)³/6 with J = min over joints of j_max/|q'_j| at that
-    end (at rest the joint jerk is q' s⃛), as long as their spacing stays within that of
-    the base knots there (``base_spacing(d)``, d the distance from the end) and s_k within
-    ``room`` (> 0); at least one knot.
+    end (at rest the joint jerk is q' s⃛), up to the last one spaced within the base
+    knots there (``base_spacing(d)``, d the distance from the end); None where that start
+    does not end within ``room`` (m) of the end (a path too short to reach the speed of its
+    base knots: a 10 mm chord of glue_contour's stop-and-go took 317 pieces instead of 49
+    with its rest knots run to the middle, and 23.5 s CPU instead of 3.3 s).
 
     From rest ṡ grows like t², so knots equidistributed in s there (and geometric ones)
     made the first pieces 1.5–5× longer in time than the median (on the 5-corner seam the
@@ -209,10 +217,10 @@ def _rest_knots(dq_end, limits, tau: float, room: float, base_spacing) -> np.nda
     """
     path_jerk = np.min(limits.jerk / np.maximum(np.abs(dq_end), 1e-12))
     s = path_jerk * (np.arange(1, 1001) * tau) ** 3 / 6
-    spacing = np.diff(np.concatenate([[0.0], s]))
-    keep = np.cumprod((spacing <= base_spacing(s)) & (s <= room)).astype(bool)
-    keep[0] = True
-    return np.minimum(s[keep], room)
+    wide = np.flatnonzero(np.diff(np.concatenate([[0.0], s])) > base_spacing(s))
+    if wide.size == 0 or wide[0] == 0 or s[wide[0] - 1] > room:
+        return None
+    return s[: wide[0]]
 
 
 #: Largest step of the fine samples, m: the Hermite interpolant between them
