@@ -14,9 +14,10 @@ import numpy as np
 import pytest
 from test_path_problem import DOWN, GRID, POINTS, READY, SLACK, TOL
 
+import optim._path_check as _path_check
 import optim.path_problem as path_problem
 from optim import PathProblem
-from optim._path_check import DEFAULT_GRID_RANGE, default_grid_points, knot_grid
+from optim._path_check import DEFAULT_GRID_RANGE, GEOMETRIC_ENDS, default_grid_points, knot_grid
 from planning import joint_path, smooth_corners
 
 
@@ -129,3 +130,32 @@ def test_grid_points_is_checked(rb08a3, joints):
     for bad in (7, 5001, 12.0, True, "auto"):
         with pytest.raises(ValueError, match="grid_points"):
             PathProblem(rb08a3, joints, grid_points=bad)
+
+
+def test_rest_knots_beat_geometric_ends_with_as_many_pieces(rb08a3, joints, monkeypatch):
+    # the knots of a jerk-limited start from rest (optim._path_check._rest_knots) against
+    # the geometric end knots with at least as many pieces: measured 0.865404 s (79 pieces)
+    # against 0.866599 s (81; 0.875620 s at the default grid's 50)
+    rest = PathProblem(rb08a3, joints)
+    fastest = rest.solve_min_time(lexicographic=False, exact=False)
+    h = fastest.trajectory.law.durations
+    # the first pieces no longer take far longer than the rest (geometric: 0.0329 s first,
+    # median 0.0100 s)
+    assert np.max(h[:5]) < 1.5 * np.median(h)
+    monkeypatch.setattr(_path_check, "_rest_knots", lambda *args: None)
+    geometric = PathProblem(rb08a3, joints, grid_points=70)
+    assert geometric.n_segments >= rest.n_segments
+    slower = geometric.solve_min_time(lexicographic=False, exact=False)
+    assert fastest.success and slower.success
+    assert fastest.total_time_s < slower.total_time_s
+
+
+def test_a_path_too_short_to_end_its_start_from_rest_keeps_the_geometric_ends(rb08a3):
+    # a 10 mm line never reaches the speed of its base knots: rest knots to its middle
+    # made 317 pieces of glue_contour's 10 mm chords, where 49 did
+    line = smooth_corners(np.array([POINTS[0], POINTS[0] + [0.01, 0.0, 0.0]]), TOL, [DOWN] * 2)
+    joints = joint_path(rb08a3, line, rb08a3.ik_nearest(line.pose(0.0)[0], READY))
+    points = default_grid_points(joints, rb08a3.limits)
+    knots = knot_grid(joints, rb08a3.limits, points, True)
+    assert joints.length_m == pytest.approx(0.01)
+    assert knots.size <= points + 2 * len(GEOMETRIC_ENDS) + 2
