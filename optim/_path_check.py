@@ -179,11 +179,12 @@ def knot_grid(
         tau, room = REST_KNOT_TIME * cum[-1] / points, 0.5 * length - step
         middle, spacing = 0.5 * (base[1:] + base[:-1]), np.diff(base)
 
-        def base_spacing(d, end):  # d: distance from the end
-            return np.interp(d if end == 0 else length - d, middle, spacing)
+        def spacing_at(s_m):
+            return np.interp(s_m, middle, spacing)
 
-        ends = [_rest_knots(g.dq_rad_m[-end], limits, tau, room,
-                            lambda d, end=end: base_spacing(d, end)) for end in (0, 1)]  # fmt: skip
+        ends = [_rest_knots(g.dq_rad_m[0], limits, tau, room, spacing_at),
+                _rest_knots(g.dq_rad_m[-1], limits, tau, room,
+                            lambda d: spacing_at(length - d))]  # fmt: skip
     geometric = [e is None for e in ends]  # a path too short to end its start from rest
     ends = [step * GEOMETRIC_ENDS if e is None else e for e in ends]
     start, stop = ends[0], length - ends[1][::-1]

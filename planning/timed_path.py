@@ -135,19 +135,20 @@ class TimeLaw:
 
     def derivative(self, t, order: int = 0, side: str = "right") -> np.ndarray:
         """d^order s / dt^order at times ``t`` (M,), order 0…3; ``side`` at a knot."""
-        if order not in (0, 1, 2, 3):
-            raise ValueError(f"order must be 0, 1, 2 or 3, got {order!r}")
         return self.derivatives(t, (order,), side)[0]
 
     def derivatives(self, t, orders=(0, 1, 2, 3), side: str = "right") -> tuple[np.ndarray, ...]:
         """:meth:`derivative` of each order in ``orders`` (each 0…3) at times ``t`` (M,),
         the pieces looked up once (the same bits as one call per order)."""
+        for order in orders:
+            if isinstance(order, bool) or order not in (0, 1, 2, 3):
+                raise ValueError(f"order must be 0, 1, 2 or 3, got {order!r}")
         t = np.clip(np.atleast_1d(np.asarray(t, float)), 0.0, self.duration)
         b = self.breakpoints
         k = np.clip(np.searchsorted(b, t, side=side) - 1, 0, b.size - 2)
         law = piece_law(self.v_m_s[k], self.a_m_s2[k], self.jerk_m_s3[k], self.snaps[k], t - b[k])
         return tuple(np.clip(self.s_m[k] + law[0], 0.0, self.length_m) if order == 0
-                     else law[order] for order in orders)  # fmt: skip
+                     else law[int(order)] for order in orders)  # fmt: skip
 
 
 @dataclass(frozen=True, eq=False)

@@ -5,6 +5,7 @@ against the Taylor polynomial of each piece written out."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from scipy.optimize import brentq
 
 from planning import TimeLaw
@@ -103,3 +104,12 @@ def test_derivatives_are_the_taylor_polynomials_of_the_pieces():
                 np.testing.assert_array_equal(each.derivative(t, order, side), values[order])
             np.testing.assert_array_equal(each.derivatives(t, (2, 0), side),
                                           (values[2], values[0]))  # fmt: skip
+
+
+def test_a_bad_order_is_named():
+    law = _rest_to_rest_law(0)
+    for bad in (4, -1, True, "1"):
+        with pytest.raises(ValueError, match=f"order must be 0, 1, 2 or 3, got {bad!r}"):
+            law.derivatives([0.1], (1, bad))
+    with pytest.raises(ValueError, match="got 4"):
+        law.derivative(0.1, 4)
