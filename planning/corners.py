@@ -224,7 +224,7 @@ def smooth_corners(
         whose blend needs more than half a segment (names the corner, both lengths).
     """
     P = _check_points(points_m)
-    number = np.ndim(tolerance_m) == 0 and not isinstance(tolerance_m, (str, bytes, bool))
+    number = np.ndim(tolerance_m) == 0 and not isinstance(tolerance_m, (str, bytes, bool, np.bool_))
     tol = float(tolerance_m) if number else np.nan  # a string "0.01" too is refused
     if not np.isfinite(tol) or tol <= 0.0:
         raise CornerSmoothingError(f"tolerance_m must be finite and > 0 m, got {tolerance_m!r}")

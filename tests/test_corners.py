@@ -346,7 +346,7 @@ def test_bad_points_raise_naming_the_value(points, match):
         smooth_corners(points, 1 * MM)
 
 
-@pytest.mark.parametrize("tol", [0.0, -1e-3, np.nan, np.inf, [1e-3, 2e-3], "0.01", True])
+@pytest.mark.parametrize("tol", [0.0, -1e-3, np.nan, np.inf, [1e-3, 2e-3], "0.01", True, np.True_])
 def test_bad_tolerance_raises(tol):
     with pytest.raises(CornerSmoothingError, match=r"tolerance_m must be finite and > 0"):
         smooth_corners(SEAM_M, tol)
