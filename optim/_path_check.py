@@ -174,7 +174,7 @@ def knot_grid(
     base = np.interp(np.linspace(0.0, cum[-1], points), cum, g.s_m)
     length = joints.length_m
     step = length / points
-    ends = [step * GEOMETRIC_ENDS] * 2
+    rest = [None, None]  # distances from the start and from the stop; None: geometric
     if jerk:
         tau, room = REST_KNOT_TIME * cum[-1] / points, 0.5 * length - step
         middle, spacing = 0.5 * (base[1:] + base[:-1]), np.diff(base)
@@ -182,20 +182,19 @@ def knot_grid(
         def spacing_at(s_m):
             return np.interp(s_m, middle, spacing)
 
-        ends = [_rest_knots(g.dq_rad_m[0], limits, tau, room, spacing_at),
+        rest = [_rest_knots(g.dq_rad_m[0], limits, tau, room, spacing_at),
                 _rest_knots(g.dq_rad_m[-1], limits, tau, room,
                             lambda d: spacing_at(length - d))]  # fmt: skip
-    geometric = [e is None for e in ends]  # a path too short to end its start from rest
-    ends = [step * GEOMETRIC_ENDS if e is None else e for e in ends]
-    start, stop = ends[0], length - ends[1][::-1]
+    start, stop = (step * GEOMETRIC_ENDS if d is None else d for d in rest)
+    stop = length - stop[::-1]
     boundaries = np.asarray(getattr(joints.path, "boundaries_m", [0.0, length]), float)
     fixed = np.unique(np.concatenate([start, stop, boundaries, [0.0, length]]))
     # a base knot next to a fixed one would make a sliver piece (its row (Δs − …)/Δs is
     # then scaled by 1/Δs: IPOPT declared the seam infeasible with a 1e-8 m piece)
     near = np.min(np.abs(base[:, None] - fixed[None, :]), axis=1) < 0.3 * np.min(np.diff(base))
-    if not geometric[0]:  # the rest knots' own zones
+    if rest[0] is not None:  # the rest knots' own zones
         near |= base < start[-1]
-    if not geometric[1]:
+    if rest[1] is not None:
         near |= base > stop[0]
     return np.union1d(fixed, base[~near])
 
