@@ -15,6 +15,10 @@ turn and twice (off-on, then on-off, so load drifts hit both), in the same proce
 * **ε front**: ``pareto_front(points, "epsilon")`` (the default adaptive placement) and
   the even one (``spacing="even"``), and the **weighted front**; CPU s after the anchors.
 
+Then, screened, the default ε front's **wall** seconds on one worker and on two
+(``workers=2``: forked processes, :mod:`optim._parallel`), alternated 1, 2, 1, 2 and the
+better of each kept; the 2-worker rows must be the same bits as the 1-worker ones.
+
 Each time is the better of the two rounds (CPU seconds, ``time.process_time``). The
 same optimum: the largest relative difference of T and E between screened and
 unscreened at the same cap, over the warm solves and the even ε front; for the weighted
@@ -141,6 +145,13 @@ def measure(name: str, torque: bool, points: int, n_caps: int) -> dict:
         forward = [(s.total_time_s, s.energy_N2m2s) for s in r["warm"]]
         identical &= forward == [(s.total_time_s, s.energy_N2m2s) for s in r["reverse"][::-1]]
     row["identical"] = identical
+    walls, fronts = {1: [], 2: []}, []
+    for workers in (1, 2, 1, 2):
+        wall = time.perf_counter()
+        fronts.append(pareto_front(problem, points, "epsilon", workers=workers))
+        walls[workers].append(time.perf_counter() - wall)
+    row["front_wall_s"] = (min(walls[1]), min(walls[2]))
+    row["workers_identical"] = all(_frames_equal(f, on["ε front"]) for f in fronts)
     return row
 
 
@@ -203,9 +214,10 @@ def main(argv: list[str] | None = None) -> None:
     print(
         f"| task | torque | rows | {' | '.join(labels)} | same optimum: ε max rel ΔT, ΔE "
         "| weighted: rel ΔJ (ΔT, ΔE) "
-        "| adaptive caps moved | failed | bit-identical |"
+        "| adaptive caps moved | failed | bit-identical "
+        "| ε front wall s, 1 → 2 workers (same bits) |"
     )
-    print("|---|---|---:|" + "---:|" * len(labels) + "---:|---:|---:|---:|---|")
+    print("|---|---|---:|" + "---:|" * len(labels) + "---:|---:|---:|---:|---|---:|")
     for r in rows:
         if "rows" not in r:
             torque = "on" if r["torque"] else "off"
@@ -216,7 +228,9 @@ def main(argv: list[str] | None = None) -> None:
         print(f"| {r['task']} | {'on' if r['torque'] else 'off'} | {r['rows']} | "
               f"{' | '.join(cells)} | {r['same_optimum']:.1e} | {r['same_objective']:.1e} "
               f"({r['weighted_moves']:.1e}) | {r['adaptive_cap_move']:.1e} "
-              f"| {r['failed']} | {'yes' if r['identical'] else '**no**'} |")  # fmt: skip
+              f"| {r['failed']} | {'yes' if r['identical'] else '**no**'} "
+              f"| {r['front_wall_s'][0]:.3f} → {r['front_wall_s'][1]:.3f} "
+              f"({'yes' if r['workers_identical'] else '**no**'}) |")  # fmt: skip
     if args.long:
         print("\n| long path | CPU s | wall s | iterations | status | T_min s | load |")
         print("|---|---:|---:|---:|---|---:|---|")
