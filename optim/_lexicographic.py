@@ -74,6 +74,19 @@ Minimum energy (:func:`optima`)
     least-energy trajectories" is that point itself; it is solved from several starts
     (E is not convex in the durations) and the least exact energy wins, the spread
     recorded (:attr:`optim.Solution.energy_spread`).
+
+The two ends of a front (:func:`front_ends`)
+    Stage 1 is a local optimum, and of an NLP whose rows a refinement may have tightened
+    more than another motion needs, so the minimum-energy solve can end at a checked
+    motion that is faster than the minimum time *and* no costlier: along a two-corner
+    path with a 0.25 m/s tool speed (``optim.PathProblem``) stage 1 ended at
+    2.522973930 s, and the minimum energy, warm from it, at 2.522921500 s with less
+    energy; minimum time warm from that motion ended at 2.522984694 s (its refinement
+    tightened other rows). A front anchored at the slower end would be dominated by its
+    own other end, so the fronts' time anchor is then the minimum-energy motion (both
+    ends are that one motion), and its message gives the minimum-time solve's T and E.
+    ``solve_min_time`` itself still returns its own result: it does not depend on
+    whether a front was solved before.
 """
 
 from __future__ import annotations
@@ -187,14 +200,23 @@ def _outcome(solution: Solution, cap: float) -> str:
 def optima(problem, fastest: Solution | None = None) -> tuple[Solution, Solution]:
     """(minimum time, minimum energy): the lexicographic minimum time (cold) and the least
     exact energy of the minimum-energy solves from the starts of
-    ``problem.options.energy_starts`` (the first on a tie), with their spread in
-    ``energy_spread``. ``fastest``: the minimum time when already solved (cold)."""
+    ``problem.options.energy_starts`` (:func:`least_energy`), the two ends as
+    :func:`front_ends` makes them. ``fastest``: the minimum time when already solved
+    (cold)."""
     fastest = problem.solve_min_time(warm_start=False) if fastest is None else fastest
     starts = [problem.solve_min_energy(None, warm_start=start)
               for start in _energy_starts(problem, fastest)]  # fmt: skip
+    return front_ends(fastest, least_energy(starts))
+
+
+def least_energy(starts: list[Solution]) -> Solution:
+    """The successful solve of least exact energy among the minimum-energy solves from
+    several starts (the first on a tie; the first start if none succeeded), with their
+    spread (max − min) / min in ``energy_spread``, said in the message beyond
+    :data:`ENERGY_AGREEMENT`."""
     good = [s for s in starts if s.success]
     if not good:
-        return fastest, starts[0]
+        return starts[0]
     energies = np.array([s.objective_energy for s in good])
     best = good[int(np.argmin(energies))]
     spread = float((energies.max() - energies.min()) / energies.min())
@@ -204,7 +226,23 @@ def optima(problem, fastest: Solution | None = None) -> tuple[Solution, Solution
             message=f"{best.message}; the best of {len(good)} starts, whose energies spread "
             f"{spread:.2e} relative (the optimum may be local)",
         )
-    return fastest, dataclasses.replace(best, energy_spread=spread)
+    return dataclasses.replace(best, energy_spread=spread)
+
+
+def front_ends(fastest: Solution, cheapest: Solution) -> tuple[Solution, Solution]:
+    """(time anchor, energy anchor) of a front from its minimum-time and minimum-energy
+    solves: ``cheapest`` at both ends where it is the faster and no costlier successful
+    motion (it dominates ``fastest``; module docstring), else the two as they are."""
+    if not (fastest.success and cheapest.success
+            and cheapest.total_time_s < fastest.total_time_s
+            and cheapest.objective_energy <= fastest.objective_energy):  # fmt: skip
+        return fastest, cheapest
+    note = (f"; the front's time anchor too: faster than the minimum-time solve's motion "
+            f"(T = {fastest.total_time_s:.12g} s, exact {fastest.energy_model} "
+            f"{fastest.objective_energy:.12g}, a local optimum of its refined NLP) and no "
+            f"costlier, so it dominates that motion")  # fmt: skip
+    anchor = dataclasses.replace(cheapest, message=cheapest.message + note, weight=fastest.weight)
+    return anchor, cheapest
 
 
 def _energy_starts(problem, fastest) -> list:

@@ -99,7 +99,7 @@ from planning import TimedJointPath, TimeLaw, dense_joint_path
 
 from . import _path_nlp as _nlp
 from . import _screen
-from ._lexicographic import TIME_SLACK
+from ._lexicographic import TIME_SLACK, front_ends, least_energy
 from ._path_check import (
     check_arguments,
     check_grid_points,
@@ -128,6 +128,9 @@ JERK_OFF_FACTOR = _nlp.JERK_OFF_FACTOR
 #: The time laws of ``PathProblem(time_law=)`` (module docstring)
 TIME_LAWS = tuple(_nlp.JERKS_PER_PIECE)
 _T_CAP_NONE = 1e6  # s: no time cap
+#: the starts of :attr:`ProblemOptions.energy_starts` a path has (the minimum energy's)
+PATH_ENERGY_STARTS = ("min_time", "stretched")
+STRETCH = 1.15  # "stretched": the minimum-time law slowed by this factor
 # a cold start that IPOPT ends as infeasible is retried: the same guess with the adaptive
 # barrier (the contour task: 28 iterations, where the monotone one failed from the first
 # two guesses), then slower guesses (the 12-point contour, 100 knots, jerk on: infeasible
@@ -363,16 +366,22 @@ class PathProblem:
         )
 
     def solve_min_energy(self, max_time_s: float | None = None, *, warm_start=None) -> Solution:
-        """Minimise E subject to T ≤ ``max_time_s`` (None or inf: no cap)."""
+        """Minimise E subject to T ≤ ``max_time_s`` (None or inf: no cap).
+
+        ``warm_start`` None (default): from the nearer end of the front
+        (:meth:`single_objective_optima`; without a cap, its minimum-energy end, so the
+        result is the front's energy anchor re-solved, whatever start that one won from)."""
         check_warm_start(warm_start)
         limit = check_time_cap(max_time_s)  # inf: no cap, the NLP's bound _T_CAP_NONE
         cap = min(limit, _T_CAP_NONE)
-        if warm_start is None and np.isfinite(limit):
+        if warm_start is None:
             fastest, cheapest = self.single_objective_optima()
-            if fastest.success and cheapest.success:
+            if fastest.success and cheapest.success and np.isfinite(limit):
                 span = max(cheapest.total_time_s - fastest.total_time_s, 0.0)
                 fraction = (cap - fastest.total_time_s) / span if span > 0 else 1.0
                 warm_start = nearest_anchor("epsilon", fraction, (fastest, cheapest))
+            else:
+                warm_start = cheapest if cheapest.success else fastest
         return self._solve(0.0, 1.0, self._energy_scale, cap, warm_start, max_time_s=max_time_s)
 
     def solve(self, weight: float, *, warm_start=None) -> Solution:
@@ -387,21 +396,47 @@ class PathProblem:
     def single_objective_optima(self) -> tuple[Solution, Solution]:
         """(minimum-time, minimum-energy) solutions, cached: the ends of every front.
 
-        Where the minimum-energy solve (from the minimum time) ends with no less exact energy
-        than the fastest motion (0.003 % more on glue_contour: a local minimum of its own
-        refined NLP), the fastest motion is both ends and says so: a one-point front."""
+        The minimum energy is solved from each start of ``options.energy_starts`` that a
+        path has (:data:`PATH_ENERGY_STARTS`: the minimum-time motion, and that motion
+        slowed by :data:`STRETCH`, its s(t/1.15); the joint-space starts ``initial`` and
+        ``stop_and_go`` are skipped) and the least exact energy wins, the spread kept
+        (:func:`optim._lexicographic.least_energy`): the s-grid NLP is not convex. On the
+        12-point contour (septic) the slowed start ended 1.45e-5 lower than the one from
+        the minimum time, along a two-corner path at 0.25 m/s 1.91e-5 lower *and*
+        faster; on ``weld_seam`` 4e-8 and 2e-6 higher. A cold start from the initial
+        guess reached the same optima as the slowed one on those five paths and shapes,
+        in 2–5× its time (81–133 iterations against 36–59). Where the minimum energy
+        ends with no less exact energy than the fastest motion (0.003 % more on
+        glue_contour: a local minimum of its own refined NLP), the fastest motion is both
+        ends and says so: a one-point front; where it ends faster than the minimum time
+        and no costlier, it is both ends (:func:`optim._lexicographic.front_ends`)."""
         if self._optima is None:
             fastest = self.solve_min_time()
-            cheapest = self._solve(0.0, 1.0, self._energy_scale, _T_CAP_NONE,
-                                   fastest if fastest.success else None)  # fmt: skip
+            names = [n for n in self.options.energy_starts if n in PATH_ENERGY_STARTS]
+            starts = [self._energy_start(n, fastest) for n in names or ["min_time"]]
+            cheapest = least_energy([self._solve(0.0, 1.0, self._energy_scale, _T_CAP_NONE, x)
+                                     for x in starts if x is not False])  # fmt: skip
             if (fastest.success and cheapest.success
                     and cheapest.objective_energy >= fastest.objective_energy):  # fmt: skip
                 note = (f"; also the least-energy motion found: the minimum-energy solve from "
                         f"it ended at exact E = {cheapest.objective_energy:.12g} "
                         f"{self.energy_objective.unit}, no less than this motion's")  # fmt: skip
                 cheapest = replace(fastest, message=fastest.message + note)
-            self._optima = (fastest, cheapest)
+            self._optima = front_ends(fastest, cheapest)
         return self._optima
+
+    def _energy_start(self, name: str, fastest: Solution):
+        """A start of the minimum energy (:data:`PATH_ENERGY_STARTS`): the minimum-time
+        Solution (None: the initial guess, if it failed), or its law slowed by
+        :data:`STRETCH` as a primal start (False: none, if it failed)."""
+        if name == "min_time":
+            return fastest if fastest.success else None
+        if not fastest.success:
+            return False
+        v, a, h, j, je = self._split(np.asarray(fastest.warm_start["x0"], float))
+        k = STRETCH  # s(t/k): ṡ/k, s̈/k², durations × k, jerks / k³
+        return {"x0": np.concatenate([v / k, a / k**2, h * k, j / k**3,
+                                      *([] if je is None else [je / k**3])])}  # fmt: skip
 
     def _start_point(self, warm_start) -> tuple[dict, dict]:
         """(IPOPT start, row tightening factors) of a warm start: a Solution of this

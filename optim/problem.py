@@ -415,7 +415,9 @@ class TimeEnergyProblem:
         least exact energy wins (the first on a tie; :func:`optim._lexicographic.optima`):
         E is not convex in the durations (on the Puma 560 cycle the starts end 1.2 %
         apart); the starts' spread is kept as ``energy_spread`` and, beyond 1e-6, said in
-        the message.
+        the message. Where that motion is faster than the minimum time and no costlier, it
+        is both ends (:func:`optim._lexicographic.front_ends`); :meth:`solve_min_time`
+        still returns its own.
         """
         if self._optima is None:
             self._optima = optima(self)

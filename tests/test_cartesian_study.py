@@ -10,6 +10,7 @@ import pytest
 
 import kinematics
 import optim.pareto as pareto
+import optim.path_problem as path_problem
 from optim import PathProblem
 from studies import _figures, cartesian
 from studies._figures import speed_figure
@@ -62,8 +63,8 @@ def test_study_runs_end_to_end(tmp_path, capsys, monkeypatch, time_law):
     task = tmp_path / "tiny.toml"
     # 5 points: the adaptive placement's second pass (2 caps) runs on the forked workers;
     # the linear jerk asked for by the task file (the command line's: the next test).
-    # At 400 mm/s the constant jerk's fastest motion is not its least-energy one (at 300
-    # they are one motion: 1.169773 s both, septic)
+    # At 400 mm/s, the minimum energy solved from the minimum time only, the constant
+    # jerk's fastest motion is not its least-energy one (at 300 they are one motion)
     law_key = f"\ntime_law = '{time_law}'" if time_law else ""
     task.write_text(TASK.replace("front_points = 3", "front_points = 5" + law_key)
                     .replace("tool_speed_mm_s = 300.0", "tool_speed_mm_s = 400.0"))  # fmt: skip
@@ -86,6 +87,9 @@ def test_study_runs_end_to_end(tmp_path, capsys, monkeypatch, time_law):
         return inner(function, items, workers)
 
     monkeypatch.setattr(pareto, "map_forked", spy)
+    # the minimum energy from the minimum time only: from the slowed law too, on these 16
+    # knots, it ends at a motion as fast or faster and no costlier, a front of one motion
+    monkeypatch.setattr(path_problem, "PATH_ENERGY_STARTS", ("min_time",))
     main(["--task", str(task), "--out", str(out), "--workers", "2"])
     if law == "constant_jerk":  # the linear jerk's front spans 5e-7 of E here: not asserted
         assert forked == [(2, 2)]

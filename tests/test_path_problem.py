@@ -17,6 +17,7 @@ from robot_variants import rb08a3_urdf
 from test_corners import _distance_to_polyline
 
 from optim import PathProblem, pareto_front
+from optim.path_problem import PATH_ENERGY_STARTS, STRETCH
 from planning import JointPathError, joint_path, smooth_corners
 
 MM = 1e-3
@@ -322,11 +323,47 @@ def test_a_min_energy_solve_above_the_fastest_makes_the_front_that_one_point(
     solves = []
     monkeypatch.setattr(problem, "_solve", lambda *a, **k: solves.append(a) or worse)
     fast, cheap = problem.single_objective_optima()
-    assert fast is fastest and len(solves) == 1
+    assert fast is fastest and len(solves) == len(PATH_ENERGY_STARTS)  # one per start
     assert cheap.total_time_s == fastest.total_time_s
     assert cheap.energy_N2m2s == fastest.energy_N2m2s
     assert "also the least-energy motion found" in cheap.message
     front = pareto_front(problem, 5, "epsilon")
-    assert len(solves) == 1  # no ε solve
+    assert len(solves) == len(PATH_ENERGY_STARTS)  # no ε solve
     assert front["success"].all() and (front["total_time_s"] == fastest.total_time_s).all()
     assert (front["energy_N2m2s"] == fastest.energy_N2m2s).all()
+
+
+def test_a_faster_and_cheaper_min_energy_motion_is_both_ends_of_the_front(rb08a3):
+    """Along this two-corner path at 0.25 m/s the minimum-time solve ends in a local
+    optimum of its refined NLP (2.522974 s); the minimum energy from the slowed
+    minimum-time law ends faster and cheaper. Before, the front was anchored at the
+    slower motion and ``solve_min_energy()`` (then a cold solve) returned one that
+    dominated every point of it. Oracle: dominance, between what the problem returns."""
+    q0 = np.radians([0.0, -60.0, 20.0, 0.0, -50.0, 0.0])
+    corners = rb08a3.fk(q0)[:3, 3] + np.array([[0, 0, 0], [0.2, 0, 0], [0.2, 0.2, 0],
+                                               [0, 0.2, 0.05]])  # fmt: skip
+    problem = PathProblem(rb08a3, smooth_corners(corners, 0.01), q_start=q0,
+                          tool_speed_m_s=0.25)  # fmt: skip
+    own = problem.solve_min_time()
+    fast, cheap = problem.single_objective_optima()
+    assert fast.success and cheap.success
+    alone = problem.solve_min_energy()  # warm from the energy anchor, as the front's
+    front = pareto_front(problem, 3, "epsilon")
+    for motion in (own, cheap, alone, *(row for _, row in front.iterrows())):
+        dominates = (motion.total_time_s < fast.total_time_s
+                     and motion.energy_N2m2s <= fast.energy_N2m2s)  # fmt: skip
+        assert not dominates, (motion.total_time_s, motion.energy_N2m2s)
+    assert fast.total_time_s < own.total_time_s  # this path's case: the anchor moved
+    assert "dominates that motion" in fast.message and "best of 2 starts" in fast.message
+    assert front["total_time_s"].min() >= fast.total_time_s
+
+
+def test_the_slowed_start_is_the_minimum_time_law_at_a_slower_clock(problem, fastest):
+    """The "stretched" start is s(t/k): the same path positions at k times the time."""
+    start = problem._energy_start("stretched", fastest)["x0"]
+    slow, quick = problem.law(start), problem.law(fastest.warm_start["x0"])
+    t = np.linspace(0.0, quick.duration, 301)
+    np.testing.assert_allclose(slow.duration, STRETCH * quick.duration, rtol=1e-14)
+    for k in range(3):  # s, ṡ, s̈ at t·k against the fast law's at t
+        np.testing.assert_allclose(slow.derivative(STRETCH * t, k) * STRETCH**k,
+                                   quick.derivative(t, k), rtol=0, atol=1e-12)  # fmt: skip

@@ -17,7 +17,7 @@ import pytest
 
 import optim._path_nlp as path_nlp
 import optim._screen as screen
-from optim import PathProblem, pareto_front
+from optim import PathProblem, ProblemOptions, pareto_front
 from optim._parallel import can_fork
 from planning import smooth_corners
 
@@ -30,7 +30,11 @@ SLACK = 1 + 1e-6
 def _problem(rb08a3):
     path = smooth_corners(POINTS, 5e-3, [DOWN] * len(POINTS))
     q_start = rb08a3.ik_nearest(path.pose(0.0)[0], READY)
-    problem = PathProblem(rb08a3, path, q_start=q_start, grid_points=16, tool_speed_m_s=0.5)
+    # the minimum energy from the minimum time only: from the slowed law too it ends at a
+    # faster and cheaper motion, both ends of the front (optim._lexicographic.front_ends),
+    # and no ε cap would be left to screen
+    problem = PathProblem(rb08a3, path, q_start=q_start, grid_points=16, tool_speed_m_s=0.5,
+                          options=ProblemOptions(energy_starts=("min_time",)))  # fmt: skip
     assert problem.solve_min_time().success  # cached (a cold start: its first round on all rows)
     return problem
 
