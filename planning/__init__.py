@@ -14,6 +14,7 @@ from .cartesian import CartesianToJointError as CartesianToJointError
 from .cartesian import JointTrajectory as JointTrajectory
 from .cartesian import pose_path_to_joints as pose_path_to_joints
 from .corners import BLEND_SHAPES as BLEND_SHAPES
+from .corners import MIN_TOLERANCE_M as MIN_TOLERANCE_M
 from .corners import CornerSmoothingError as CornerSmoothingError
 from .corners import SmoothPath as SmoothPath
 from .corners import smooth_corners as smooth_corners

@@ -56,6 +56,11 @@ __all__ = [
 #: Largest deviation of an orientation's norm from 1 (quaternions) or of RᵀR from I
 #: (matrices) accepted as a unit rotation.
 UNIT_ROTATION_TOL = 1e-6
+#: The smallest corner tolerance, m: 1 µm, far below any industrial arm's repeatability
+#: (±0.02 mm and more). A blend far smaller has to be passed at nearly zero speed, and
+#: timing it is ill-conditioned: on a one-corner test path (optim.PathProblem, RB08A3)
+#: 1 µm took 4 s, 0.1 µm 31 s, and 1 nm did not return within a minute.
+MIN_TOLERANCE_M = 1e-6
 
 
 class CornerSmoothingError(ValueError):
@@ -184,7 +189,7 @@ def smooth_corners(
     points_m : array_like, shape (N, 3)
         Polyline vertices, m; N ≥ 2, consecutive points distinct.
     tolerance_m : float
-        Largest corner error, m (> 0).
+        Largest corner error, m (at least :data:`MIN_TOLERANCE_M`, 1 µm).
     orientations : array_like, shape (N, 4) or (N, 3, 3), optional
         Tool orientation per point: unit quaternions (w, x, y, z) or rotation matrices
         (world ← tool). Interpolated by smooth-step SLERP between stations.
@@ -218,7 +223,7 @@ def smooth_corners(
     ------
     CornerSmoothingError
         Fewer than 2 points, a non-finite value, repeated consecutive points, a 180°
-        reversal (names the point), a non-positive or non-finite tolerance, a bad
+        reversal (names the point), a tolerance below 1 µm or non-finite, a bad
         orientation (names its index), a ``blend_fraction`` or shape parameter outside
         (0, 1] or unknown (names the point or the key), or with ``fit="full"`` a corner
         whose blend needs more than half a segment (names the corner, both lengths).
@@ -226,8 +231,9 @@ def smooth_corners(
     P = _check_points(points_m)
     number = np.ndim(tolerance_m) == 0 and not isinstance(tolerance_m, (str, bytes, bool, np.bool_))
     tol = float(tolerance_m) if number else np.nan  # a string "0.01" too is refused
-    if not np.isfinite(tol) or tol <= 0.0:
-        raise CornerSmoothingError(f"tolerance_m must be finite and > 0 m, got {tolerance_m!r}")
+    if not np.isfinite(tol) or tol < MIN_TOLERANCE_M:
+        raise CornerSmoothingError(f"tolerance_m must be finite and at least {MIN_TOLERANCE_M:g} "
+                                   f"m (1 µm), got {tolerance_m!r}")  # fmt: skip
     if measure not in ("polyline", "corner"):
         raise CornerSmoothingError(f"measure must be 'polyline' or 'corner', got {measure!r}")
     if shape not in BLEND_SHAPES:

@@ -140,9 +140,9 @@ def load_cartesian_task(path) -> CartesianTask:
     if (
         isinstance(tolerance, bool)
         or not isinstance(tolerance, (int, float))
-        or not (0 < tolerance < np.inf)
+        or not (planning.MIN_TOLERANCE_M / MM <= tolerance < np.inf)
     ):
-        raise bad("tolerance_mm", "must be a finite number > 0")
+        raise bad("tolerance_mm", f"must be a finite number ≥ {planning.MIN_TOLERANCE_M / MM:g}")
     speed = table.get("tool_speed_mm_s")
     if speed is not None and (isinstance(speed, bool) or not isinstance(speed, (int, float))
                               or not 0 < speed < np.inf):  # fmt: skip

@@ -195,6 +195,8 @@ def test_trade_off_says_when_the_front_is_below_the_energy_model_s_error():
     ("edit", "key"),
     [
         (("tolerance_mm = 5.0", "tolerance_mm = -1"), "tolerance_mm"),
+        # 1 nm: the study had not finished timing it after 170 s
+        (("tolerance_mm = 5.0", "tolerance_mm = 1e-6"), "tolerance_mm.* ≥ 0.001"),
         (("tool_speed_mm_s = 300.0", "tool_speed_mm_s = 'fast'"), "tool_speed_mm_s"),
         (("grid_points = 16", "grid_points = 2"), "grid_points"),
         (

@@ -346,9 +346,12 @@ def test_bad_points_raise_naming_the_value(points, match):
         smooth_corners(points, 1 * MM)
 
 
-@pytest.mark.parametrize("tol", [0.0, -1e-3, np.nan, np.inf, [1e-3, 2e-3], "0.01", True, np.True_])
+@pytest.mark.parametrize("tol", [0.0, -1e-3, np.nan, np.inf, [1e-3, 2e-3], "0.01", True, np.True_,
+                                 1e-9, 0.99e-6])  # fmt: skip
 def test_bad_tolerance_raises(tol):
-    with pytest.raises(CornerSmoothingError, match=r"tolerance_m must be finite and > 0"):
+    # below 1 µm: a 1 nm tolerance's path did not finish timing within a minute
+    message = r"tolerance_m must be finite and at least 1e-06 m"
+    with pytest.raises(CornerSmoothingError, match=message):
         smooth_corners(SEAM_M, tol)
 
 
@@ -498,10 +501,10 @@ def test_chosen_blend_is_no_slower_than_any_candidate_start_on_the_judged_grid(r
     from planning import joint_path
 
     q0 = _q_start(rb08a3, ONE_CORNER_M[0])
-    settings = {"check_period_s": 5e-3}  # the dense check: IK per sample
+    settings = {"check_period_s": 2e-3}  # the dense check: IK per sample (2 ms: the longest)
     choice = choose_corner_blends(rb08a3, ONE_CORNER_M, 5 * MM, q0, rotation=DOWN,
                                   max_evaluations=2, step=0.3, coarse_grid=10,
-                                  coarse_check_s=5e-3, fine_grid=12, **settings)  # fmt: skip
+                                  coarse_check_s=2e-3, fine_grid=12, **settings)  # fmt: skip
     assert choice.fine_grid == 12 and len(choice.candidate_solutions) == 2
     assert choice.candidate_solutions[0] is choice.start_solution
     corner = choice.path.blend_length_m > 0
@@ -548,8 +551,8 @@ def test_search_on_the_judged_grid_takes_its_first_trial_from_the_start_s_fine_s
     q0 = _q_start(rb08a3, ONE_CORNER_M[0])
     choice = choose_corner_blends(rb08a3, ONE_CORNER_M, 5 * MM, q0, rotation=DOWN,
                                   max_evaluations=2, step=0.3, coarse_grid=12,
-                                  coarse_check_s=5e-3, fine_grid=12,
-                                  check_period_s=5e-3)  # fmt: skip
+                                  coarse_check_s=2e-3, fine_grid=12,
+                                  check_period_s=2e-3)  # fmt: skip
     start = choice.candidate_solutions[choice.search_start]
     # the first trial's T is the stage-1 time of the start's fine solve, as an independent
     # stage-1 solve of that path on the same grid gives it
@@ -557,7 +560,7 @@ def test_search_on_the_judged_grid_takes_its_first_trial_from_the_start_s_fine_s
     path = choice.start_path if choice.search_start == 0 else None
     if path is not None:
         joints = joint_path(rb08a3, path, q0, rotation=DOWN)
-        alone = PathProblem(rb08a3, joints, grid_points=12, check_period_s=5e-3)
+        alone = PathProblem(rb08a3, joints, grid_points=12, check_period_s=2e-3)
         alone = alone.solve_min_time(lexicographic=False, exact=False)
         assert alone.total_time_s == choice.history_s[0]
     # problems built: a fine one per candidate start (and the winner, if it is none of
