@@ -226,6 +226,9 @@ def _rest_knots(dq_end, limits, tau: float, room: float, base_spacing) -> np.nda
 #: Largest step of the fine samples, m: the Hermite interpolant between them
 #: (planning.DenseJointPath) is then within ~1e-8 of q'' (its error ∝ h⁴)
 FINE_STEP_M = 1e-4
+#: The most fine samples a problem makes (about 200 MB of q and its derivatives): 400 s
+#: of motion at the velocity limits, checked every 0.5 ms
+MAX_FINE_SAMPLES = 1_000_000
 
 
 def fine_samples(joints: JointPath, limits, knots_m, check_period_s: float, tool_speed_m_s):
@@ -241,6 +244,13 @@ def fine_samples(joints: JointPath, limits, knots_m, check_period_s: float, tool
     rate = 1.0 / cap
     cum = np.concatenate([[0.0], np.cumsum(0.5 * (rate[1:] + rate[:-1]) * np.diff(g.s_m))])
     m = int(np.ceil(cum[-1] / (0.8 * check_period_s))) + 1
+    if not m <= MAX_FINE_SAMPLES:  # before anything is allocated (NaN too)
+        speed = "" if tool_speed_m_s is None else f", tool_speed_m_s = {tool_speed_m_s:g} m/s"
+        raise ValueError(f"the motion along this path takes at least {cum[-1]:.4g} s at the "
+                         f"velocity limits{speed}: its dense check every check_period_s = "
+                         f"{check_period_s:g} s would need {m:.3g} samples, more than "
+                         f"{MAX_FINE_SAMPLES:,} (a faster tool speed, a longer period up to "
+                         f"2 ms, or a shorter path)")  # fmt: skip
     s = np.union1d(np.interp(np.linspace(0.0, cum[-1], m), cum, g.s_m), knots_m)
     gaps = np.diff(s)  # no gap longer than FINE_STEP_M (the interpolant's accuracy)
     s = np.union1d(s, _fill(s, FINE_STEP_M)) if np.any(gaps > FINE_STEP_M) else s

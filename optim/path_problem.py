@@ -128,6 +128,7 @@ JERK_OFF_FACTOR = _nlp.JERK_OFF_FACTOR
 #: The time laws of ``PathProblem(time_law=)`` (module docstring)
 TIME_LAWS = tuple(_nlp.JERKS_PER_PIECE)
 _T_CAP_NONE = 1e6  # s: no time cap
+MAX_CHECK_PERIOD_S = 2e-3  # the controller period: the dense check's longest
 #: the starts of :attr:`ProblemOptions.energy_starts` a path has (the minimum energy's)
 PATH_ENERGY_STARTS = ("min_time", "stretched")
 STRETCH = 1.15  # "stretched": the minimum-time law slowed by this factor
@@ -171,7 +172,9 @@ class PathProblem:
     options : optim.ProblemOptions, optional
         ``friction`` and ``ipopt_options`` are used.
     check_period_s : float
-        Period of the independent dense check, s.
+        Period of the independent dense check, s (at most :data:`MAX_CHECK_PERIOD_S`,
+        2 ms, the controller period; the samples it needs, at most
+        :data:`optim._path_check.MAX_FINE_SAMPLES`, are counted before any is made).
     refinement_rounds : int
         Re-solves with tightened rows at most, per solve.
     mid_rows : bool
@@ -219,6 +222,9 @@ class PathProblem:
         speed = tool_speed_m_s
         self.tool_speed_m_s = None if speed is None else finite_positive(speed, "tool_speed_m_s")
         self.check_period_s = finite_positive(check_period_s, "check_period_s")
+        if self.check_period_s > MAX_CHECK_PERIOD_S:  # a coarser check would not be one
+            raise ValueError(f"check_period_s must be at most {MAX_CHECK_PERIOD_S:g} s (the "
+                             f"controller period), got {check_period_s!r}")  # fmt: skip
         self.robot, self.joints, self.limits = robot, joints, limits
         self.jerk_limits, self.torque_limits = bool(jerk_limits), bool(torque_limits)
         self.options = ProblemOptions() if options is None else options

@@ -201,6 +201,15 @@ def test_bad_inputs_raise_clear_errors(rb08a3, path, q_start, problem):
         PathProblem(rb08a3, problem.joints, tool_speed_m_s=-1.0)
     with pytest.raises(ValueError, match="tool_speed_m_s"):
         PathProblem(rb08a3, problem.joints, tool_speed_m_s=float("inf"))
+    # a motion whose dense check needs more samples than fit in memory: named before any
+    # is made (a numpy MemoryError of 10.5 TiB at 1e-9 m/s before, 43.8 GiB at 1e-9 s)
+    with pytest.raises(ValueError, match=r"tool_speed_m_s = 1e-09 m/s.*more than 1,000,000"):
+        PathProblem(rb08a3, problem.joints, tool_speed_m_s=1e-9)
+    with pytest.raises(ValueError, match=r"check_period_s = 1e-09 s would need"):
+        PathProblem(rb08a3, problem.joints, check_period_s=1e-9)
+    # a check every 10 s was only a check at the knots, reported as every 10000 ms
+    with pytest.raises(ValueError, match=r"check_period_s must be at most 0.002 s .*got 10"):
+        PathProblem(rb08a3, problem.joints, check_period_s=10)
     # another IK branch of the same start pose (elbow flipped): not this joint path's start
     others = [q for q in rb08a3.ik(path.pose(0.0)[0]) if np.linalg.norm(q - q_start) > 0.1]
     with pytest.raises(ValueError, match="another IK branch"):
