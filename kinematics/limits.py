@@ -9,7 +9,14 @@ import numpy as np
 
 from ._validation import readonly_array
 
-__all__ = ["JointLimits"]
+__all__ = ["LIMIT_SCALE_RANGE", "JointLimits"]
+
+#: The factors :meth:`JointLimits.scaled` accepts, (smallest, largest): a thousand
+#: either way, far beyond any real use (the shipped tasks use 1 and 2). Beyond them the
+#: limits stop being usable: at 1e-5 the 7-segment pick-and-place cycle lasts ~20 h and
+#: its 0.5 ms dense check runs out of memory; at 1e300 the segments last ~1e-100 s and
+#: the h⁻³ terms of the 5-3-5 pieces overflow.
+LIMIT_SCALE_RANGE = (1e-3, 1e3)
 
 
 @dataclass(frozen=True)
@@ -55,13 +62,21 @@ class JointLimits:
     def scaled(self, factor: float) -> JointLimits:
         """Copy with velocity, acceleration and jerk limits multiplied by ``factor``.
 
-        Position and torque limits are unchanged.
+        Position and torque limits are unchanged. ``factor`` (dimensionless) must lie
+        in :data:`LIMIT_SCALE_RANGE`, [1e-3, 1e3]: beyond it the scaled limits overflow
+        the timing of the planners or the memory of the dense limit check.
         """
         if isinstance(factor, (str, bytes, bool, np.bool_)):  # float("2") would be 2
             raise TypeError(f"limit scale factor must be a number, got {factor!r}")
         factor = float(factor)
         if not np.isfinite(factor) or factor <= 0.0:
             raise ValueError(f"limit scale factor must be finite and > 0, got {factor}")
+        low, high = LIMIT_SCALE_RANGE
+        if not low <= factor <= high:
+            raise ValueError(
+                f"limit scale factor must be in [{low:g}, {high:g}] (kinematics.limits."
+                f"LIMIT_SCALE_RANGE: beyond it the timing overflows), got {factor:g}"
+            )
         return dataclasses.replace(
             self,
             velocity=self.velocity * factor,

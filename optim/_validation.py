@@ -161,15 +161,21 @@ def check_limits(limits, robot: Robot) -> JointLimits:
 def check_boundary(boundary, limits: JointLimits) -> None:
     """Boundary velocities/accelerations must lie within the velocity/acceleration limits."""
     for name in ("start_velocity", "end_velocity", "start_acceleration", "end_acceleration"):
-        kind, unit = ("velocity", "rad/s") if "velocity" in name else ("acceleration", "rad/s²")
-        value, limit = getattr(boundary, name), getattr(limits, kind)
-        over = np.abs(value) > limit
-        if np.any(over):
-            j = int(np.argmax(over))
-            raise ValueError(
-                f"{name} of joint {j + 1} is {value[j]:.6g} {unit}, beyond its {kind} "
-                f"limit {limit[j]:.6g} {unit}"
-            )
+        check_boundary_value(name, getattr(boundary, name), limits)
+
+
+def check_boundary_value(name: str, value: np.ndarray, limits: JointLimits) -> None:
+    """Raise when boundary ``name`` (``start_velocity`` … ``end_acceleration``), ``value``
+    (dof,) in rad/s or rad/s², exceeds the velocity or acceleration limit of a joint."""
+    kind, unit = ("velocity", "rad/s") if "velocity" in name else ("acceleration", "rad/s²")
+    limit = getattr(limits, kind)
+    over = np.abs(value) > limit
+    if np.any(over):
+        j = int(np.argmax(over))
+        raise ValueError(
+            f"{name} of joint {j + 1} is {value[j]:.6g} {unit}, beyond its {kind} "
+            f"limit {limit[j]:.6g} {unit}"
+        )
 
 
 def check_references(references) -> tuple[float, float]:

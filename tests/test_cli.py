@@ -104,6 +104,29 @@ def test_missing_and_unknown_task_are_argparse_errors(name, capsys, tmp_path):
     assert "torqe_limits" in line and "bad.toml" in line
 
 
+@pytest.mark.parametrize(
+    ("edit", "key"),
+    [
+        (lambda t: t.replace('robot = "rb08a3"\n', 'robot = "rb08a3"\nlimit_scale = 1e300\n'),
+         "limit_scale"),
+        (lambda t: t.replace('robot = "rb08a3"\n', 'robot = "rb08a3"\nlimit_scale = 1e-300\n'),
+         "limit_scale"),
+        (lambda t: t.replace("start_velocity = 0.0", "start_velocity = 1e9"),
+         "boundary.start_velocity"),
+    ],
+)  # fmt: skip
+def test_unusable_limits_in_a_task_file_are_argparse_errors(edit, key, capsys, tmp_path):
+    """A scale that overflows the timing, a boundary beyond the limits: exit 2 naming the
+    file and the key, not a traceback from the spline or the optimiser (exit 1)."""
+    from studies import pareto
+
+    bad = tmp_path / "bad.toml"
+    bad.write_text(edit((ROOT / "studies/tasks/pick_and_place.toml").read_text()))
+    line = _error(pareto.main, ["--task", str(bad), "--points", "2", "--no-figures",
+                                "--out", str(tmp_path / "out")], capsys)  # fmt: skip
+    assert f"{bad}: key '{key}'" in line
+
+
 @pytest.mark.parametrize("name", ["pareto", "sweep", "compare_nsga2", "energy_models"])
 def test_points_below_two_and_out_a_file_are_argparse_errors(name, capsys, tmp_path):
     main = importlib.import_module(f"studies.{name}").main

@@ -115,6 +115,10 @@ def test_limits_dataclass(rb08a3):
     assert limits.velocity[0] == pytest.approx(170 * DEG)  # file says deg/s
     with pytest.raises(ValueError, match="scale factor"):
         limits.scaled(0.0)
+    for factor in (1e300, 1e-300, 1.001e3, 0.999e-3):  # the timing would overflow
+        with pytest.raises(ValueError, match=r"scale factor must be in \[0.001, 1000\]"):
+            limits.scaled(factor)
+    np.testing.assert_allclose(limits.scaled(1e3).jerk, 1e3 * limits.jerk)
     for factor in ("2", True):  # numbers of the wrong kind, not read as 2 and 1
         with pytest.raises(TypeError, match=f"scale factor must be a number, got {factor!r}"):
             limits.scaled(factor)

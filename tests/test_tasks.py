@@ -176,6 +176,20 @@ def test_robot_given_as_path_relative_to_task_file(tmp_path):
         ),
         (lambda t: "limit_scale = -2\n" + t, r"'limit_scale': must be finite and > 0"),
         (lambda t: "limit_scale = true\n" + t, r"'limit_scale': must be a number"),
+        # beyond kinematics.limits.LIMIT_SCALE_RANGE the timing overflows (deep in the
+        # spline, or a traceback naming neither file nor key)
+        (lambda t: "limit_scale = 1e300\n" + t, r"'limit_scale': .* must be in \[0.001, 1000\]"),
+        (lambda t: "limit_scale = 1e-300\n" + t, r"'limit_scale': .* must be in \[0.001, 1000\]"),
+        (
+            lambda t: t + "[boundary]\nstart_velocity = 1e9\n",
+            r"'boundary.start_velocity': start_velocity of joint 1 is 1e\+09 rad/s, beyond its",
+        ),
+        (
+            lambda t: (
+                "limit_scale = 0.5\n" + t + "[boundary]\nend_acceleration = [0, 0, 9, 0, 0, 0]\n"
+            ),
+            r"'boundary.end_acceleration': .* joint 3 .*limits ×0.5, limit_scale",
+        ),
         (lambda t: "torque_limits = 1\n" + t, r"'torque_limits': must be bool"),
         (lambda t: t + "[boundary]\nstart_velocity = [1, 2]\n", r"'boundary.start_velocity'"),
         (lambda t: t + "[boundary]\nstart_jerk = 0.0\n", r"'boundary.start_jerk': unknown"),

@@ -5,7 +5,8 @@ A task file (see the shipped ``studies/tasks/*.toml``) holds::
     name = "pick_and_place"          # optional; defaults to the file stem
     robot = "rb08a3"                 # built-in model name, or a path (relative to the file)
     description = "why the limits are what they are"
-    limit_scale = 2.0                # optional: robot.limits.scaled(2.0) (v, a, j only)
+    limit_scale = 2.0                # optional: robot.limits.scaled(2.0) (v, a, j only;
+                                     # 1e-3 to 1e3, kinematics.limits.LIMIT_SCALE_RANGE)
     torque_limits = false            # optional: default true when the robot has torque
                                      # limits; false turns |tau_j| <= tau_max_j off
     energy = "torque_squared"        # optional: the energy model the optimiser minimises
@@ -53,6 +54,7 @@ import numpy as np
 import kinematics
 from kinematics.tomlfile import TomlReader, parse_toml
 from optim import TimeEnergyProblem
+from optim._validation import check_boundary_value
 from optim.objective import energy_objective
 from planning import MIN_HYBRID_WAYPOINTS
 
@@ -360,7 +362,10 @@ def _task_from_dict(r: TomlReader, robot_override=None) -> Task:
     scale = float(r.get("limit_scale", 1.0, kind=(int, float)))
     if not np.isfinite(scale) or scale <= 0.0:
         raise r.error("limit_scale", f"must be finite and > 0, got {scale}")
-    limits = robot.limits.scaled(scale) if scale != 1.0 else robot.limits
+    try:  # beyond kinematics.limits.LIMIT_SCALE_RANGE the timing overflows
+        limits = robot.limits.scaled(scale) if scale != 1.0 else robot.limits
+    except ValueError as exc:
+        raise r.error("limit_scale", str(exc)) from None
     torque_limits = r.get("torque_limits", limits.torque is not None, kind=bool)
     if torque_limits and limits.torque is None:
         raise r.error("torque_limits", f"robot {robot.name!r} has no torque limits")
@@ -377,6 +382,11 @@ def _task_from_dict(r: TomlReader, robot_override=None) -> Task:
         value = r.get(f"boundary.{key}", 0.0)
         shape = () if isinstance(value, (int, float)) else (n,)
         boundary[key] = np.broadcast_to(r.array(f"boundary.{key}", shape, default=0.0), (n,))
+        try:  # the optimiser's own check, here so that the error names the file and key
+            check_boundary_value(key, boundary[key], limits)
+        except ValueError as exc:
+            scaled = "" if scale == 1.0 else f" (the robot's limits ×{scale:g}, limit_scale)"
+            raise r.error(f"boundary.{key}", f"{exc}{scaled}") from None
 
     for section, keys in _SECTION_KEYS.items():
         if section in r.data:
