@@ -17,6 +17,7 @@ import time
 import numpy as np
 
 from . import _screen
+from ._validation import check_warm_start
 from ._verify import failed, verified
 from .solution import Solution
 
@@ -189,12 +190,9 @@ def start_point(problem, warm_start) -> dict:
             return {
                 "x0": problem._lift(np.clip(problem.decision_vector(warm_start), *problem.bounds))
             }
-    elif isinstance(warm_start, np.ndarray):
-        x = np.asarray(warm_start, dtype=float)
-        if x.shape != (problem.n_var,):
-            raise ValueError(f"warm_start decision vector must have {problem.n_var} entries, "
-                             f"got shape {x.shape}")  # fmt: skip
-        return {"x0": problem._lift(np.clip(x, *problem.bounds))}
+    elif isinstance(warm_start, np.ndarray):  # checked: n_var finite values
+        check_warm_start(warm_start, problem.n_var)
+        return {"x0": problem._lift(np.clip(np.asarray(warm_start, dtype=float), *problem.bounds))}
     elif warm_start:
         point = problem._warm
     if point is None:  # cold, or a failed solve: no usable primal-dual point

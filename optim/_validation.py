@@ -255,11 +255,24 @@ def check_waypoints(
     return W
 
 
-def check_warm_start(warm_start) -> None:
+def check_warm_start(warm_start, n_var: int | None = None) -> None:
     """A solve's ``warm_start``: None, True, False, a :class:`optim.Solution` or a
     decision vector (anything else, e.g. the string "no", would be read as its truth
-    value)."""
-    if warm_start is None or isinstance(warm_start, (bool, np.bool_, np.ndarray, Solution)):
+    value). With ``n_var``, a decision vector must hold ``n_var`` finite real numbers
+    (segment durations, s, then the family's free parameters): a NaN would reach IPOPT
+    and come back as a NaN result."""
+    if isinstance(warm_start, np.ndarray):
+        if n_var is None:
+            return
+        x = as_real_array(warm_start, "warm_start")
+        if x.shape != (n_var,):
+            raise ValueError(f"warm_start decision vector must have {n_var} entries, "
+                             f"got shape {x.shape}")  # fmt: skip
+        if not np.all(np.isfinite(x)):
+            i = int(np.argmax(~np.isfinite(x)))
+            raise ValueError(f"warm_start decision vector must be finite, entry {i} is {x[i]}")
+        return
+    if warm_start is None or isinstance(warm_start, (bool, np.bool_, Solution)):
         return
     raise TypeError(f"warm_start must be None, True, False, a Solution or a decision vector, "
                     f"got {type(warm_start).__name__} {warm_start!r}")  # fmt: skip

@@ -434,7 +434,7 @@ class TimeEnergyProblem:
         If the normalisers cannot be computed the result is a failed Solution with
         status ``Reference_Failed``.
         """
-        check_warm_start(warm_start)
+        check_warm_start(warm_start, self.n_var)
         weight = check_weight(weight)
         if self._infeasible_reason is not None:  # the solve reports it
             return self._solve(weight, 1.0, 1.0, _T_CAP_NONE, False, weight=weight)
@@ -458,7 +458,7 @@ class TimeEnergyProblem:
         cold solve is a pure function of the problem, so it is solved once and kept (the
         fronts' time anchor reuses it).
         """
-        check_warm_start(warm_start)
+        check_warm_start(warm_start, self.n_var)
         if warm_start is not None and warm_start is not False:
             return min_time(self, warm_start)
         if self._cold_min_time is None:
@@ -481,7 +481,7 @@ class TimeEnergyProblem:
         single-objective optimum (cap in the faster half of [T_min, T(E_min)]: the
         minimum-time one); otherwise as in :meth:`solve`.
         """
-        check_warm_start(warm_start)
+        check_warm_start(warm_start, self.n_var)
         cap = check_time_cap(max_time_s)  # None: no cap, inf
         if warm_start is None:
             fastest, cheapest = self.single_objective_optima()

@@ -466,6 +466,24 @@ def test_a_warm_start_or_time_cap_of_the_wrong_kind_is_refused_before_any_solve(
     assert "_solver" not in problem.__dict__  # nothing was solved (or built) for them
 
 
+def test_a_non_finite_warm_start_vector_is_refused_before_any_solve(rb08a3):
+    # a NaN vector ran IPOPT ("NaN detected for output grad_f_x") and returned NaN T and E
+    waypoints = load_task("pick_and_place").waypoints_rad[:4]
+    problem = TimeEnergyProblem(rb08a3, waypoints, rb08a3.limits)
+    nan, inf = np.full(problem.n_var, np.nan), np.ones(problem.n_var)
+    inf[1] = np.inf
+    for call in (lambda: problem.solve_min_time(warm_start=nan),
+                 lambda: problem.solve_min_energy(4.0, warm_start=nan),
+                 lambda: problem.solve(0.5, warm_start=inf)):  # fmt: skip
+        with pytest.raises(ValueError, match=r"warm_start decision vector must be finite, entry"):
+            call()
+    with pytest.raises(ValueError, match=rf"warm_start decision vector must have {problem.n_var}"):
+        problem.solve(0.5, warm_start=np.ones(problem.n_var + 1))  # before the references
+    with pytest.raises(TypeError, match="warm_start must be real numbers, got bool"):
+        problem.solve_min_time(warm_start=np.ones(problem.n_var, dtype=bool))
+    assert "_solver" not in problem.__dict__  # nothing was solved (or built) for them
+
+
 def test_load_robot_and_knee_point_name_the_wrong_kind_of_argument():
     with pytest.raises(TypeError, match=r"a robot name or a file path .* got NoneType None"):
         kinematics.load_robot(None)
