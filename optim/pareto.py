@@ -14,7 +14,8 @@ Sweeps:
   default where they add the most hypervolume, :mod:`optim._placement`) and
   return every point as a row of a :class:`pandas.DataFrame`; dominated points are
   flagged, failed points kept with ``success=False``.
-* :func:`solve_point` — one point of a sweep as a row, never raising.
+* :func:`solve_point` — one point of a sweep as a row: a failed solve is a row, bad
+  arguments raise.
 
 Chains (warm starts kept, results independent of the worker count):
 
@@ -39,7 +40,7 @@ import pandas as pd
 
 from ._parallel import check_workers, map_forked
 from ._placement import bisect, first_pass, model_fractions, spans
-from ._validation import check_count
+from ._validation import _not_text, check_count
 
 __all__ = [
     "Chain",
@@ -278,6 +279,37 @@ def front_chains(method: str, points: int) -> tuple[Chain, ...]:
     return tuple(Chain(method, end, part) for end, part in ((0, fast), (1, cheap)) if part)
 
 
+#: what a sweep calls on its problem (optim.TimeEnergyProblem and optim.PathProblem)
+_PROBLEM_METHODS = ("solve", "solve_min_energy", "single_objective_optima")
+
+
+def _check_problem(problem) -> None:
+    """TypeError unless ``problem`` can be swept (a str would fail on every point)."""
+    missing = [name for name in _PROBLEM_METHODS if not callable(getattr(problem, name, None))]
+    if missing:
+        raise TypeError(
+            f"problem must be an optim.TimeEnergyProblem or optim.PathProblem (it has no "
+            f"{', '.join(missing)}), got {type(problem).__name__} {problem!r}"
+        )
+
+
+def _check_point(method, parameter) -> float:
+    """A sweep point's ``parameter`` as a float in [0, 1] (the weight w, or the fraction f
+    of the ε range [T_min, T(E_min)]), after ``method`` is one of :data:`METHODS`."""
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+    what = "the weight w" if method == "weighted" else "the fraction f of the ε range"
+    _not_text(parameter, f"parameter ({what})", "a number in [0, 1]")
+    try:
+        value = float(parameter)
+    except (TypeError, ValueError):
+        raise TypeError(f"parameter ({what}) must be a number in [0, 1], got "
+                        f"{type(parameter).__name__} {parameter!r}") from None  # fmt: skip
+    if not 0.0 <= value <= 1.0:  # NaN too
+        raise ValueError(f"parameter ({what}) must be in [0, 1], got {value}")
+    return value
+
+
 def _failed_row(status: str, message: str) -> dict[str, Any]:
     return {"success": False, "status": status, "message": message,
             "total_time_s": np.nan, "energy_N2m2s": np.nan}  # fmt: skip
@@ -291,7 +323,11 @@ def solve_point(
     warm_start: Any = None,
     anchors: tuple[Any, Any] | None = None,
 ) -> dict[str, Any]:
-    """Solve one point of a sweep and return it as a flat row; never raises.
+    """Solve one point of a sweep and return it as a flat row.
+
+    Bad arguments raise (TypeError for a ``problem`` that cannot be solved or a
+    non-number ``parameter``, ValueError for an unknown ``method`` or a ``parameter``
+    outside [0, 1]); a failed solve is a row with ``success=False``.
 
     Parameters
     ----------
@@ -309,9 +345,10 @@ def solve_point(
     -------
     dict
         ``Solution.to_dict()`` plus ``method``, ``parameter``, ``weight``,
-        ``max_time_s``, ``wall_time_s``; an exception becomes a row with
+        ``max_time_s``, ``wall_time_s``; an exception of the solve becomes a row with
         ``success=False``, ``status="Exception"`` and the message.
     """
+    _check_problem(problem)
     return _solve_row(problem, method, parameter, warm_start, anchors)[0]
 
 
@@ -327,12 +364,10 @@ def _end_of_front(method: str, parameter: float) -> int | None:
 def _solve_row(problem, method, parameter, warm_start, anchors) -> tuple[dict[str, Any], Any]:
     """(row, Solution or None) of one point; see :func:`solve_point`."""
     start = time.perf_counter()
-    parameter = float(parameter)
+    parameter = _check_point(method, parameter)  # bad arguments raise, not rows
     weight, cap = (parameter, np.nan) if method == "weighted" else (np.nan, np.nan)
     solution = None
     try:
-        if method not in METHODS:
-            raise ValueError(f"method must be one of {METHODS}, got {method!r}")
         if warm_start is None:
             anchors = anchors or epsilon_anchors(problem)
             warm_start = nearest_anchor(method, parameter, anchors)
@@ -378,7 +413,7 @@ def solve_link(
     warm_point: dict | None = None,
 ) -> tuple[dict[str, Any], dict | None]:
     """Solve one point of a :class:`Chain` (``method``, the weight or ε fraction
-    ``parameter`` of :func:`solve_point`); never raises.
+    ``parameter`` of :func:`solve_point`); a failed solve is a row, bad arguments raise.
 
     The point warm-starts from ``warm_point``, the primal-dual point (``x0``,
     ``lam_x0``, ``lam_g0``) of the last converged point before it in its chain (the
@@ -438,9 +473,13 @@ def pareto_front(
     function of (problem, method, points, parameter) alone and equals the row
     :mod:`studies.sweep` computes for it, serial or parallel, in any order of chains.
 
+    Bad arguments raise before anything is solved (TypeError for a ``problem`` that is
+    not a problem, ValueError for a bad ``points``, ``method`` or ``spacing``); failed
+    solves are rows.
+
     Parameters
     ----------
-    problem : optim.TimeEnergyProblem
+    problem : optim.TimeEnergyProblem or optim.PathProblem
     points : int
         Number of points (≥ 1).
     method : {"weighted", "epsilon", "both"}
@@ -480,6 +519,7 @@ def pareto_front(
         (successful and non-dominated). Failed points are kept with ``success=False``
         and their status and message.
     """
+    _check_problem(problem)
     if spacing is not None and spacing not in SPACINGS:
         raise ValueError(f"spacing must be one of {SPACINGS}, got {spacing!r}")
     if method not in (*METHODS, "both"):

@@ -15,6 +15,7 @@ from optim.pareto import (
     nearest_anchor,
     non_dominated_mask,
     pareto_front,
+    solve_link,
     solve_point,
     sweep_parameters,
 )
@@ -232,8 +233,33 @@ def test_solve_point_epsilon_with_failed_anchor_is_data():
     row = solve_point(NoMinTime(), "epsilon", 0.5)
     assert row["success"] is False and row["status"] == "Infeasible_Problem_Detected"
     assert "min-time anchor failed: fake failure" in row["message"] and row["method"] == "epsilon"
-    row = solve_point(AnalyticProblem(), "bogus", 0.5)
-    assert row["success"] is False and "method must be" in row["message"]
+
+
+def test_bad_sweep_arguments_raise_before_any_solve():
+    """A failed solve is a row; a wrong problem, method or parameter is the caller's error
+    (they were failed rows: "AttributeError: 'str' object …", "method must be …", a NaN
+    cap; an ε fraction of 2 capped the time beyond the minimum-energy one)."""
+    fake = AnalyticProblem()
+    with pytest.raises(TypeError, match=r"problem must be an optim.TimeEnergyProblem .* str 'x'"):
+        pareto_front("x", points=3)
+    with pytest.raises(TypeError, match=r"problem must be .* \(it has no solve, solve_min_energy"):
+        solve_point(None, "epsilon", 0.5)
+    with pytest.raises(
+        ValueError, match=r"method must be one of \('weighted', 'epsilon'\), got 'bogus'"
+    ):
+        solve_point(fake, "bogus", 0.5)
+    for method, bad in (("epsilon", float("nan")), ("epsilon", 2.0), ("weighted", -0.1)):
+        with pytest.raises(
+            ValueError, match=rf"parameter \(the .*\) must be in \[0, 1\], got {bad}"
+        ):
+            solve_point(fake, method, bad)
+    for bad in ("0.5", True, None):
+        with pytest.raises(
+            TypeError, match=r"parameter \(the fraction f of the ε range\) must be a"
+        ):
+            solve_point(fake, "epsilon", bad)
+    with pytest.raises(ValueError, match=r"must be in \[0, 1\], got 1.5"):
+        solve_link(fake, "weighted", 1.5, fake.single_objective_optima(), 0)
 
 
 # --- chains ----------------------------------------------------------------------------
