@@ -31,6 +31,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.text import Annotation
 
 from studies._common import sample_times, trajectory_frame
 from studies._trajectories import write_trajectories
@@ -136,6 +137,31 @@ def _baseline_marker(ax, x, y, marker, name, worst_limit_ratio, ms=10):
                 color="dimgrey", fontsize=8, va="bottom")  # fmt: skip
 
 
+def _keep_notes_inside(fig) -> None:
+    """Move every annotation that sticks out of its axes to the other side of its point.
+
+    :func:`_baseline_marker` writes its note up and to the right of the marker, which
+    leaves the axes when the baseline is the rightmost (or topmost) point, e.g. the
+    slow stop-and-go plan. Call once the layout is final (it draws the figure).
+    """
+    fig.canvas.draw()  # the final positions and text extents
+    renderer = fig.canvas.get_renderer()
+    for ax in fig.axes:
+        box = ax.get_window_extent(renderer)
+        for note in ax.texts:
+            if not isinstance(note, Annotation):
+                continue
+            extent = note.get_window_extent(renderer)
+            dx, dy = note.xyann  # offset points from the marker
+            if extent.x1 > box.x1 or extent.x0 < box.x0:  # left of the marker instead
+                dx = -dx
+                note.set_horizontalalignment("right" if dx < 0 else "left")
+            if extent.y1 > box.y1 or extent.y0 < box.y0:  # below it instead
+                dy = -dy
+                note.set_verticalalignment("top" if dy < 0 else "bottom")
+            note.xyann = (dx, dy)
+
+
 def _crowding(times: np.ndarray, span: tuple[float, float]) -> int:
     """How many of ``times`` lie in the fastest tenth of the front's time span."""
     low, high = span
@@ -208,6 +234,7 @@ def plot_front(front, picks, bases, title: str, path: Path, lower_bound_s=None) 
     below = legend.get_window_extent(fig.canvas.get_renderer()).height / fig.dpi  # inches
     _fixed_layout(fig, (1, 2), left=0.75, right=0.15, top=0.3, bottom=below + 0.6, wspace=0.85,
                   hspace=0.0)  # fmt: skip
+    _keep_notes_inside(fig)
     fig.savefig(path, dpi=120)
     plt.close(fig)
 
@@ -251,6 +278,7 @@ def plot_family_fronts(front, table, title: str, path: Path, *, torque_limits: b
     ax.set_title("\n".join([title, *wrapped]), fontsize=8)
     ax.grid(alpha=0.3)
     fig.legend(loc="outside lower center", fontsize=7, ncol=1)
+    _keep_notes_inside(fig)
     fig.savefig(path, dpi=120)
     plt.close(fig)
 

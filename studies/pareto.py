@@ -75,7 +75,7 @@ from studies._common import (
 from studies._trajectories import FORMATS, SAMPLES_FILE, write_trajectories
 from studies.tasks import Task, check_energy_model
 
-__all__ = ["Baseline", "baselines", "main", "run_study"]
+__all__ = ["Baseline", "baselines", "boundary_note", "main", "run_study"]
 
 
 @dataclass(frozen=True)
@@ -89,6 +89,31 @@ class Baseline:
     mechanical_work_J: float
     worst_limit_ratio: float  # max of peak |q̇|, |q̈|, |q⃛| / limit (exact) and |τ| / τ_max
     peak_torque_ratio: float  # max over joints of |τ_j| / τ_max,j (0.5 ms samples), or NaN
+    boundary_note: str = ""  # how its ends differ from the task's (boundary_note), or ""
+
+    def caveats(self) -> list[str]:
+        """What makes a comparison with it unequal: ``"it violates limits ×1.18"``, ``"it
+        starts and ends at zero velocity, …"``; empty for a feasible rest-to-rest one."""
+        violation = _figures.violation_note(self.worst_limit_ratio)
+        return [f"it {note}" for note in (violation, self.boundary_note) if note]
+
+
+def boundary_note(task: Task) -> str:
+    """Why the baselines solve another problem than a task with moving ends, or ``""``.
+
+    Both baselines start and end at zero velocity (the stop-and-go plan stops at every
+    waypoint, the classical cubic B-spline is clamped at zero end velocity), so for a task whose
+    boundary velocity or acceleration is not zero their T and E are not comparable as
+    equals: the note names the task's non-zero boundary values (rad/s, rad/s²).
+    """
+    moving = [
+        f"{key} up to {np.max(np.abs(value)):.3g} {'rad/s' if 'velocity' in key else 'rad/s²'}"
+        for key, value in task.boundary_kwargs().items()
+        if np.any(value != 0.0)
+    ]
+    if not moving:
+        return ""
+    return f"starts and ends at zero velocity, where the task has {', '.join(moving)}"
 
 
 def _baseline(name: str, trajectory, task: Task) -> Baseline:
@@ -117,14 +142,16 @@ def _baseline(name: str, trajectory, task: Task) -> Baseline:
     if limits.torque is not None:  # reported always, enforced or not
         torque = float(np.max(metrics.peak_torque_ratio))
         ratios.append(torque)
+    note = boundary_note(task)
     return Baseline(
-        name,
+        f"{name}; {note}" if note else name,
         trajectory,
         float(trajectory.duration),
         metrics.torque_squared_N2m2s,
         metrics.mechanical_work_J,
         max(ratios),
         torque,
+        note,
     )
 
 
@@ -381,20 +408,22 @@ def _summary(task, problem, front, picks, bases, timings, points, methods) -> di
     # the energy anchor's row (the front's ends are the anchors) carries its starts' spread
     spreads = front.get("energy_spread", pd.Series(dtype=float)).dropna()
     numbers["energy_starts_spread"] = float(spreads.max()) if len(spreads) else float("nan")
-    violation = _figures.violation_note(cubic.worst_limit_ratio)  # "" when within limits
-    same_durations = f"same durations; it {violation}" if violation else "same durations"
-    cubic_note = f" (it {violation})" if violation else ""
+
+    def vs(base: Baseline, *facts: str) -> str:  # every caveat of a comparison, or ""
+        notes = [*facts, *base.caveats()]
+        return f" ({'; '.join(notes)})" if notes else ""
+
     lines += [
         "",
         "| headline | value |",
         "|---|---:|",
-        f"| time of the time-optimal 5-3-5 vs stop-and-go | "
+        f"| time of the time-optimal 5-3-5 vs stop-and-go{vs(sg)} | "
         f"{saving_or_cost(numbers['time_saved_vs_stop_and_go_pct'])} |",
-        f"| energy of the knee vs stop-and-go | "
+        f"| energy of the knee vs stop-and-go{vs(sg)} | "
         f"{saving_or_cost(numbers['energy_saved_knee_vs_stop_and_go_pct'])} |",
-        f"| energy of the time-optimal 5-3-5 vs the cubic B-spline ({same_durations}) | "
+        f"| energy of the time-optimal 5-3-5 vs the cubic B-spline{vs(cubic, 'same durations')} | "
         f"{saving_or_cost(numbers['energy_saved_time_optimal_vs_cubic_pct'])} |",
-        f"| energy of the min-energy 5-3-5 vs the cubic B-spline{cubic_note} | "
+        f"| energy of the min-energy 5-3-5 vs the cubic B-spline{vs(cubic)} | "
         f"{saving_or_cost(numbers['energy_saved_min_energy_vs_cubic_pct'])} |",
         f"| front span: energy / time | {numbers['front_energy_range_pct']:.1f} % / "
         f"{numbers['front_time_range_pct']:.1f} % |",
@@ -414,6 +443,13 @@ def _summary(task, problem, front, picks, bases, timings, points, methods) -> di
         "extremes (optim.knee_point).",
         "",
     ]
+    if sg.boundary_note:  # the savings above are against another problem: say it plainly
+        lines[-1:-1] = [
+            "",
+            "Both baselines start and end at zero velocity, unlike this task: their T and E",
+            "are for other boundary conditions, so the savings against them are not between",
+            "equals.",
+        ]
     numbers["markdown"] = "\n".join(lines)
     return numbers
 

@@ -121,6 +121,12 @@ def assert_readable(fig):
         e = text.get_window_extent(renderer)
         assert e.x0 >= box.x0 - 1 and e.x1 <= box.x1 + 1, f"clipped: {text.get_text()!r}"
         assert e.y0 >= box.y0 - 1 and e.y1 <= box.y1 + 1, f"clipped: {text.get_text()!r}"
+    for ax in fig.axes:  # a note beside a point stays in its panel, not between two
+        inside = ax.get_window_extent(renderer)
+        for note in ax.texts:
+            e = note.get_window_extent(renderer)
+            assert e.x0 >= inside.x0 - 1 and e.x1 <= inside.x1 + 1, f"outside: {note.get_text()!r}"
+            assert e.y0 >= inside.y0 - 1 and e.y1 <= inside.y1 + 1, f"outside: {note.get_text()!r}"
     for i in range(len(labels)):
         for k in range(i + 1, len(labels)):
             assert not extents[i].overlaps(extents[k]), (
@@ -186,6 +192,22 @@ def test_front_marks_an_infeasible_baseline_below_the_front(tmp_path, figures):
     legend = " ".join(t.get_text() for t in fig.legends[0].get_texts())
     # the weighted sum's crowding at T_min is stated, not hidden
     assert "weighted sum: 21 non-dominated points, 12 of them in the fastest tenth" in legend
+
+
+def test_the_note_of_an_infeasible_slowest_baseline_stays_inside_its_panel(tmp_path, figures):
+    # the stop-and-go plan is the rightmost point: its "violates limits ×1.18" note was
+    # drawn to its right, outside the left panel (between the two)
+    front = _synthetic_front()
+    bases = {
+        "cubic": _Base("classical cubic B-spline", 3.0, 6.2e5, 1.04),
+        "stop_and_go": _Base("stop at every waypoint", 4.6, 9.0e5, 1.18),
+    }
+    _figures.plot_front(front, {"knee": 0}, bases, "task (robot, limits ×1)\nline two",
+                        tmp_path / "front.png")  # fmt: skip
+    (fig,) = figures
+    notes = [t.get_text() for t in fig.axes[0].texts]
+    assert any("violates limits ×1.18" in n for n in notes) and len(notes) == 2
+    assert_readable(fig)  # every note inside its own axes
 
 
 def _profile_inputs():

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import importlib.util
 import re
 import runpy
@@ -49,6 +50,7 @@ def test_pareto_study_writes_table_figures_summary(pareto_out):
     assert not re.search(r"\| -\d+(\.\d+)? % saved", summary)
     assert "% saved |" in summary or "(a cost) |" in summary
     assert "stop at every waypoint" in summary and "cubic B-spline" in summary
+    assert "zero velocity" not in summary  # rest to rest: the baselines solve the same problem
     # a baseline above its limits says so where it is named, not only in the note below
     names = ("| classical cubic B-spline", "| stop at every waypoint")
     rows = [line for line in summary.splitlines() if line.startswith(names)]
@@ -144,3 +146,35 @@ def test_pareto_study_keeps_failed_points_when_nothing_succeeds(tmp_path, monkey
     assert len(front) == 4 and not front["success"].any()
     assert set(front["status"]) == {"Infeasible_Limits"}
     assert "no point of the front was solved successfully" in (tmp_path / "summary.md").read_text()
+
+
+def test_pareto_summary_says_when_a_baseline_is_not_compared_as_an_equal(tmp_path, monkeypatch):
+    """Every row or line comparing with a baseline names what makes it unequal.
+
+    A task moving at its ends: the baselines start and end at rest (they solve another
+    problem). A stop-and-go plan above its limits: the headline rows against it carry the
+    same "it violates limits ×r" as the cubic rows (they carried no mark).
+    """
+    text = (Path(pareto_study.__file__).parent / "tasks" / f"{TASK}.toml").read_text()
+    moving = tmp_path / "moving.toml"
+    moving.write_text(text.replace("start_velocity = 0.0", "start_velocity = 0.3"))
+    real = pareto_study.baselines
+
+    def infeasible_stops(task, durations_s):
+        bases = real(task, durations_s)
+        bases["stop_and_go"] = dataclasses.replace(bases["stop_and_go"], worst_limit_ratio=1.18)
+        return bases
+
+    monkeypatch.setattr(pareto_study, "baselines", infeasible_stops)
+    out = pareto_study.run_study(load_task(moving), 2, ("epsilon",), tmp_path / "out",
+                                 progress=False, figures=False)  # fmt: skip
+    lines = out["markdown"].splitlines()
+    at_rest = "starts and ends at zero velocity, where the task has start_velocity up to 0.3 rad/s"
+    names = ("stop at every", "vs stop-and-go", "cubic B-spline")
+    compared = [line for line in lines if line.startswith("|") and any(n in line for n in names)]
+    assert len(compared) == 6
+    for line in compared:
+        assert at_rest in line, line
+        if "stop-and-go" in line or "stop at every" in line:
+            assert "violates limits ×1.18" in line, line
+    assert "Both baselines start and end at zero velocity, unlike this task" in out["markdown"]
