@@ -181,6 +181,8 @@ def compare(
         "compiled": problem.compiled,
         "nsga2_energy_excess_median_pct": float(np.median(excess)) if excess.size else np.nan,
         "nsga2_points_below_framework_chord": int(np.sum(excess < 0)),
+        "nsga2_points_in_front_time_range": int(excess.size),
+        "front_time_range_s": (float(nd_ours[order[0], 0]), float(nd_ours[order[-1], 0])),
         "generations": generations,
         "population": population,
         "nsga2_evaluations": generations * population,
@@ -243,7 +245,29 @@ def _plot(ours, nsga, reference, numbers, path: Path) -> None:
     plt.close(fig)
 
 
+def _excess_text(n: dict) -> str:
+    """The median energy excess, or why there is none (no NaN in the summary).
+
+    The excess is measured only at the T of NSGA-II points inside the framework front's
+    time range (between its points); a short NSGA-II run often has none there (its
+    fastest points are far slower than the front's slowest).
+    """
+    if n["nsga2_points_in_front_time_range"]:
+        return f"{n['nsga2_energy_excess_median_pct']:.3f} %"
+    low, high = n["front_time_range_s"]
+    if not n["nsga2_feasible_nondominated"]:
+        return "n/a (no feasible NSGA-II point)"
+    return (f"n/a (no NSGA-II point within the front's time range {low:.4f}–{high:.4f} s; "
+            f"NSGA-II's fastest: {n['T_min_nsga2_s']:.4f} s)")  # fmt: skip
+
+
+def _number(value: float, spec: str) -> str:
+    """``value`` in ``spec``, or "n/a (no feasible NSGA-II point)" when it is NaN."""
+    return format(value, spec) if np.isfinite(value) else "n/a (no feasible NSGA-II point)"
+
+
 def _markdown(n: dict) -> str:
+    within = n["nsga2_points_in_front_time_range"]
     return "\n".join(
         [
             f"# Framework vs NSGA-II: {n['task']}",
@@ -259,12 +283,14 @@ def _markdown(n: dict) -> str:
             f"{n['nsga2_feasible_at_nodes']} / {n['nsga2_feasible_dense']} | |",
             f"| framework ε caps / derivatives | {n['spacing']} / "
             f"{'compiled' if n['compiled'] else 'CasADi VM'} | | |",
-            f"| min T [s] | {n['T_min_framework_s']:.4f} | {n['T_min_nsga2_s']:.4f} | |",
-            f"| min E [(N·m)²·s] | {n['E_min_framework']:.6g} | {n['E_min_nsga2']:.6g} | |",
+            f"| min T [s] | {n['T_min_framework_s']:.4f} | {_number(n['T_min_nsga2_s'], '.4f')} "
+            "| |",
+            f"| min E [(N·m)²·s] | {n['E_min_framework']:.6g} | "
+            f"{_number(n['E_min_nsga2'], '.6g')} | |",
             f"| NSGA-II energy above the framework front at equal T (median) | | "
-            f"{n['nsga2_energy_excess_median_pct']:.3f} % | |",
+            f"{_excess_text(n)} | |",
             f"| NSGA-II points below the framework's chords | | "
-            f"{n['nsga2_points_below_framework_chord']} | |",
+            f"{n['nsga2_points_below_framework_chord']} of the {within} within its time range | |",
             "",
             f"NSGA-II: {n['generations']} generations × population {n['population']} = "
             f"{n['nsga2_evaluations']} evaluations. Reference point (T, E) = "

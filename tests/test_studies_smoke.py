@@ -130,6 +130,28 @@ def test_compare_nsga2_small(tmp_path):
     assert f"| framework ε caps / derivatives | hypervolume / {derivatives} |" in summary
 
 
+def test_compare_nsga2_says_why_there_is_no_energy_excess(tmp_path):
+    """NSGA-II points all slower than the front: no T to compare E at. The summary said
+    "nan %"; it now says why, and no number in it is NaN."""
+    from studies import compare_nsga2
+
+    task = load_task(TASK)
+    problem = compare_nsga2.nsga2_problem(task)
+    X = np.full((2, task.n_segments), 3.0) * [[1.0], [1.5]]  # slow: far beyond the front
+    ev = problem.evaluate(X)
+    slow = (np.column_stack([ev.total_time_s, ev.energy_N2m2s]), X, 0.1)
+    numbers = compare_nsga2.compare(task, 1, 2, 2, ("epsilon",), tmp_path, spacing="even",
+                                    nsga2=slow)  # fmt: skip
+    assert numbers["nsga2_points_in_front_time_range"] == 0
+    summary = (tmp_path / "nsga2_summary.md").read_text()
+    assert "nan" not in summary.lower()
+    low, high = numbers["front_time_range_s"]
+    assert (f"| NSGA-II energy above the framework front at equal T (median) | | n/a (no NSGA-II "
+            f"point within the front's time range {low:.4f}–{high:.4f} s; NSGA-II's fastest: "
+            f"{ev.total_time_s.min():.4f} s) | |") in summary  # fmt: skip
+    assert "| NSGA-II points below the framework's chords | | 0 of the 0 within" in summary
+
+
 def test_reference_point_and_common_hypervolume():
     from studies.compare_nsga2 import reference_point
 
