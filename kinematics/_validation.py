@@ -5,6 +5,25 @@ from __future__ import annotations
 import numpy as np
 
 
+def refuse_text(value, name: str, kind: str) -> None:
+    """TypeError "``name`` must be ``kind``" for text or a bool where a number goes, which
+    ``float`` and ``np.asarray(..., dtype=float)`` would take ("3" as 3, True as 1,
+    ``["0"] * 6`` as six zeros): a str, bytes or bool, or an array or list holding text."""
+    if isinstance(value, (str, bytes, bool, np.bool_)):
+        raise TypeError(f"{name} must be {kind}, got {value!r}")
+    if not isinstance(value, (list, tuple, np.ndarray)):
+        return
+    try:
+        array = np.asarray(value)
+    except ValueError:  # ragged: the numeric conversion names it
+        return
+    text = array.dtype.kind in "US" or (
+        array.dtype.kind == "O" and any(isinstance(v, (str, bytes)) for v in array.ravel())
+    )
+    if text:
+        raise TypeError(f"{name} must be {kind}, got text: {value!r}")
+
+
 def as_finite_array(value, name: str, *, last_dims: tuple[int, ...] | None = None) -> np.ndarray:
     """Return ``value`` as a float array, raising ``ValueError`` for bad input.
 
@@ -21,6 +40,7 @@ def as_finite_array(value, name: str, *, last_dims: tuple[int, ...] | None = Non
         array = np.asarray(value, dtype=float)
     except (TypeError, ValueError) as exc:
         raise ValueError(f"{name} must be numeric, got {value!r}") from exc
+    refuse_text(value, name, "numbers")  # "0" converts to 0.0 above
     if last_dims is not None:
         k = len(last_dims)
         if array.ndim < k or array.shape[array.ndim - k :] != tuple(last_dims):

@@ -71,6 +71,7 @@ __all__ = [
     "friction_casadi",
     "gravity_torque",
     "inertia_matrix",
+    "missing_dynamics_reason",
     "rne",
     "rne_casadi",
 ]
@@ -470,10 +471,17 @@ def _with_friction(t, link: _Link, qd, sig):
 # --- numeric and symbolic front ends ------------------------------------------------
 
 
+def missing_dynamics_reason(robot: RobotLike) -> str:
+    """Why ``robot`` has no dynamics, in the terms of its file: the reader's reason
+    (a URDF: "link 'link_1' has no <inertial> block …"), else that its TOML file has no
+    ``[dynamics]`` section."""
+    return getattr(robot, "no_dynamics_reason", "") or "its file has no [dynamics] section"
+
+
 def _require(robot: RobotLike) -> RigidBodyDynamics:
     dyn = robot.dynamics
     if dyn is None:
-        reason = getattr(robot, "no_dynamics_reason", "") or "its file has no [dynamics] section"
+        reason = missing_dynamics_reason(robot)
         raise RobotModelError(f"robot {robot.name!r} ({robot.source}) has no dynamics: {reason}")
     return dyn
 

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._validation import readonly_array
+from ._validation import readonly_array, refuse_text
 
 __all__ = ["LIMIT_SCALE_RANGE", "JointLimits"]
 
@@ -66,9 +66,15 @@ class JointLimits:
         in :data:`LIMIT_SCALE_RANGE`, [1e-3, 1e3]: beyond it the scaled limits overflow
         the timing of the planners or the memory of the dense limit check.
         """
-        if isinstance(factor, (str, bytes, bool, np.bool_)):  # float("2") would be 2
-            raise TypeError(f"limit scale factor must be a number, got {factor!r}")
-        factor = float(factor)
+        refuse_text(factor, "limit scale factor", "a number")  # float("2") would be 2
+        if np.ndim(factor) != 0:  # one factor for every joint and limit
+            raise ValueError(f"limit scale factor must be a single number (shape ()), got "
+                             f"shape {np.shape(factor)}: {factor!r}")  # fmt: skip
+        try:
+            factor = float(factor)
+        except (TypeError, ValueError):
+            raise TypeError(f"limit scale factor must be a number, got "
+                            f"{type(factor).__name__} {factor!r}") from None  # fmt: skip
         if not np.isfinite(factor) or factor <= 0.0:
             raise ValueError(f"limit scale factor must be finite and > 0, got {factor}")
         low, high = LIMIT_SCALE_RANGE

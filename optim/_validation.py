@@ -13,6 +13,8 @@ import casadi as ca
 import numpy as np
 
 from kinematics import JointLimits, Robot
+from kinematics._validation import refuse_text as _not_text
+from kinematics.dynamics import missing_dynamics_reason  # "3" and True are no numbers
 
 from .solution import Solution
 
@@ -121,10 +123,10 @@ def check_robot(robot) -> Robot:
     if not isinstance(robot, Robot):
         raise TypeError(f"robot must be a kinematics.Robot, got {type(robot).__name__} {robot!r}")
     where = f"robot {robot.name!r} ({robot.source})"
-    if robot.dynamics is None:
+    if robot.dynamics is None:  # a URDF without <inertial>, a TOML without [dynamics]
         raise ValueError(
-            f"{where} has no dynamics: its file has no [dynamics] section, but the "
-            "energy objective and the torques need one"
+            f"{where} has no dynamics: {missing_dynamics_reason(robot)}; the energy "
+            "objective and the torques need them"
         )
     check_energy_model(robot)
     return robot
@@ -276,13 +278,6 @@ def check_warm_start(warm_start, n_var: int | None = None) -> None:
         return
     raise TypeError(f"warm_start must be None, True, False, a Solution or a decision vector, "
                     f"got {type(warm_start).__name__} {warm_start!r}")  # fmt: skip
-
-
-def _not_text(value, name: str, kind: str) -> None:
-    """TypeError "``name`` must be ``kind``" for a string or bool, which float() would take
-    ("3" as 3, True as 1)."""
-    if isinstance(value, (str, bytes, bool, np.bool_)):
-        raise TypeError(f"{name} must be {kind}, got {value!r}")
 
 
 def check_weight(weight) -> float:

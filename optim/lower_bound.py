@@ -90,6 +90,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from kinematics import JointLimits, Robot
+from kinematics._validation import refuse_text
 
 __all__ = ["LowerBound", "StopToStop", "lower_bound", "stop_to_stop_time", "time_lower_bound"]
 
@@ -198,6 +199,9 @@ def stop_to_stop_time(
     -------
     StopToStop
     """
+    for name, value in (("distance", distance), ("v_max", v_max), ("a_max", a_max),
+                        ("j_max", j_max)):  # fmt: skip
+        refuse_text(value, name, "a number or an array of numbers")  # "1" is not 1 rad
     D = np.asarray(distance, dtype=float)
     if not np.all(np.isfinite(D)):
         raise ValueError(f"distance must be finite, got {float(D[~np.isfinite(D)].ravel()[0])!r}")

@@ -40,7 +40,7 @@ import pandas as pd
 
 from ._parallel import check_workers, map_forked
 from ._placement import bisect, first_pass, model_fractions, spans
-from ._validation import _not_text, check_count
+from ._validation import _not_text, as_real_array, check_count
 
 __all__ = [
     "Chain",
@@ -179,10 +179,15 @@ def hypervolume_2d(points, reference) -> float:
     float
         The hypervolume, in units of objective 1 × objective 2.
     """
-    P = np.asarray(points, dtype=float).reshape(-1, 2)
-    r = np.asarray(reference, dtype=float).ravel()
+    P = as_real_array(points, "points")
+    if P.size == 0:
+        P = P.reshape(0, 2)
+    if P.ndim != 2 or P.shape[1] != 2:
+        raise ValueError(f"points must have shape (N, 2), one (objective 1, objective 2) per "
+                         f"row, got shape {P.shape}")  # fmt: skip
+    r = as_real_array(reference, "reference")
     if r.shape != (2,) or not np.all(np.isfinite(r)):
-        raise ValueError(f"reference must be 2 finite numbers, got {reference!r}")
+        raise ValueError(f"reference must be 2 finite numbers, shape (2,), got {reference!r}")
     P = P[np.all(np.isfinite(P), axis=1) & (P[:, 0] < r[0]) & (P[:, 1] < r[1])]
     if P.shape[0] == 0:
         return 0.0

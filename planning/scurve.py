@@ -46,6 +46,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from kinematics._validation import refuse_text
+
 __all__ = [
     "SCurve",
     "TrapezoidalProfile",
@@ -93,9 +95,15 @@ def _valid_floats(values) -> tuple[float, ...] | None:
     return None
 
 
+_INPUT_NAMES = ("distance", "v_max", "a_max", "j_max", "v_start", "v_end")
+
+
 def _check_inputs(distance, v_max, a_max, j_max, v_start, v_end):
     """Validated inputs: six floats for Python-number inputs, else broadcast arrays."""
-    floats = _valid_floats((distance, v_max, a_max, j_max, v_start, v_end))
+    values = (distance, v_max, a_max, j_max, v_start, v_end)
+    for name, value in zip(_INPUT_NAMES, values, strict=True):
+        refuse_text(value, name, "a number or an array of numbers")  # "1" is not 1 m
+    floats = _valid_floats(values)
     if floats is not None:
         return floats
     v_max = _check_positive("v_max", v_max)

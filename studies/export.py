@@ -18,14 +18,15 @@ equal it to round-off. Writes, per trajectory, to ``DIR`` (default ``<study>/exp
 * ``csv``: ``<name>.csv`` with ``t_s``, ``q{j}_rad``, ``qd{j}_rad_s``, ``qdd{j}_rad_s2``,
   ``qddd{j}_rad_s3``;
 * ``parquet``: one ``trajectories.parquet`` with the same columns and a ``trajectory``
-  column.
+  column (the trajectories within their limits; see below for the others).
 
 Limits: a trajectory whose recorded ``limit_ratios`` (see :mod:`studies._trajectories`)
 exceed its limits (e.g. the classical cubic baseline of a Pareto study) is not written:
 left out of an export of the whole study with a note, refused when named with
 ``--trajectory``. With ``--include-infeasible`` it is written, its file name says so
-(``baseline_cubic.INFEASIBLE.yaml``, ``trajectories.INFEASIBLE.parquet``) and its first
-line says which limit it exceeds by how much (a ``#`` comment in YAML and CSV; a
+(``baseline_cubic.INFEASIBLE.yaml``; in parquet, the marked trajectories go into
+``trajectories.INFEASIBLE.parquet``, the others stay in ``trajectories.parquet``) and its
+first line says which limit it exceeds by how much (a ``#`` comment in YAML and CSV; a
 ``limit_note`` column in parquet). A trajectory written without ``limit_ratios`` (an
 older study) is treated the same way, marked ``UNCHECKED``.
 
@@ -200,30 +201,37 @@ def export(
                              "(--include-infeasible writes them, marked so)")  # fmt: skip
     out = Path(out) if out is not None else Path(folder) / "export"
 
-    def file_name(name: str, suffix: str) -> str:
-        mark = notes[name].split(":")[0]  # "INFEASIBLE", "UNCHECKED" or ""
-        return f"{name}.{mark}.{suffix}" if mark else f"{name}.{suffix}"
+    def mark(name: str) -> str:
+        return notes[name].split(":")[0]  # "INFEASIBLE", "UNCHECKED" or ""
+
+    def file_name(stem: str, mark: str, suffix: str) -> str:
+        return f"{stem}.{mark}.{suffix}" if mark else f"{stem}.{suffix}"
 
     texts: dict[Path, str] = {}  # everything sampled and checked before anything is written
     if fmt == "ros2":
         for name, trajectory in trajectories.items():
-            texts[out / file_name(name, "yaml")] = joint_trajectory_yaml(
+            texts[out / file_name(name, mark(name), "yaml")] = joint_trajectory_yaml(
                 trajectory, meta["joint_names"], period_s, name, notes[name]
             )
     elif fmt == "csv":
         for name, trajectory in trajectories.items():
             csv = sample_frame(trajectory, period_s, name).to_csv(index=False, float_format="%.17g")
-            texts[out / file_name(name, "csv")] = (
+            texts[out / file_name(name, mark(name), "csv")] = (
                 f"# {notes[name]}\n" if notes[name] else ""
             ) + csv
     else:
-        frames = {n: sample_frame(t, period_s, n) for n, t in trajectories.items()}
-        marked = any(notes[n] for n in frames)
-        if marked:
-            frames = {n: f.assign(limit_note=notes[n]) for n, f in frames.items()}
-        path = out / ("trajectories.INFEASIBLE.parquet" if marked else "trajectories.parquet")
-        write_long_parquet(frames, path)
-        return Export([path], skipped)
+        # one file per mark, so that a file's name is true of every trajectory in it:
+        # the feasible ones in trajectories.parquet, as without --include-infeasible
+        groups: dict[str, dict[str, pd.DataFrame]] = {}
+        for name, trajectory in trajectories.items():
+            frame = sample_frame(trajectory, period_s, name)
+            if mark(name):
+                frame = frame.assign(limit_note=notes[name])
+            groups.setdefault(mark(name), {})[name] = frame
+        paths = [out / file_name("trajectories", m, "parquet") for m in groups]
+        for path, frames in zip(paths, groups.values(), strict=True):
+            write_long_parquet(frames, path)
+        return Export(paths, skipped)
     for path, text in texts.items():
         write_atomic(path, text)
     return Export(list(texts), skipped)

@@ -308,10 +308,16 @@ def _draw(task, problem, front, picks, bases, solutions, out: Path, step, animat
     )
 
 
+def _front_files() -> str:
+    """The names of the front's files: front.csv, and front.parquet with pyarrow."""
+    parquet = importlib.util.find_spec("pyarrow") is not None
+    return "front.csv, front.parquet" if parquet else "front.csv"
+
+
 def _write_front(front: pd.DataFrame, out: Path) -> None:
-    """front.csv, and front.parquet when pyarrow is installed (both atomically)."""
+    """The files of :func:`_front_files` (each atomically)."""
     write_frame_atomic(front, out / "front.csv")
-    if importlib.util.find_spec("pyarrow") is not None:
+    if "front.parquet" in _front_files():
         tmp = out / ".front.parquet.tmp"
         front.to_parquet(tmp, index=False)
         tmp.replace(out / "front.parquet")
@@ -505,14 +511,14 @@ def main(argv: list[str] | None = None) -> int:
     )
     print(numbers["markdown"])
     if not numbers.get("success", True):
-        print(f"wrote {out}/front.csv and summary.md (no successful point: no figures)")
+        print(f"wrote {out}/: {_front_files()}, summary.md (no successful point: no figures)")
         return 1
     samples = "trajectories/" if args.trajectory_format == "csv" else SAMPLES_FILE
     drawn = "" if args.no_figures else (
         "pareto_front.png, profiles.png, profiles_normalised.png, robot.png, "
         + ("robot.gif, " if args.animate else "")
     )  # fmt: skip
-    print(f"wrote {out}/: front.csv, {samples}, trajectories.json, {drawn}summary.md")
+    print(f"wrote {out}/: {_front_files()}, {samples}, trajectories.json, {drawn}summary.md")
     print(f"wall time {time.perf_counter() - _STARTED:.1f} s, from start to the last file")
     return 0
 

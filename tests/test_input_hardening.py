@@ -489,3 +489,26 @@ def test_load_robot_and_knee_point_name_the_wrong_kind_of_argument():
         kinematics.load_robot(None)
     with pytest.raises(TypeError, match=r"front must be a pandas\.DataFrame .* got list"):
         knee_point([1, 2, 3])
+
+
+def test_text_where_a_number_goes_is_refused_not_converted(rb08a3):
+    # np.asarray(["0"] * 6, dtype=float) is six zeros and float("1") is 1: the home pose
+    # and a 1 m move came back, silently
+    import optim
+    import planning
+
+    with pytest.raises(TypeError, match=r"q must be numbers, got text: \['0', '0'"):
+        rb08a3.fk(["0"] * 6)
+    with pytest.raises(TypeError, match=r"q must be numbers, got text"):
+        rb08a3.fk(np.array([0, 0, 0, 0, 0, "0"]))
+    with pytest.raises(TypeError, match=r"distance must be a number or an array of numbers"):
+        planning.SCurve("1", 1, 1, 1)
+    with pytest.raises(TypeError, match=r"j_max must be a number or an array of numbers"):
+        planning.SCurve(1, 1, 1, [1, "2"])
+    with pytest.raises(TypeError, match=r"distance must be a number or an array of numbers"):
+        optim.stop_to_stop_time("1", 1, 1, 1)
+    with pytest.raises(TypeError, match=r"v_max must be a number or an array of numbers"):
+        optim.stop_to_stop_time(1, True, 1, 1)
+    np.testing.assert_allclose(rb08a3.fk([0] * 6), rb08a3.fk(np.zeros(6)))  # numbers still do
+    assert planning.SCurve(1, 1, 1, 1).duration == pytest.approx(optim.stop_to_stop_time(
+        1, 1, 1, 1, start_at_rest=True, end_at_rest=True).duration_s)  # fmt: skip

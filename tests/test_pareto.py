@@ -67,6 +67,13 @@ def test_hypervolume_simple_cases():
     assert hypervolume_2d(np.zeros((0, 2)), [1.0, 1.0]) == 0.0
     with pytest.raises(ValueError, match="reference"):
         hypervolume_2d([[1.0, 1.0]], [np.inf, 1.0])
+    # 3 numbers are no (T, E) pairs (was numpy's "cannot reshape array of size 3")
+    with pytest.raises(ValueError, match=r"points must have shape \(N, 2\).* got shape \(3,\)"):
+        hypervolume_2d([1, 2, 3], (5, 5))
+    with pytest.raises(ValueError, match=r"points must have shape \(N, 2\).* got shape \(1, 4\)"):
+        hypervolume_2d([[1, 2, 3, 4]], (5, 5))  # was read as two points
+    with pytest.raises(TypeError, match="points must be real numbers, got string"):
+        hypervolume_2d([["1", "2"]], (5, 5))
 
 
 def test_knee_of_hyperbolic_front_is_analytic():

@@ -251,11 +251,13 @@ def test_include_infeasible_marks_the_file_name_and_header(study, tmp_path, fmt)
     assert export.main([str(folder), "--format", fmt, "--out", str(out),
                         "--include-infeasible"]) == 0  # fmt: skip
     names = sorted(p.name for p in out.iterdir())
-    if fmt == "parquet":
-        assert names == ["trajectories.INFEASIBLE.parquet"]
+    if fmt == "parquet":  # the feasible one where it always goes, not in the INFEASIBLE file
+        assert names == ["trajectories.INFEASIBLE.parquet", "trajectories.parquet"]
         frame = pd.read_parquet(out / names[0])
         notes = frame.groupby("trajectory", observed=True)["limit_note"].first()
-        assert notes["slow"] == "" and notes["fast"].startswith("INFEASIBLE: exceeds its")
+        assert list(notes.index) == ["fast"] and notes["fast"].startswith("INFEASIBLE: exceeds")
+        feasible = pd.read_parquet(out / names[1])
+        assert set(feasible["trajectory"]) == {"slow"} and "limit_note" not in feasible
         note = notes["fast"]
     else:
         suffix = "yaml" if fmt == "ros2" else "csv"

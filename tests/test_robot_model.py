@@ -119,6 +119,12 @@ def test_limits_dataclass(rb08a3):
         with pytest.raises(ValueError, match=r"scale factor must be in \[0.001, 1000\]"):
             limits.scaled(factor)
     np.testing.assert_allclose(limits.scaled(1e3).jerk, 1e3 * limits.jerk)
+    # one factor for every limit: a list is named with its shape, not a float() message
+    with pytest.raises(ValueError, match=r"scale factor must be a single number \(shape \(\)\), "
+                       r"got shape \(2,\): \[1, 2\]"):  # fmt: skip
+        limits.scaled([1, 2])
+    with pytest.raises(TypeError, match=r"scale factor must be a number, got NoneType None"):
+        limits.scaled(None)
     for factor in ("2", True):  # numbers of the wrong kind, not read as 2 and 1
         with pytest.raises(TypeError, match=f"scale factor must be a number, got {factor!r}"):
             limits.scaled(factor)

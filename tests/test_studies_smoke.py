@@ -200,3 +200,13 @@ def test_pareto_summary_says_when_a_baseline_is_not_compared_as_an_equal(tmp_pat
         if "stop-and-go" in line or "stop at every" in line:
             assert "violates limits ×1.18" in line, line
     assert "Both baselines start and end at zero velocity, unlike this task" in out["markdown"]
+
+
+def test_pareto_says_every_file_it_wrote(tmp_path, capsys):
+    # the last "wrote" line left out front.parquet, which is written (with pyarrow)
+    out = tmp_path / "out"
+    argv = ["--task", TASK, "--points", "2", "--method", "epsilon", "--no-figures"]
+    assert pareto_study.main([*argv, "--out", str(out)]) == 0
+    line = next(x for x in capsys.readouterr().out.splitlines() if x.startswith("wrote "))
+    listed = set(line.split(": ", 1)[1].split(", "))
+    assert listed == {p.name for p in out.iterdir()}, line

@@ -17,6 +17,7 @@ import pytest
 
 import kinematics
 from kinematics import RobotModelError, UnsupportedGeometryError
+from optim import TimeEnergyProblem
 
 yourdfpy = pytest.importorskip("yourdfpy")
 
@@ -155,6 +156,11 @@ def test_no_inertials_loads_for_kinematics_but_dynamics_name_the_link(tmp_path, 
         robot.rne(np.zeros(6), np.zeros(6), np.zeros(6))
     with pytest.raises(RobotModelError, match=r"link 'l1' has no <inertial>"):
         robot.rne_casadi()
+    # the optimiser says what the URDF lacks, not that it has no (TOML) [dynamics] section
+    waypoints = np.linspace(0.0, 0.3, 4)[:, None] * np.ones(6)
+    with pytest.raises(ValueError, match=r"has no dynamics: .*link 'l1' has no <inertial>") as info:
+        TimeEnergyProblem(robot, waypoints)
+    assert "[dynamics]" not in str(info.value)
 
 
 def test_mimic_prismatic_and_bad_links_are_refused(tmp_path):

@@ -52,6 +52,7 @@ from pathlib import Path
 import numpy as np
 
 import kinematics
+from kinematics.dynamics import missing_dynamics_reason
 from kinematics.tomlfile import TomlReader, parse_toml
 from optim import TimeEnergyProblem
 from optim._validation import check_boundary_value
@@ -350,7 +351,7 @@ def _task_from_dict(r: TomlReader, robot_override=None) -> Task:
         where = "robot" if robot_override is None else f"robot (overridden by {robot_override})"
         raise r.error(where, str(exc)) from None
     if getattr(robot, "dynamics", None) is None:  # every task is optimised: E needs torques
-        reason = getattr(robot, "no_dynamics_reason", "") or "its file has no [dynamics] section"
+        reason = missing_dynamics_reason(robot)
         where = "robot" if robot_override is None else f"robot (overridden by {robot_override})"
         raise r.error(
             where,
