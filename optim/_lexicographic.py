@@ -231,11 +231,18 @@ def least_energy(starts: list[Solution]) -> Solution:
 
 def front_ends(fastest: Solution, cheapest: Solution) -> tuple[Solution, Solution]:
     """(time anchor, energy anchor) of a front from its minimum-time and minimum-energy
-    solves: ``cheapest`` at both ends where it is the faster and no costlier successful
-    motion (it dominates ``fastest``; module docstring), else the two as they are."""
-    if not (fastest.success and cheapest.success
-            and cheapest.total_time_s < fastest.total_time_s
-            and cheapest.objective_energy <= fastest.objective_energy):  # fmt: skip
+    solves, both successful: ``fastest`` at both ends where ``cheapest`` ended with no
+    less exact energy (a local minimum of its own NLP: 0.003 % more on glue_contour's
+    path), ``cheapest`` at both ends where it is faster and no costlier (it dominates
+    ``fastest``; module docstring), else the two as they are."""
+    if not (fastest.success and cheapest.success):
+        return fastest, cheapest
+    if cheapest.objective_energy >= fastest.objective_energy:
+        note = (f"; also the least-energy motion found: the minimum-energy solve ended at "
+                f"exact {fastest.energy_model} {cheapest.objective_energy:.12g}, no less "
+                f"than this motion's")  # fmt: skip
+        return fastest, dataclasses.replace(fastest, message=fastest.message + note)
+    if cheapest.total_time_s >= fastest.total_time_s:
         return fastest, cheapest
     note = (f"; the front's time anchor too: faster than the minimum-time solve's motion "
             f"(T = {fastest.total_time_s:.12g} s, exact {fastest.energy_model} "

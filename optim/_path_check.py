@@ -94,6 +94,32 @@ def check_warm_start(warm_start) -> None:
                     f"{type(warm_start).__name__} {warm_start!r}")  # fmt: skip
 
 
+#: The dense check's longest period, s: the controller period (a coarser one is no check)
+MAX_CHECK_PERIOD_S = 2e-3
+
+
+def checked_limits(robot, torque_limits, tool_speed_m_s, check_period_s) -> tuple:
+    """(limits, torque flag, tool speed m/s or None, check period s) of
+    :class:`optim.PathProblem`: torque limits on (None) whenever the robot has them, the
+    velocity, acceleration and jerk limits finite and > 0, the period at most
+    :data:`MAX_CHECK_PERIOD_S`; each error names the value."""
+    limits = robot.limits
+    if torque_limits is None:
+        torque_limits = limits.torque is not None
+    if torque_limits and limits.torque is None:
+        raise ValueError("torque_limits=True but the robot has no torque limits")
+    for name in ("velocity", "acceleration", "jerk"):
+        values = np.asarray(getattr(limits, name), float)
+        if not (np.all(np.isfinite(values)) and np.all(values > 0)):
+            raise ValueError(f"robot {name} limits must be finite and > 0, got {values}")
+    speed = None if tool_speed_m_s is None else finite_positive(tool_speed_m_s, "tool_speed_m_s")
+    period = finite_positive(check_period_s, "check_period_s")
+    if period > MAX_CHECK_PERIOD_S:
+        raise ValueError(f"check_period_s must be at most {MAX_CHECK_PERIOD_S:g} s (the "
+                         f"controller period), got {check_period_s!r}")  # fmt: skip
+    return limits, bool(torque_limits), speed, period
+
+
 def finite_positive(value, name: str) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
         raise TypeError(f"{name} must be a number, got {type(value).__name__} {value!r}")

@@ -478,3 +478,10 @@ def initial_guess(p, slowdown: float = 1.0) -> np.ndarray:
     h = np.diff(t)
     jerk = np.diff(a) / h  # constant on each piece: the same at its start and its end
     return np.concatenate([v, a, h, *[jerk] * JERKS_PER_PIECE[p.time_law]])
+
+
+def slowed(p, x, k: float) -> np.ndarray:
+    """The decision variables of the law of ``x`` at a k times slower clock, s(t/k): ṡ/k,
+    s̈/k², piece durations × k, jerks / k³."""
+    v, a, h, j, je = split(p, x)
+    return np.concatenate([v / k, a / k**2, h * k, j / k**3, *([] if je is None else [je / k**3])])

@@ -296,3 +296,34 @@ def check_time_cap(max_time_s) -> float:
     if np.isnan(cap) or cap <= 0:
         raise ValueError(f"max_time_s must be > 0, got {max_time_s}")
     return cap
+
+
+#: what a sweep calls on its problem (optim.TimeEnergyProblem and optim.PathProblem)
+_PROBLEM_METHODS = ("solve", "solve_min_energy", "single_objective_optima")
+
+
+def check_sweep_problem(problem) -> None:
+    """TypeError unless ``problem`` can be swept (a str would fail on every point)."""
+    missing = [name for name in _PROBLEM_METHODS if not callable(getattr(problem, name, None))]
+    if missing:
+        raise TypeError(
+            f"problem must be an optim.TimeEnergyProblem or optim.PathProblem (it has no "
+            f"{', '.join(missing)}), got {type(problem).__name__} {problem!r}"
+        )
+
+
+def check_sweep_point(method, parameter, methods: tuple[str, ...]) -> float:
+    """A sweep point's ``parameter`` as a float in [0, 1] (the weight w, or the fraction f
+    of the ε range [T_min, T(E_min)]), after ``method`` is one of ``methods``."""
+    if method not in methods:
+        raise ValueError(f"method must be one of {methods}, got {method!r}")
+    what = "the weight w" if method == "weighted" else "the fraction f of the ε range"
+    _not_text(parameter, f"parameter ({what})", "a number in [0, 1]")
+    try:
+        value = float(parameter)
+    except (TypeError, ValueError):
+        raise TypeError(f"parameter ({what}) must be a number in [0, 1], got "
+                        f"{type(parameter).__name__} {parameter!r}") from None  # fmt: skip
+    if not 0.0 <= value <= 1.0:  # NaN too
+        raise ValueError(f"parameter ({what}) must be in [0, 1], got {value}")
+    return value

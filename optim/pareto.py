@@ -40,7 +40,7 @@ import pandas as pd
 
 from ._parallel import check_workers, map_forked
 from ._placement import bisect, first_pass, model_fractions, spans
-from ._validation import _not_text, as_real_array, check_count
+from ._validation import as_real_array, check_count, check_sweep_point, check_sweep_problem
 
 __all__ = [
     "Chain",
@@ -284,37 +284,6 @@ def front_chains(method: str, points: int) -> tuple[Chain, ...]:
     return tuple(Chain(method, end, part) for end, part in ((0, fast), (1, cheap)) if part)
 
 
-#: what a sweep calls on its problem (optim.TimeEnergyProblem and optim.PathProblem)
-_PROBLEM_METHODS = ("solve", "solve_min_energy", "single_objective_optima")
-
-
-def _check_problem(problem) -> None:
-    """TypeError unless ``problem`` can be swept (a str would fail on every point)."""
-    missing = [name for name in _PROBLEM_METHODS if not callable(getattr(problem, name, None))]
-    if missing:
-        raise TypeError(
-            f"problem must be an optim.TimeEnergyProblem or optim.PathProblem (it has no "
-            f"{', '.join(missing)}), got {type(problem).__name__} {problem!r}"
-        )
-
-
-def _check_point(method, parameter) -> float:
-    """A sweep point's ``parameter`` as a float in [0, 1] (the weight w, or the fraction f
-    of the ε range [T_min, T(E_min)]), after ``method`` is one of :data:`METHODS`."""
-    if method not in METHODS:
-        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
-    what = "the weight w" if method == "weighted" else "the fraction f of the ε range"
-    _not_text(parameter, f"parameter ({what})", "a number in [0, 1]")
-    try:
-        value = float(parameter)
-    except (TypeError, ValueError):
-        raise TypeError(f"parameter ({what}) must be a number in [0, 1], got "
-                        f"{type(parameter).__name__} {parameter!r}") from None  # fmt: skip
-    if not 0.0 <= value <= 1.0:  # NaN too
-        raise ValueError(f"parameter ({what}) must be in [0, 1], got {value}")
-    return value
-
-
 def _failed_row(status: str, message: str) -> dict[str, Any]:
     return {"success": False, "status": status, "message": message,
             "total_time_s": np.nan, "energy_N2m2s": np.nan}  # fmt: skip
@@ -353,7 +322,7 @@ def solve_point(
         ``max_time_s``, ``wall_time_s``; an exception of the solve becomes a row with
         ``success=False``, ``status="Exception"`` and the message.
     """
-    _check_problem(problem)
+    check_sweep_problem(problem)
     return _solve_row(problem, method, parameter, warm_start, anchors)[0]
 
 
@@ -369,7 +338,7 @@ def _end_of_front(method: str, parameter: float) -> int | None:
 def _solve_row(problem, method, parameter, warm_start, anchors) -> tuple[dict[str, Any], Any]:
     """(row, Solution or None) of one point; see :func:`solve_point`."""
     start = time.perf_counter()
-    parameter = _check_point(method, parameter)  # bad arguments raise, not rows
+    parameter = check_sweep_point(method, parameter, METHODS)  # bad arguments raise, not rows
     weight, cap = (parameter, np.nan) if method == "weighted" else (np.nan, np.nan)
     solution = None
     try:
@@ -524,7 +493,7 @@ def pareto_front(
         (successful and non-dominated). Failed points are kept with ``success=False``
         and their status and message.
     """
-    _check_problem(problem)
+    check_sweep_problem(problem)
     if spacing is not None and spacing not in SPACINGS:
         raise ValueError(f"spacing must be one of {SPACINGS}, got {spacing!r}")
     if method not in (*METHODS, "both"):

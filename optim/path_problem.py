@@ -61,14 +61,10 @@ says which limit and by how much.
 
 Warm solves
 -----------
-Every solve from a primal-dual point (a front's points, the refinement rounds after a
-tightening, the lexicographic stage 2) gives IPOPT only the rows near a bound at that
-point, then checks every row at the result and adds and re-solves any left-out row near
-or over its bound, else falls back to all rows (:mod:`optim._screen`,
-:meth:`PathProblem._ipopt`): the result is a KKT point of the full NLP, so the optimum
-is unchanged (the 12-point contour's 21-point ε front 11.2 -> 6.4 s CPU, every T and E
-within 8e-10 of the unscreened front; its cold minimum time 132 -> 58 iterations, the
-same T to 1e-10).
+Every solve from a primal-dual point (a front's points, the refinement rounds, the
+lexicographic stage 2) is screened (:mod:`optim._screen`, :meth:`PathProblem._ipopt`):
+a KKT point of the full NLP, the optimum unchanged (the 12-point contour's 21-point ε
+front 11.2 -> 6.4 s CPU, every T and E within 8e-10 of the unscreened front).
 
 Objective
 ---------
@@ -82,8 +78,7 @@ the Solution's energies are the exact ones (:func:`kinematics.energy_values`) of
 motion along the Hermite interpolant of the fine IK samples
 (:class:`planning.DenseJointPath`: q, q', q'' within its measured error bound, ~1e-8
 of q''; the energies agree with IK at every sample to ~1e-11 relative).
-:meth:`PathProblem.solve_min_time` is lexicographic: the fastest, then the least
-energy with :math:`T \\le T_{min}(1 + 10^{-9})`.
+:meth:`PathProblem.solve_min_time` is lexicographic (least energy at T ≤ T_min(1 + 1e-9)).
 """
 
 from __future__ import annotations
@@ -104,10 +99,10 @@ from ._path_check import (
     check_arguments,
     check_grid_points,
     check_warm_start,
+    checked_limits,
     default_grid_points,
     dense_ratios,
     fine_samples,
-    finite_positive,
     knot_grid,
     start_joints,
     tighten_used,
@@ -128,9 +123,7 @@ JERK_OFF_FACTOR = _nlp.JERK_OFF_FACTOR
 #: The time laws of ``PathProblem(time_law=)`` (module docstring)
 TIME_LAWS = tuple(_nlp.JERKS_PER_PIECE)
 _T_CAP_NONE = 1e6  # s: no time cap
-MAX_CHECK_PERIOD_S = 2e-3  # the controller period: the dense check's longest
-#: the starts of :attr:`ProblemOptions.energy_starts` a path has (the minimum energy's)
-PATH_ENERGY_STARTS = ("min_time", "stretched")
+PATH_ENERGY_STARTS = ("min_time", "stretched")  # the ProblemOptions.energy_starts a path has
 STRETCH = 1.15  # "stretched": the minimum-time law slowed by this factor
 # a cold start that IPOPT ends as infeasible is retried: the same guess with the adaptive
 # barrier (the contour task: 28 iterations, where the monotone one failed from the first
@@ -170,11 +163,11 @@ class PathProblem:
         (:func:`optim._path_check.default_grid_points`: 120 on the 5-corner seam of
         ``benchmarks/bench_cartesian.py``, 202 on the paper's 12-point contour).
     options : optim.ProblemOptions, optional
-        ``friction`` and ``ipopt_options`` are used.
+        ``friction``, ``ipopt_options`` and ``energy_starts`` (those of
+        :data:`PATH_ENERGY_STARTS`) are used.
     check_period_s : float
-        Period of the independent dense check, s (at most :data:`MAX_CHECK_PERIOD_S`,
-        2 ms, the controller period; the samples it needs, at most
-        :data:`optim._path_check.MAX_FINE_SAMPLES`, are counted before any is made).
+        Period of the independent dense check, s (at most 2 ms, the controller period;
+        the samples it needs, at most 1 000 000, are counted before any is made).
     refinement_rounds : int
         Re-solves with tightened rows at most, per solve.
     mid_rows : bool
@@ -210,21 +203,8 @@ class PathProblem:
         joints = start_joints(robot, path, q_start)
         check_grid_points(grid_points)
         self.time_law = time_law
-        limits = robot.limits
-        if torque_limits is None:
-            torque_limits = limits.torque is not None
-        if torque_limits and limits.torque is None:
-            raise ValueError("torque_limits=True but the robot has no torque limits")
-        for name in ("velocity", "acceleration", "jerk"):
-            values = np.asarray(getattr(limits, name), float)
-            if not (np.all(np.isfinite(values)) and np.all(values > 0)):
-                raise ValueError(f"robot {name} limits must be finite and > 0, got {values}")
-        speed = tool_speed_m_s
-        self.tool_speed_m_s = None if speed is None else finite_positive(speed, "tool_speed_m_s")
-        self.check_period_s = finite_positive(check_period_s, "check_period_s")
-        if self.check_period_s > MAX_CHECK_PERIOD_S:  # a coarser check would not be one
-            raise ValueError(f"check_period_s must be at most {MAX_CHECK_PERIOD_S:g} s (the "
-                             f"controller period), got {check_period_s!r}")  # fmt: skip
+        limits, torque_limits, self.tool_speed_m_s, self.check_period_s = checked_limits(
+            robot, torque_limits, tool_speed_m_s, check_period_s)  # fmt: skip
         self.robot, self.joints, self.limits = robot, joints, limits
         self.jerk_limits, self.torque_limits = bool(jerk_limits), bool(torque_limits)
         self.options = ProblemOptions() if options is None else options
@@ -402,47 +382,29 @@ class PathProblem:
     def single_objective_optima(self) -> tuple[Solution, Solution]:
         """(minimum-time, minimum-energy) solutions, cached: the ends of every front.
 
-        The minimum energy is solved from each start of ``options.energy_starts`` that a
-        path has (:data:`PATH_ENERGY_STARTS`: the minimum-time motion, and that motion
-        slowed by :data:`STRETCH`, its s(t/1.15); the joint-space starts ``initial`` and
-        ``stop_and_go`` are skipped) and the least exact energy wins, the spread kept
-        (:func:`optim._lexicographic.least_energy`): the s-grid NLP is not convex. On the
-        12-point contour (septic) the slowed start ended 1.45e-5 lower than the one from
-        the minimum time, along a two-corner path at 0.25 m/s 1.91e-5 lower *and*
-        faster; on ``weld_seam`` 4e-8 and 2e-6 higher. A cold start from the initial
-        guess reached the same optima as the slowed one on those five paths and shapes,
-        in 2–5× its time (81–133 iterations against 36–59). Where the minimum energy
-        ends with no less exact energy than the fastest motion (0.003 % more on
-        glue_contour: a local minimum of its own refined NLP), the fastest motion is both
-        ends and says so: a one-point front; where it ends faster than the minimum time
-        and no costlier, it is both ends (:func:`optim._lexicographic.front_ends`)."""
+        The minimum energy is solved from each start of ``options.energy_starts`` a path
+        has (:data:`PATH_ENERGY_STARTS`: the minimum-time motion, and that motion slowed
+        by :data:`STRETCH`), the least exact energy winning
+        (:func:`optim._lexicographic.least_energy`): the s-grid NLP is not convex (the
+        slowed start: 1.45e-5 lower on the 12-point contour, as low as a cold start in
+        2–5× less time on five paths). A minimum energy no lower than the fastest
+        motion's (a local minimum of its refined NLP) makes the fastest motion both ends,
+        one faster and no costlier makes itself both (:func:`optim._lexicographic.front_ends`)."""
         if self._optima is None:
             fastest = self.solve_min_time()
             names = [n for n in self.options.energy_starts if n in PATH_ENERGY_STARTS]
             starts = [self._energy_start(n, fastest) for n in names or ["min_time"]]
             cheapest = least_energy([self._solve(0.0, 1.0, self._energy_scale, _T_CAP_NONE, x)
                                      for x in starts if x is not False])  # fmt: skip
-            if (fastest.success and cheapest.success
-                    and cheapest.objective_energy >= fastest.objective_energy):  # fmt: skip
-                note = (f"; also the least-energy motion found: the minimum-energy solve from "
-                        f"it ended at exact E = {cheapest.objective_energy:.12g} "
-                        f"{self.energy_objective.unit}, no less than this motion's")  # fmt: skip
-                cheapest = replace(fastest, message=fastest.message + note)
             self._optima = front_ends(fastest, cheapest)
         return self._optima
 
     def _energy_start(self, name: str, fastest: Solution):
-        """A start of the minimum energy (:data:`PATH_ENERGY_STARTS`): the minimum-time
-        Solution (None: the initial guess, if it failed), or its law slowed by
-        :data:`STRETCH` as a primal start (False: none, if it failed)."""
-        if name == "min_time":
-            return fastest if fastest.success else None
-        if not fastest.success:
-            return False
-        v, a, h, j, je = self._split(np.asarray(fastest.warm_start["x0"], float))
-        k = STRETCH  # s(t/k): ṡ/k, s̈/k², durations × k, jerks / k³
-        return {"x0": np.concatenate([v / k, a / k**2, h * k, j / k**3,
-                                      *([] if je is None else [je / k**3])])}  # fmt: skip
+        """A start of the minimum energy: the minimum-time Solution, or its law slowed by
+        :data:`STRETCH`; if it failed, the initial guess (None) or none (False)."""
+        if name == "min_time" or not fastest.success:
+            return (fastest if fastest.success else None) if name == "min_time" else False
+        return {"x0": _nlp.slowed(self, np.asarray(fastest.warm_start["x0"], float), STRETCH)}
 
     def _start_point(self, warm_start) -> tuple[dict, dict]:
         """(IPOPT start, row tightening factors) of a warm start: a Solution of this
