@@ -395,15 +395,15 @@ class PathProblem:
             names = [n for n in self.options.energy_starts if n in PATH_ENERGY_STARTS]
             starts = [self._energy_start(n, fastest) for n in names or ["min_time"]]
             cheapest = least_energy([self._solve(0.0, 1.0, self._energy_scale, _T_CAP_NONE, x)
-                                     for x in starts if x is not False])  # fmt: skip
+                                     for x in starts])  # fmt: skip
             self._optima = front_ends(fastest, cheapest)
         return self._optima
 
     def _energy_start(self, name: str, fastest: Solution):
-        """A start of the minimum energy: the minimum-time Solution, or its law slowed by
-        :data:`STRETCH`; if it failed, the initial guess (None) or none (False)."""
+        """A start of the minimum energy: the minimum time or its law slowed by :data:`STRETCH`
+        (None, the initial guess, if it failed)."""
         if name == "min_time" or not fastest.success:
-            return (fastest if fastest.success else None) if name == "min_time" else False
+            return fastest if fastest.success else None
         return {"x0": _nlp.slowed(self, np.asarray(fastest.warm_start["x0"], float), STRETCH)}
 
     def _start_point(self, warm_start) -> tuple[dict, dict]:
