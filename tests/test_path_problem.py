@@ -16,7 +16,7 @@ import pytest
 from robot_variants import rb08a3_urdf
 from test_corners import _distance_to_polyline
 
-from optim import PathProblem, pareto_front
+from optim import PathProblem, ProblemOptions, pareto_front
 from optim.path_problem import PATH_ENERGY_STARTS, STRETCH
 from planning import JointPathError, joint_path, smooth_corners
 
@@ -376,3 +376,18 @@ def test_the_slowed_start_is_the_minimum_time_law_at_a_slower_clock(problem, fas
     for k in range(3):  # s, ṡ, s̈ at t·k against the fast law's at t
         np.testing.assert_allclose(slow.derivative(STRETCH * t, k) * STRETCH**k,
                                    quick.derivative(t, k), rtol=0, atol=1e-12)  # fmt: skip
+
+
+def test_a_failed_minimum_time_starts_every_energy_start_from_the_initial_guess(
+    rb08a3, path, q_start, fastest, monkeypatch
+):
+    # with the slowed start alone and a failed minimum time there was no start at all
+    # (least_energy([]): IndexError); each start is then the initial guess
+    problem = PathProblem(rb08a3, path, q_start=q_start, grid_points=GRID,
+                          options=ProblemOptions(energy_starts=("stretched",)))  # fmt: skip
+    problem._build()
+    problem._min_time = replace(fastest, success=False, status="Stub_Failed")
+    starts = []
+    monkeypatch.setattr(problem, "_solve", lambda *a, **k: starts.append(a[4]) or fastest)
+    fast, cheap = problem.single_objective_optima()
+    assert starts == [None] and not fast.success and cheap.success  # the one start solved
