@@ -370,9 +370,8 @@ def run(task: CartesianTask, out: Path, paths: dict | None = None, workers: int 
     # costlier than the minimum-time solve's (optim._lexicographic.front_ends)
     anchor = problem.single_objective_optima()[0]
     if anchor is not fastest:
-        fastest = anchor
-        timed = [replace(item, min_time=anchor) if item is chosen else item for item in timed]
-        chosen = next(item for item in timed if item.shape == shape)
+        fastest, chosen = anchor, replace(chosen, min_time=anchor)
+        timed = [chosen if item.shape == shape else item for item in timed]
     front.insert(0, "corner_shape", shape)
     front.insert(1, "time_law", task.time_law)
     write_parquet_atomic(front, out / "front.parquet")
