@@ -191,6 +191,24 @@ def test_trade_off_says_when_the_front_is_below_the_energy_model_s_error():
     assert not trade_off(_front([100.0], [100.0], times=(1.0,)).iloc[:0])["trade_off_resolved"]
 
 
+def test_the_study_reports_the_front_s_time_anchor_as_its_minimum_time(tmp_path, capsys):
+    # on the tiny task's 16 knots at 400 mm/s the minimum energy from the slowed start
+    # ends faster than the minimum-time solve's motion (0.983001 against 0.983628 s, septic)
+    # and no costlier: the study's minimum time, its chosen-shape row and the front are
+    # that motion, and the summary says where it came from
+    task = tmp_path / "tiny.toml"
+    task.write_text(TASK.replace("tool_speed_mm_s = 300.0", "tool_speed_mm_s = 400.0"))
+    out = tmp_path / "out"
+    main(["--task", str(task), "--out", str(out), "--workers", "1"])
+    baselines = pd.read_csv(out / "baselines.csv").set_index("plan")
+    chosen = baselines[baselines["front_path"] & baselines.index.str.contains("PathProblem")]
+    front = pd.read_parquet(out / "front.parquet")
+    assert chosen["total_time_s"].iloc[0] == front["total_time_s"].min()
+    printed = capsys.readouterr().out
+    assert "the front's time anchor too: faster than the minimum-time solve's motion" in printed
+    assert f"minimum time {front['total_time_s'].min():.4f} s" in printed
+
+
 @pytest.mark.parametrize(
     ("edit", "key"),
     [
