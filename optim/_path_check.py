@@ -120,6 +120,20 @@ def checked_limits(robot, torque_limits, tool_speed_m_s, check_period_s) -> tupl
     return limits, bool(torque_limits), speed, period
 
 
+def check_static(robot, sample, limits, torque_limits: bool, knots_m) -> None:
+    """Raise when no motion along the path can hold the limits: the gravity torque at a
+    knot (``sample``: the joint path there) at or beyond its limit."""
+    if not torque_limits:
+        return
+    q = sample.q_rad
+    ratio = np.abs(robot.rne(q, 0 * q, 0 * q, friction=False)) / limits.torque
+    if np.max(ratio) >= 1.0:
+        k, j = np.unravel_index(np.argmax(ratio), ratio.shape)
+        raise ValueError(f"the gravity torque of joint {j + 1} at s = {knots_m[k]:.4g} m "
+                         f"is {ratio[k, j]:.3g}× its limit: no motion along the path "
+                         "holds it")  # fmt: skip
+
+
 def finite_positive(value, name: str) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
         raise TypeError(f"{name} must be a number, got {type(value).__name__} {value!r}")

@@ -89,7 +89,6 @@ from dataclasses import replace
 
 import numpy as np
 
-from kinematics.energy_models import energy_metrics_and_values
 from planning import TimedJointPath, TimeLaw, dense_joint_path
 
 from . import _path_nlp as _nlp
@@ -98,6 +97,7 @@ from ._lexicographic import TIME_SLACK, front_ends, least_energy
 from ._path_check import (
     check_arguments,
     check_grid_points,
+    check_static,
     check_warm_start,
     checked_limits,
     default_grid_points,
@@ -108,8 +108,19 @@ from ._path_check import (
     tighten_used,
     tightening,
 )
+from ._path_grid import (
+    REFINE_FRACTION,
+    REFINE_START_SLOWDOWN,
+    bisected_knots,
+    check_fraction,
+    check_initial_law,
+    check_knots,
+    law_point,
+    slack_time,
+)
+from ._path_solution import T_CAP_NONE, path_solution
 from ._validation import check_time_cap, check_weight
-from ._verify import LIMIT_TOLERANCE, _energy_value_dict, below_minimum, failed
+from ._verify import failed
 from .objective import objective_part
 from .options import ProblemOptions
 from .pareto import nearest_anchor
@@ -122,7 +133,6 @@ _log = logging.getLogger("optim.path_problem")
 JERK_OFF_FACTOR = _nlp.JERK_OFF_FACTOR
 #: The time laws of ``PathProblem(time_law=)`` (module docstring)
 TIME_LAWS = tuple(_nlp.JERKS_PER_PIECE)
-_T_CAP_NONE = 1e6  # s: no time cap
 PATH_ENERGY_STARTS = ("min_time", "stretched")  # the ProblemOptions.energy_starts a path has
 STRETCH = 1.15  # "stretched": the minimum-time law slowed by this factor
 # a cold start that IPOPT ends as infeasible is retried: the same guess with the adaptive
@@ -162,6 +172,12 @@ class PathProblem:
         boundaries and near both ends); None: as many as that time asks for
         (:func:`optim._path_check.default_grid_points`: 120 on the 5-corner seam of
         ``benchmarks/bench_cartesian.py``, 202 on the paper's 12-point contour).
+    knots_m : array_like, optional
+        The knots themselves, m, instead of ``grid_points``: from 0 to the path's length,
+        strictly increasing, with the path's piece boundaries (:meth:`refined` makes them).
+    initial_law : planning.TimeLaw, optional
+        A law along the same path whose values at the knots start every cold solve
+        (:func:`optim._path_grid.law_point`); None: a slow smoothstep within the limits.
     options : optim.ProblemOptions, optional
         ``friction``, ``ipopt_options`` and ``energy_starts`` (those of
         :data:`PATH_ENERGY_STARTS`) are used.
@@ -196,6 +212,8 @@ class PathProblem:
         refinement_rounds: int = 8,
         mid_rows: bool = True,
         time_law: str = "constant_jerk",
+        knots_m=None,
+        initial_law: TimeLaw | None = None,
     ) -> None:
         check_arguments(jerk_limits=jerk_limits, torque_limits=torque_limits, mid_rows=mid_rows,
                         refinement_rounds=refinement_rounds, options=options,
@@ -216,11 +234,23 @@ class PathProblem:
         self.energy_models = tuple(dict.fromkeys(("torque_squared", self.energy_model)))
         self.refinement_rounds = int(refinement_rounds)
         self.dof = robot.n_joints
-        if grid_points is None:
-            grid_points = default_grid_points(joints, limits, self.tool_speed_m_s)
-        self.grid_points = int(grid_points)
-        self.knots_m = knot_grid(joints, limits, int(grid_points), self.jerk_limits,
-                                 self.tool_speed_m_s)  # fmt: skip
+        self._arguments = {"jerk_limits": self.jerk_limits, "torque_limits": self.torque_limits,
+                           "tool_speed_m_s": self.tool_speed_m_s, "energy": energy,
+                           "options": self.options, "check_period_s": self.check_period_s,
+                           "refinement_rounds": self.refinement_rounds, "mid_rows": mid_rows,
+                           "time_law": time_law}  # fmt: skip
+        if knots_m is not None:
+            if grid_points is not None:
+                raise ValueError("give grid_points or knots_m, not both")
+            self.knots_m = check_knots(knots_m, joints)
+            self.grid_points = self.knots_m.size
+        else:
+            if grid_points is None:
+                grid_points = default_grid_points(joints, limits, self.tool_speed_m_s)
+            self.grid_points = int(grid_points)
+            self.knots_m = knot_grid(joints, limits, int(grid_points), self.jerk_limits,
+                                     self.tool_speed_m_s)  # fmt: skip
+        self._initial_law = check_initial_law(initial_law, joints)
         self.n_segments = self.knots_m.size - 1
         self.family_name = "path_time_law"
         self.lower_bound_s = float("nan")
@@ -232,7 +262,7 @@ class PathProblem:
             (f, joints.evaluate((1 - f) * self.knots_m[:-1] + f * self.knots_m[1:], "right"))
             for f in (_nlp.INSIDE_FRACTIONS[self.time_law] if self.mid_rows else ())
         )
-        self._check_static()
+        check_static(robot, self._right, limits, self.torque_limits, self.knots_m)
         self._fine = fine_samples(joints, limits, self.knots_m, self.check_period_s,
                                   self.tool_speed_m_s)  # fmt: skip
         # the same joint path, its Taylor start points the fine samples: IK at any s
@@ -248,19 +278,6 @@ class PathProblem:
         self._x_init = self._initial_guess()
 
     # --- construction -------------------------------------------------------------
-
-    def _check_static(self) -> None:
-        """Raise when no motion along the path can hold the limits (gravity torque)."""
-        if not self.torque_limits:
-            return
-        g = self.robot.rne(self._right.q_rad, 0 * self._right.q_rad, 0 * self._right.q_rad,
-                           friction=False)  # fmt: skip
-        ratio = np.abs(g) / self.limits.torque
-        if np.max(ratio) >= 1.0:
-            k, j = np.unravel_index(np.argmax(ratio), ratio.shape)
-            raise ValueError(f"the gravity torque of joint {j + 1} at s = {self.knots_m[k]:.4g} m "
-                             f"is {ratio[k, j]:.3g}× its limit: no motion along the path "
-                             "holds it")  # fmt: skip
 
     @property
     def _n(self) -> int:
@@ -279,7 +296,33 @@ class PathProblem:
         return _nlp.bounds(self, cap, tighten)
 
     def _initial_guess(self, slowdown: float = 1.0) -> np.ndarray:
-        return _nlp.initial_guess(self, slowdown)
+        if self._initial_law is None:
+            return _nlp.initial_guess(self, slowdown)
+        x = law_point(self.knots_m, self._initial_law, _nlp.JERKS_PER_PIECE[self.time_law])
+        return x if slowdown == 1.0 else _nlp.slowed(self, x, slowdown)
+
+    def refined(self, solution: Solution | None = None, *,
+                fraction: float = REFINE_FRACTION) -> PathProblem:  # fmt: skip
+        """The same problem on finer knots: the ``fraction`` of the pieces with the most
+        slack time (no enforced limit active, :func:`optim._path_grid.slack_time`) in
+        ``solution`` bisected in s; every cold solve starts from ``solution``'s law slowed
+        by :data:`optim._path_grid.REFINE_START_SLOWDOWN` (on these knots exactly the same
+        motion, before the slowdown). ``solution``: a successful solve of this problem;
+        None: its first-stage minimum time (``solve_min_time(lexicographic=False)``), so
+        ``PathProblem(...).refined().refined()`` is a pure function of the arguments."""
+        fraction = check_fraction(fraction)
+        if solution is None:
+            solution = self.solve_min_time(lexicographic=False, exact=False)
+        if not isinstance(solution, Solution) or not solution.success:
+            why = solution.message if isinstance(solution, Solution) else type(solution).__name__
+            raise ValueError(f"refined() needs a successful Solution of this problem: {why}")
+        trajectory = solution.trajectory
+        if not np.array_equal(trajectory.law.s_m, self.knots_m):
+            raise ValueError("refined(): the solution is not on this problem's knots")
+        slack = slack_time(trajectory, self.check(trajectory), self._enforced())
+        return PathProblem(self.robot, self.joints, **self._arguments,
+                           knots_m=bisected_knots(self.knots_m, slack, fraction),
+                           initial_law=trajectory.law.slowed(REFINE_START_SLOWDOWN))  # fmt: skip
 
     # --- references -------------------------------------------------------------
 
@@ -294,8 +337,8 @@ class PathProblem:
         return self._references
 
     @property
-    def _energy_scale(self) -> float:
-        return max(float(self._eval(self._x_init)[1]), 1e-12)
+    def _energy_scale(self) -> float:  # that of the smoothstep on every grid and start
+        return max(float(self._eval(_nlp.initial_guess(self))[1]), 1e-12)
 
     # --- solves --------------------------------------------------------------------
 
@@ -307,7 +350,7 @@ class PathProblem:
         ends at, with exact energies unless ``exact=False``: NaN, a cheaper T_min)."""
         check_warm_start(warm_start)
         if not lexicographic:
-            return self._solve(1.0, 1.0, 1.0, _T_CAP_NONE, warm_start, weight=1.0, exact=exact)
+            return self._solve(1.0, 1.0, 1.0, T_CAP_NONE, warm_start, weight=1.0, exact=exact)
         if warm_start is None:  # cold: a pure function of the problem, solved once
             if self._min_time is None:
                 self._min_time = self._lexicographic_min_time(None)
@@ -321,7 +364,7 @@ class PathProblem:
         as :func:`optim._lexicographic.min_time` does for joint waypoints. Stage 1 skips
         the exact energies (``first_stage_energy`` is NaN; the message gives its NLP
         energy)."""
-        fastest = self._solve(1.0, 1.0, 1.0, _T_CAP_NONE, warm_start, weight=1.0, exact=False)
+        fastest = self._solve(1.0, 1.0, 1.0, T_CAP_NONE, warm_start, weight=1.0, exact=False)
         if not fastest.success:
             return fastest
         t1, e1 = fastest.total_time_s, fastest.nlp_objective_energy
@@ -331,7 +374,7 @@ class PathProblem:
         kept = second.success and second.nlp_objective_energy <= e1
         # else stage 1's optimum, now with exact energies (re-solved: 47 iterations, weld_seam)
         final = second if kept else self._verified(
-            fastest.warm_start["x0"], True, fastest.status, 0, 1.0, None, _T_CAP_NONE,
+            fastest.warm_start["x0"], True, fastest.status, 0, 1.0, None, T_CAP_NONE,
             time.perf_counter(), fastest.warm_start, trajectory=fastest.trajectory)  # fmt: skip
         runs = (fastest, second) if kept else (fastest, second, final)
         if kept:
@@ -358,8 +401,8 @@ class PathProblem:
         (:meth:`single_objective_optima`; without a cap, its minimum-energy end, so the
         result is the front's energy anchor re-solved, whatever start that one won from)."""
         check_warm_start(warm_start)
-        limit = check_time_cap(max_time_s)  # inf: no cap, the NLP's bound _T_CAP_NONE
-        cap = min(limit, _T_CAP_NONE)
+        limit = check_time_cap(max_time_s)  # inf: no cap, the NLP's bound T_CAP_NONE
+        cap = min(limit, T_CAP_NONE)
         if warm_start is None:
             fastest, cheapest = self.single_objective_optima()
             if fastest.success and cheapest.success and np.isfinite(limit):
@@ -377,7 +420,7 @@ class PathProblem:
         t_ref, e_ref = self.references
         if warm_start is None:
             warm_start = nearest_anchor("weighted", weight, self.single_objective_optima())
-        return self._solve(weight, t_ref, e_ref, _T_CAP_NONE, warm_start, weight=weight)
+        return self._solve(weight, t_ref, e_ref, T_CAP_NONE, warm_start, weight=weight)
 
     def single_objective_optima(self) -> tuple[Solution, Solution]:
         """(minimum-time, minimum-energy) solutions, cached: the ends of every front.
@@ -394,7 +437,7 @@ class PathProblem:
             fastest = self.solve_min_time()
             names = [n for n in self.options.energy_starts if n in PATH_ENERGY_STARTS]
             starts = [self._energy_start(n, fastest) for n in names or ["min_time"]]
-            cheapest = least_energy([self._solve(0.0, 1.0, self._energy_scale, _T_CAP_NONE, x)
+            cheapest = least_energy([self._solve(0.0, 1.0, self._energy_scale, T_CAP_NONE, x)
                                      for x in starts])  # fmt: skip
             self._optima = front_ends(fastest, cheapest)
         return self._optima
@@ -471,7 +514,7 @@ class PathProblem:
                                   trajectory if dense is not None else None)  # fmt: skip
         if found and not converged:  # say why a re-solve after a tightening failed
             seen = ", ".join(f"{k} {r:.6f}" for k, r in found.items())
-            at = f" at T ≤ {cap:.9g} s" if cap < _T_CAP_NONE else ""
+            at = f" at T ≤ {cap:.9g} s" if cap < T_CAP_NONE else ""
             why = (f"{solution.message}, after the dense check found peak/limit {seen} between "
                    f"the knots and the rows there were tightened: the tightened NLP{at} may "
                    "have no solution")  # fmt: skip
@@ -530,70 +573,8 @@ class PathProblem:
             names.append("tool_speed")
         return names
 
-    def _verified(self, x, converged, status, iterations, weight, max_time_s, cap, start, warm,
-                  exact=True, dense=None, trajectory=None):  # fmt: skip
-        """The Solution of one NLP result, checked densely (:meth:`check`) and with the
-        exact energies (:func:`kinematics.energy_metrics_and_values`; NaN unless ``exact``:
-        the first stage of :meth:`solve_min_time` compares NLP energies only). ``dense``
-        and ``trajectory``: those of ``x`` from the last refinement round, if checked."""
-        nan = np.full(self.dof, np.nan)
-        if not np.all(np.isfinite(x)) or np.any(self._split(x)[2] <= 0):
-            return self._failed(status, "the solver returned no usable time law", weight,
-                                max_time_s,
-                                start, iterations)  # fmt: skip
-        trajectory = self.trajectory(x) if trajectory is None else trajectory
-        dense = self.check(trajectory) if dense is None else dense  # that of the last round
-        metrics, values = None, None
-        if exact:  # on the interpolant of the exact fine samples (planning.DenseJointPath)
-            metrics, values = energy_metrics_and_values(
-                TimedJointPath(self._interp, trajectory.law), self.robot,
-                models=self.energy_models, friction=self.options.friction,
-                torque_limits_Nm=None,  # the dense check holds the torque samples (rne, 0.5 ms)
-            )  # fmt: skip
-        peaks = {k: np.max(r, axis=0) for k, (_, r) in dense.items()}
-        peaks.setdefault("torque", nan)
-        total = float(trajectory.duration)
-        cap_ratio = total / cap if cap < _T_CAP_NONE else float("nan")
-        enforced = self._enforced()
-        worst_name = max(enforced, key=lambda k: float(np.max(peaks[k])))
-        worst = float(np.max(peaks[worst_name]))
-        s_dot_min = -float(np.max(dense["s_dot"][1]))
-        success = converged
-        message = (f"converged; {'/'.join(enforced)} held at every "
-                   f"{self.check_period_s * 1e3:g} ms "
-                   f"sample and both sides of every knot (chain rule, rne)")  # fmt: skip
-        if not converged:
-            fastest = self._min_time if self._optima is None else self._optima[0]
-            message = f"IPOPT did not converge ({status}){below_minimum(cap, fastest)}"
-        elif worst > 1.0 + LIMIT_TOLERANCE:
-            success, status = False, "Limit_Violation"
-            message = (f"independent dense check: peak/limit ratio {worst:.9f} > 1 ({worst_name}) "
-                       f"after {self.refinement_rounds} refinement rounds")  # fmt: skip
-        elif s_dot_min < -1e-9:
-            success, status = False, "Limit_Violation"
-            message = f"the path speed turns negative ({s_dot_min:.3g} m/s) inside a piece"
-        elif np.isfinite(cap_ratio) and cap_ratio > 1.0 + LIMIT_TOLERANCE:
-            success, status = False, "Limit_Violation"
-            message = f"T = {total:.12g} s exceeds the time cap {cap:.12g} s"
-        E_nlp = float(self._eval(x)[1])
-        ratios = {k: peaks[k] for k in ("position", "velocity", "acceleration", "jerk")}
-        if self.tool_speed_m_s is not None:
-            ratios["tool_speed"] = peaks["tool_speed"]
-        return Solution(
-            success=success, status=status, message=message, weight=weight, max_time_s=max_time_s,
-            durations_s=trajectory.durations.copy(), total_time_s=total,
-            energy_N2m2s=float(metrics.torque_squared_N2m2s) if exact else np.nan,
-            mechanical_work_J=float(metrics.mechanical_work_J) if exact else np.nan,
-            peak_velocity_ratio=peaks["velocity"], peak_acceleration_ratio=peaks["acceleration"],
-            peak_jerk_ratio=peaks["jerk"], peak_torque_ratio=peaks["torque"],
-            peak_position_ratio=peaks["position"], iterations=iterations,
-            solve_time_s=time.perf_counter() - start, trajectory=trajectory,
-            warm_start=warm if converged else None, torque_limits_enforced=self.torque_limits,
-            nlp_energy_N2m2s=E_nlp if self.energy_model == "torque_squared" else np.nan,
-            family=self.family_name, lower_bound_s=np.nan, energy_model=self.energy_model,
-            energy_values=_energy_value_dict(values) if exact else None, nlp_objective_energy=E_nlp,
-            limit_ratios=ratios, time_cap_ratio=cap_ratio,
-        )  # fmt: skip
+    def _verified(self, *args, **kwargs) -> Solution:
+        return path_solution(self, *args, **kwargs)
 
     def _failed(self, status, message, weight, max_time_s, start, iterations=0) -> Solution:
         """A failed Solution that says why (:func:`optim._verify.failed`)."""

@@ -101,6 +101,16 @@ class TimeLaw:
     def durations(self) -> np.ndarray:
         return np.diff(self.breakpoints)
 
+    def slowed(self, factor: float) -> TimeLaw:
+        """The same path motion at a ``factor`` times slower clock, s(t/factor): knot times
+        × factor, ṡ / factor, s̈ / factor², jerks / factor³."""
+        k = float(factor)
+        if not (np.isfinite(k) and k > 0):
+            raise ValueError(f"factor must be a finite number > 0, got {factor!r}")
+        end = None if self.end_jerk_m_s3 is None else self.end_jerk_m_s3 / k**3
+        return TimeLaw(self.breakpoints * k, self.s_m.copy(), self.v_m_s / k, self.a_m_s2 / k**2,
+                       self.jerk_m_s3 / k**3, self.length_m, end)  # fmt: skip
+
     def time_at(self, s) -> np.ndarray:
         """t(s): the time at which the law reaches path parameters ``s`` (M,): a root of
         the polynomial of the piece that contains them, by Newton's method safeguarded by a
