@@ -105,6 +105,13 @@ def check_fraction(fraction) -> float:
     return float(fraction)
 
 
+def check_rounds(rounds) -> int:
+    """A number of refinement rounds: an int ≥ 1."""
+    if isinstance(rounds, bool) or not isinstance(rounds, (int, np.integer)) or rounds < 1:
+        raise ValueError(f"rounds must be an int >= 1, got {rounds!r}")
+    return int(rounds)
+
+
 def law_point(knots_m: np.ndarray, law, jerks_per_piece: int) -> np.ndarray:
     """The decision variables (ṡ, s̈ at the knots; durations; start jerks and, with two
     per piece, end jerks) of the time law ``law`` at the knots ``knots_m`` of the same

@@ -115,6 +115,7 @@ from ._path_grid import (
     check_fraction,
     check_initial_law,
     check_knots,
+    check_rounds,
     law_point,
     slack_time,
 )
@@ -251,6 +252,7 @@ class PathProblem:
             self.knots_m = knot_grid(joints, limits, int(grid_points), self.jerk_limits,
                                      self.tool_speed_m_s)  # fmt: skip
         self._initial_law = check_initial_law(initial_law, joints)
+        self.grid_refinements = 0  # rounds of refined() that made these knots
         self.n_segments = self.knots_m.size - 1
         self.family_name = "path_time_law"
         self.lower_bound_s = float("nan")
@@ -301,30 +303,35 @@ class PathProblem:
         x = law_point(self.knots_m, self._initial_law, _nlp.JERKS_PER_PIECE[self.time_law])
         return x if slowdown == 1.0 else _nlp.slowed(self, x, slowdown)
 
-    def refined(self, solution: Solution | None = None, *,
-                fraction: float = REFINE_FRACTION) -> PathProblem:  # fmt: skip
+    def refined(self, solution: Solution | None = None, *, fraction: float = REFINE_FRACTION,
+                rounds: int = 1) -> PathProblem:  # fmt: skip
         """The same problem on finer knots: the ``fraction`` of the pieces with the most
         slack time (no enforced limit active, :func:`optim._path_grid.slack_time`) in
         ``solution`` bisected in s; every cold solve starts from ``solution``'s law slowed
         by :data:`optim._path_grid.REFINE_START_SLOWDOWN` (on these knots exactly the same
         motion, before the slowdown). ``solution``: a successful solve of this problem;
-        None: its first-stage minimum time (``solve_min_time(lexicographic=False)``), so
-        ``PathProblem(...).refined().refined()`` is a pure function of the arguments."""
-        fraction = check_fraction(fraction)
-        if solution is None:
-            solution = self.solve_min_time(lexicographic=False, exact=False)
-        if not isinstance(solution, Solution) or not solution.success:
-            why = solution.message if isinstance(solution, Solution) else type(solution).__name__
-            raise ValueError(f"refined() needs a successful Solution of this problem: {why}")
-        trajectory = solution.trajectory
-        if not np.array_equal(trajectory.law.s_m, self.knots_m):
-            raise ValueError("refined(): the solution is not on this problem's knots")
-        slack = slack_time(trajectory, self.check(trajectory), self._enforced())
-        return PathProblem(self.robot, self.joints, **self._arguments,
-                           knots_m=bisected_knots(self.knots_m, slack, fraction),
-                           initial_law=trajectory.law.slowed(REFINE_START_SLOWDOWN))  # fmt: skip
-
-    # --- references -------------------------------------------------------------
+        None: its first-stage minimum time (``solve_min_time(lexicographic=False)``).
+        ``rounds`` > 1 refines the result again from its own first-stage minimum time.
+        A pure function of the arguments; a failed solve raises ValueError with its message.
+        ``grid_refinements`` counts the rounds from the problem built on ``grid_points``."""
+        fraction, rounds = check_fraction(fraction), check_rounds(rounds)
+        problem = self
+        for done in range(1, rounds + 1):
+            if solution is None:
+                solution = problem.solve_min_time(lexicographic=False, exact=False)
+            if not isinstance(solution, Solution) or not solution.success:
+                why = getattr(solution, "message", type(solution).__name__)
+                raise ValueError(f"refined() needs a successful Solution of this problem: {why}")
+            trajectory = solution.trajectory
+            if not np.array_equal(trajectory.law.s_m, problem.knots_m):
+                raise ValueError("refined(): the solution is not on this problem's knots")
+            slack = slack_time(trajectory, problem.check(trajectory), problem._enforced())
+            knots = bisected_knots(problem.knots_m, slack, fraction)
+            start = trajectory.law.slowed(REFINE_START_SLOWDOWN)
+            problem = PathProblem(problem.robot, problem.joints, **problem._arguments,
+                                  knots_m=knots, initial_law=start)  # fmt: skip
+            problem.grid_refinements, solution = self.grid_refinements + done, None
+        return problem
 
     @property
     def references(self) -> tuple[float, float]:

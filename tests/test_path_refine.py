@@ -174,3 +174,15 @@ def test_bad_knots_and_refinements_are_named(rb08a3, path, q_start, coarse):
     finer = problem.refined(solution)
     with pytest.raises(ValueError, match="not on this problem's knots"):
         finer.refined(solution)
+
+
+def test_rounds_refine_again_from_each_grid_s_own_minimum_time(coarse, refined):
+    problem, _ = coarse
+    finer, _ = refined
+    twice = problem.refined(rounds=2)
+    again = finer.refined()  # the same second round, by hand
+    np.testing.assert_array_equal(twice.knots_m, again.knots_m)
+    assert (problem.grid_refinements, finer.grid_refinements, twice.grid_refinements) == (0, 1, 2)
+    for bad in (0, 1.5, True, "2"):
+        with pytest.raises(ValueError, match="rounds"):
+            problem.refined(rounds=bad)
