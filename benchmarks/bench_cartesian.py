@@ -35,6 +35,10 @@ within a 5 mm tolerance, tool pointing down):
   ``PathProblem(time_law="linear_jerk")`` at the default and the finest grid, and the
   faster shape at the default grid against the quintic on the finest grid (re-timed with
   the constant jerk, and with the linear jerk);
+* with ``--refinements`` (default 2): both shapes, with each time law, on the default grid
+  refined that many times (:meth:`optim.PathProblem.refined`, the pieces where no limit
+  is active bisected: ``studies.cartesian``'s default), and the faster against the
+  quintic on the finest uniform grid with the same law;
 * contour only: the paper's blended S-curve (``planning.blended_path``, its own tool
   speeds) with its joint-limit ratios by finite differences at the 2 ms controller
   period (the jerk violation at the G1 line/arc joins is shown, not hidden);
@@ -179,11 +183,15 @@ def toppra_baseline(robot, joints, gridpoints: int) -> dict:
     }
 
 
-def path_problem(robot, joints, grid: int, jerk: bool, time_law: str = "constant_jerk"):
-    """(problem, min-time solution, build s, solve s); ``grid`` 0: PathProblem's default."""
+def path_problem(robot, joints, grid: int, jerk: bool, time_law: str = "constant_jerk",
+                 rounds: int = 0):  # fmt: skip
+    """(problem, min-time solution, build s, solve s); ``grid`` 0: PathProblem's default;
+    ``rounds`` of :meth:`optim.PathProblem.refined` (their solves in the build time)."""
     start = time.perf_counter()
     problem = PathProblem(robot, joints, jerk_limits=jerk, grid_points=grid or None,
                           time_law=time_law)  # fmt: skip
+    if rounds:
+        problem = problem.refined(rounds=rounds)
     built = time.perf_counter() - start
     start = time.perf_counter()
     solution = problem.solve_min_time()
@@ -222,55 +230,57 @@ def blended_baseline(robot) -> dict:
 
 
 def task_rows(robot, name: str, points: int, workers: int = 1) -> list[tuple]:
-    """Rows of a study task file (as ``python -m studies.cartesian`` builds it: the default
-    septic corners, the task's grid and tool speed): its minimum time against the study's
-    quintic baseline on the same grid, and (``points`` > 0) its ``points``-point ε front on
-    ``workers`` processes, timed after the minimum time and from the joint path."""
-    from studies.cartesian import TASKS, load_cartesian_task
+    """Rows of a study task file (as ``python -m studies.cartesian`` builds it: both
+    corner shapes, the task's grid refined as the study's, its time law and tool speed):
+    each shape's minimum time, and (``points`` > 0) the ``points``-point ε front on
+    ``workers`` processes along the faster shape, timed after the minimum time and from
+    the joint path (build and refinement, minimum time, front)."""
+    from studies.cartesian import TASKS, _problem, joint_paths, load_cartesian_task
 
     task = load_cartesian_task(TASKS / f"{name}.toml")
-    rows, fastest = [], {}
-    for shape in ("septic", "quintic"):
-        path = planning.smooth_corners(task.points_m, task.tolerance_m, task.rotations,
-                                       shape=shape)  # fmt: skip
-        joints = planning.joint_path(robot, path, robot.ik_nearest(path.pose(0.0)[0], READY))
+    rows, timed = [], {}
+    for shape, (_, joints) in joint_paths(robot, task).items():
         start, cpu = time.perf_counter(), time.process_time()
-        problem = PathProblem(robot, joints, tool_speed_m_s=task.tool_speed_m_s,
-                              grid_points=task.grid_points)  # fmt: skip
+        problem = _problem(robot, joints, task)  # its grid refined as the study's
         built = time.perf_counter() - start
-        fastest[shape] = sol = problem.solve_min_time()
+        sol = problem.solve_min_time()
         t_min = time.perf_counter() - start - built
+        timed[shape] = (problem, sol, time.process_time() - cpu, built, t_min)
         _log(f"{name} {shape}: T = {sol.total_time_s:.4f} s")
         rows.append((name, f"task file, {shape} blends v,a,j,τ, tool speed", sol.total_time_s,
                      sol.solve_time_s, sol.worst_limit_ratio,
-                     f"grid {problem.grid_points}, {problem.n_segments} pieces; "
-                     f"success={sol.success}"))  # fmt: skip
-        if shape != "septic" or points <= 0:
-            continue
-        front_start = time.perf_counter()
-        front = pareto_front(problem, points, "epsilon", workers=workers)
-        elapsed = time.perf_counter() - start
-        front_s, cpu = time.perf_counter() - front_start, time.process_time() - cpu
-        _log(f"{name}: {points}-point front in {front_s:.1f} s after the minimum time")
-        rows.append((name, f"{points}-point ε front (task file, jerk on)", sol.total_time_s,
-                     front_s, float(front["worst_limit_ratio"].max()),
-                     f"front size {len(front)}, {int(front['success'].sum())} succeeded, "
-                     f"{int(front['on_front'].sum())} on the front, {workers} worker(s); "
-                     f"{front_s:.2f} s wall after the minimum time (its energy anchor "
-                     f"included); from the joint path {elapsed:.2f} s = build {built:.2f} + "
-                     f"min time {t_min:.2f} + front; this process's CPU {cpu:.2f} s (wall "
-                     "time grows with the load)"))  # fmt: skip
-    ratio = fastest["septic"].total_time_s / fastest["quintic"].total_time_s
-    rows.append((name, "task file: septic / quintic (same grid)", np.nan, np.nan, np.nan,
-                 f"{ratio:.4f}"))  # fmt: skip
+                     f"{problem.n_segments} pieces (the default grid refined "
+                     f"{problem.grid_refinements}x, its solves {built:.1f} s); "
+                     f"time law {task.time_law}; success={sol.success}"))  # fmt: skip
+    ratio = timed["septic"][1].total_time_s / timed["quintic"][1].total_time_s
+    rows.append((name, "task file: septic / quintic", np.nan, np.nan, np.nan, f"{ratio:.4f}"))
+    if points <= 0:
+        return rows
+    shape = min(timed, key=lambda k: timed[k][1].total_time_s)  # the study's front path
+    problem, sol, cpu, built, t_min = timed[shape]
+    cpu_before, front_start = time.process_time(), time.perf_counter()
+    front = pareto_front(problem, points, "epsilon", workers=workers)
+    front_s = time.perf_counter() - front_start
+    cpu += time.process_time() - cpu_before  # this shape's own work, front included
+    elapsed = built + t_min + front_s
+    _log(f"{name}: {points}-point front in {front_s:.1f} s after the minimum time")
+    rows.append((name, f"{points}-point ε front (task file, {shape}, jerk on)",
+                 sol.total_time_s, front_s, float(front["worst_limit_ratio"].max()),
+                 f"front size {len(front)}, {int(front['success'].sum())} succeeded, "
+                 f"{int(front['on_front'].sum())} on the front, {workers} worker(s); "
+                 f"{front_s:.2f} s wall after the minimum time (its energy anchor "
+                 f"included); from the joint path {elapsed:.2f} s = build and refine "
+                 f"{built:.2f} + min time {t_min:.2f} + front; this process's CPU "
+                 f"{cpu:.2f} s (wall time grows with the load)"))  # fmt: skip
     return rows
 
 
-def linear_jerk_rows(robot, case: str, joints: dict, finest: int, reference) -> list[tuple]:
-    """Both shapes' minimum time with ``time_law="linear_jerk"`` at PathProblem's default
-    grid and at ``finest`` knots (0: none), and the default grid's faster shape against
-    the quintic ``reference`` (the constant-jerk re-timing on the finest grid) and against
-    the quintic re-timed with the linear jerk on the finest grid."""
+def linear_jerk_rows(robot, case: str, joints: dict, finest: int, reference) -> tuple:
+    """(rows, {(shape, grid): Solution}): both shapes' minimum time with
+    ``time_law="linear_jerk"`` at PathProblem's default grid (0) and at ``finest`` knots
+    (0: none), and the default grid's faster shape against the quintic ``reference`` (the
+    constant-jerk re-timing on the finest grid) and against the quintic re-timed with
+    the linear jerk on the finest grid."""
     rows, solved = [], {}
     for shape, grid in itertools.product(joints, (0, finest) if finest > 0 else (0,)):
         problem, solution, _, solve_s = path_problem(robot, joints[shape], grid, True,
@@ -291,6 +301,35 @@ def linear_jerk_rows(robot, case: str, joints: dict, finest: int, reference) -> 
     rows.append((case, "linear jerk, faster shape at the default grid / quintic reference "
                  "(constant jerk, finest grid); / quintic with linear jerk, finest grid",
                  np.nan, np.nan, np.nan, note))  # fmt: skip
+    return rows, solved
+
+
+def refined_rows(robot, case: str, joints: dict, rounds: int, laws, references: dict):
+    """Both shapes' minimum time on PathProblem's default grid refined ``rounds`` times
+    (:meth:`optim.PathProblem.refined`, as ``studies.cartesian`` does by default) with
+    each time law of ``laws``, and the faster shape against the quintic ``references``
+    ({law: Solution on the finest uniform grid})."""
+    rows = []
+    for law in laws:
+        solved = {}
+        for shape in joints:
+            problem, solution, built, solve_s = path_problem(robot, joints[shape], 0, True, law,
+                                                             rounds)  # fmt: skip
+            solved[shape] = solution
+            _log(f"  refined {rounds}x, {law}, {shape}: T = {solution.total_time_s:.5f} s "
+                 f"({problem.knots_m.size} knots) in {built + solve_s:.1f} s")  # fmt: skip
+            rows.append((case, f"PathProblem v,a,j,τ, {law.replace('_', ' ')}, default grid "
+                         f"refined {rounds}x ({shape})", solution.total_time_s, built + solve_s,
+                         solution.worst_limit_ratio,
+                         f"{problem.knots_m.size} knots; solve s: the refinement rounds' "
+                         f"solves ({built:.1f} s) + the minimum time; "
+                         f"success={solution.success}"))  # fmt: skip
+        best = min(solved, key=lambda shape: solved[shape].total_time_s)
+        if law in references:
+            ratio = solved[best].total_time_s / references[law].total_time_s
+            rows.append((case, f"{law.replace('_', ' ')}: faster shape refined {rounds}x "
+                         f"({best}) / quintic, uniform finest grid, same law", np.nan, np.nan,
+                         np.nan, f"{ratio:.4f}"))  # fmt: skip
     return rows
 
 
@@ -386,6 +425,10 @@ def main(argv=None) -> None:
     parser.add_argument("--linear-jerk", action=argparse.BooleanOptionalAction, default=True,
                         help="also both shapes with PathProblem(time_law='linear_jerk') "
                              "at the default and the finest grid")  # fmt: skip
+    parser.add_argument("--refinements", type=int, default=2,
+                        help="rounds of PathProblem.refined() on the default grid for both "
+                             "shapes and time laws (0: none; studies.cartesian's default "
+                             "is 2)")  # fmt: skip
     parser.add_argument("--search-time-law", choices=TIME_LAWS,
                         default="constant_jerk",
                         help="PathProblem time_law of the blend search's solves")  # fmt: skip
@@ -466,10 +509,17 @@ def main(argv=None) -> None:
                          f"{problem.grid_points}) / quintic at {args.finest_grid}: "
                          f"{jerk_on.total_time_s / finest[0].total_time_s:.4f}; "
                          f"success={[f.success for f in finest]}"))  # fmt: skip
+        shapes = {"septic": joints, "quintic": ref_joints}
+        references = {"constant_jerk": finest[0]} if args.finest_grid > 0 else {}
         if args.linear_jerk:
-            rows += linear_jerk_rows(robot, case, {"septic": joints, "quintic": ref_joints},
-                                     args.finest_grid, finest[0] if args.finest_grid > 0
-                                     else ref)  # fmt: skip
+            more, solved = linear_jerk_rows(robot, case, shapes, args.finest_grid,
+                                            finest[0] if args.finest_grid > 0 else ref)  # fmt: skip
+            rows += more
+            if args.finest_grid > 0:
+                references["linear_jerk"] = solved["quintic", args.finest_grid]
+        if args.refinements > 0:
+            laws = ("constant_jerk", "linear_jerk") if args.linear_jerk else ("constant_jerk",)
+            rows += refined_rows(robot, case, shapes, args.refinements, laws, references)
         rows.append((case, "jerk on / TOPP-RA; jerk off / TOPP-RA; septic / quintic at grid "
                      f"{grid}, at {args.reference_grid}; septic {grid} / quintic "
                      f"{args.reference_grid}", np.nan, np.nan, np.nan,

@@ -5,7 +5,10 @@ the tool orientation (``orientation = "down"``, or ``tool_euler_deg``: one xyz E
 triple per point, SLERPed along the path), the corner tolerance (``tolerance_mm``), an
 optional tool speed limit (``tool_speed_mm_s``), and optionally ``robot`` (default
 ``"rb08a3"``), ``grid_points`` (default: :class:`optim.PathProblem`'s, sized from the
-path: 41 knots per second of a jerk-limited time estimate, 40–400), ``front_points``
+path: 41 knots per second of a jerk-limited time estimate, 40–400), ``grid_refinements``
+(default 2, at most 4: rounds of :meth:`optim.PathProblem.refined` for every plan, each
+bisecting the half of the pieces where the minimum time has the most slack;
+``--grid-refinements`` overrides it), ``front_points``
 (default 11) and ``time_law`` (``"constant_jerk"``, the default, or ``"linear_jerk"``:
 :class:`optim.PathProblem`'s, for every plan; ``--time-law`` overrides it); ``name``
 (default: the file's stem). Any other key is an error that names it. The path is
@@ -31,7 +34,8 @@ limit's worst ratio over the joints along s, from the problem's dense check) and
 ``joints.png`` (|q̇|, |q̈|, |q⃛|, |τ| over their limits along the minimum-time motion),
 and ``summary.md``, what the run prints. Each file is written atomically.
 
-Run: ``python -m studies.cartesian --task weld_seam [--workers 2] [--time-law linear_jerk]``
+Run: ``python -m studies.cartesian --task weld_seam [--workers 2] [--time-law linear_jerk]
+[--grid-refinements 0]``
 (a shipped task's name, or the path of a task file; ``--workers``: processes for the front,
 default 2).
 """
@@ -84,11 +88,15 @@ class CartesianTask:
     grid_points: int | None  # None: PathProblem's own, sized from the path
     front_points: int
     time_law: str = "constant_jerk"  # PathProblem's (optim.TIME_LAWS)
+    grid_refinements: int = 2  # rounds of PathProblem.refined() for every plan
 
 
 #: The keys of a task file's ``[cartesian]`` table; any other is refused, with the closest
-TASK_KEYS = ("front_points", "grid_points", "name", "orientation", "points_mm", "robot",
-             "time_law", "tolerance_mm", "tool_euler_deg", "tool_speed_mm_s")  # fmt: skip
+TASK_KEYS = ("front_points", "grid_points", "grid_refinements", "name", "orientation",
+             "points_mm", "robot", "time_law", "tolerance_mm", "tool_euler_deg",
+             "tool_speed_mm_s")  # fmt: skip
+#: The largest ``grid_refinements`` (each round adds up to half as many knots again)
+MAX_GRID_REFINEMENTS = 4
 
 
 def load_cartesian_task(path) -> CartesianTask:
@@ -149,7 +157,9 @@ def load_cartesian_task(path) -> CartesianTask:
         raise bad("tool_speed_mm_s", "must be a finite number > 0")
     counts = {}
     for key, default, (low, high) in (("grid_points", None, GRID_POINTS_RANGE),
-                                      ("front_points", 11, (1, MAX_FRONT_POINTS))):  # fmt: skip
+                                      ("front_points", 11, (1, MAX_FRONT_POINTS)),
+                                      ("grid_refinements", CartesianTask.grid_refinements,
+                                       (0, MAX_GRID_REFINEMENTS))):  # fmt: skip
         value = table.get(key, default)
         if value is None and key == "grid_points":
             counts[key] = None
@@ -257,13 +267,15 @@ class StopAndGo:
         return failed[0] if failed else f"{len(self.segments)} lines, rest to rest"
 
 
-def stop_and_go(robot, points_m, rotations, q_start, **problem_kwargs) -> StopAndGo:
+def stop_and_go(robot, points_m, rotations, q_start, grid_refinements: int = 0,
+                **problem_kwargs) -> StopAndGo:  # fmt: skip
     """Rest at every corner: each segment a straight line (SLERP between its end
     orientations, rotation matrices (N, 3, 3)) timed by :class:`optim.PathProblem`
     (``problem_kwargs``; without ``grid_points``, each line on PathProblem's default grid
-    for its own time) from rest to rest, its joint path on the branch where the previous
-    line ended (the first from ``q_start``, rad). Stops at a failed segment, or at a line
-    the robot cannot follow (``path_error`` says why)."""
+    for its own time, refined ``grid_refinements`` times as the study's other plans) from
+    rest to rest, its joint path on the branch where the previous line ended (the first
+    from ``q_start``, rad). Stops at a failed segment, or at a line the robot cannot
+    follow (``path_error`` says why)."""
     segments, q = [], np.asarray(q_start, float)
     for i in range(len(points_m) - 1):
         line = planning.smooth_corners(points_m[i : i + 2], 1.0, rotations[i : i + 2])
@@ -271,7 +283,8 @@ def stop_and_go(robot, points_m, rotations, q_start, **problem_kwargs) -> StopAn
             joints = planning.joint_path(robot, line, q)
         except PATH_ERRORS as exc:  # the polyline's line, not the smoothed path, is out
             return StopAndGo(tuple(segments), path_error=str(exc))
-        segments.append(PathProblem(robot, joints, **problem_kwargs).solve_min_time())
+        problem = _refined(PathProblem(robot, joints, **problem_kwargs), grid_refinements)
+        segments.append(problem.solve_min_time())
         if not segments[-1].success:
             break
         q = joints.grid.q_rad[-1]
@@ -279,9 +292,22 @@ def stop_and_go(robot, points_m, rotations, q_start, **problem_kwargs) -> StopAn
 
 
 def _problem(robot, joints, task, **kwargs) -> PathProblem:
-    return PathProblem(robot, joints, tool_speed_m_s=task.tool_speed_m_s,
-                       grid_points=task.grid_points, time_law=task.time_law,
-                       **kwargs)  # fmt: skip
+    """The task's PathProblem along ``joints``, its grid refined ``task.grid_refinements``
+    times (:meth:`optim.PathProblem.refined`; a round whose minimum time fails stops the
+    refinement there, and that grid's own minimum time then says why)."""
+    problem = PathProblem(robot, joints, tool_speed_m_s=task.tool_speed_m_s,
+                          grid_points=task.grid_points, time_law=task.time_law,
+                          **kwargs)  # fmt: skip
+    return _refined(problem, task.grid_refinements)
+
+
+def _refined(problem: PathProblem, rounds: int) -> PathProblem:
+    for _ in range(rounds):
+        try:
+            problem = problem.refined()
+        except ValueError:
+            break
+    return problem
 
 
 def _write_figures(task, shape: str, path, problem, solution, out: Path) -> None:
@@ -374,6 +400,7 @@ def run(task: CartesianTask, out: Path, paths: dict | None = None, workers: int 
         timed = [chosen if item.shape == shape else item for item in timed]
     front.insert(0, "corner_shape", shape)
     front.insert(1, "time_law", task.time_law)
+    front.insert(2, "grid_knots", problem.knots_m.size)
     write_parquet_atomic(front, out / "front.parquet")
     write_atomic(out / "front.csv", front.to_csv(index=False))
     knee = knee_point(front) if front["on_front"].any() else None
@@ -386,7 +413,8 @@ def run(task: CartesianTask, out: Path, paths: dict | None = None, workers: int 
     # task's 100 knots on each 10 mm chord of glue_contour took 214 s CPU for its 29
     # lines, 69 s this way, their sum 0.08 % longer
     stops = stop_and_go(robot, task.points_m, task.rotations, joints.grid.q_rad[0],
-                        tool_speed_m_s=task.tool_speed_m_s, time_law=task.time_law)  # fmt: skip
+                        task.grid_refinements, tool_speed_m_s=task.tool_speed_m_s,
+                        time_law=task.time_law)  # fmt: skip
     plans = [(f"{SHAPE_NAMES[item.shape]}, v/a/j/τ (PathProblem)", item.min_time,
               item is chosen) for item in timed]  # fmt: skip
     plans += [(f"{SHAPE_NAMES[shape]}, jerk limits off", free, False),
@@ -403,7 +431,9 @@ def run(task: CartesianTask, out: Path, paths: dict | None = None, workers: int 
     if fastest.success:
         _write_figures(task, shape, path, problem, fastest, out)
     result = {"task": task.name, "corner_shape": shape, "min_time": fastest, "front": front,
-              "knee": knee, "baselines": baselines, "trade_off": spans}  # fmt: skip
+              "knee": knee, "baselines": baselines, "trade_off": spans,
+              "grid_knots": problem.knots_m.size,
+              "grid_refinements": problem.grid_refinements}  # fmt: skip
     result["summary"] = summary_text(task, result)
     write_atomic(out / "summary.md", f"# {task.name} (studies.cartesian)\n\n```text\n"
                                      f"{result['summary']}```\n")  # fmt: skip
@@ -427,6 +457,9 @@ def summary_text(task: CartesianTask, result: dict) -> str:
     lines = [
         f"{task.name}: tolerance {task.tolerance_m / MM:g} mm, robot {task.robot}, time law "
         f"{task.time_law.replace('_', ' ')} per piece (optim.PathProblem, every plan)",
+        f"  grid: {result['grid_knots']} knots along the {shape}, its default grid refined "
+        f"{result['grid_refinements']} of {task.grid_refinements} times (every plan: the "
+        "pieces where no limit is active bisected, optim.PathProblem.refined)",
         f"  minimum time {fastest.total_time_s:.4f} s along the {shape} (the faster corner "
         f"shape; the front and the figures use it) ({fastest.message})",
         table.to_string(index=False),
@@ -468,6 +501,14 @@ def main(argv=None) -> None:
         "else constant_jerk)",
     )
     parser.add_argument(
+        "--grid-refinements",
+        type=int,
+        choices=range(MAX_GRID_REFINEMENTS + 1),
+        default=None,
+        help="rounds of optim.PathProblem.refined() for every plan (default: the task's "
+        f"grid_refinements, else {CartesianTask.grid_refinements})",
+    )
+    parser.add_argument(
         "--workers",
         type=positive_int,
         default=DEFAULT_WORKERS,
@@ -481,6 +522,8 @@ def main(argv=None) -> None:
         parser.exit(2, f"error: {exc}\n")
     if args.time_law is not None:
         task = replace(task, time_law=args.time_law)
+    if args.grid_refinements is not None:
+        task = replace(task, grid_refinements=args.grid_refinements)
     out = args.out or Path("results/cartesian") / task.name
     try:
         robot = kinematics.load_robot(task.robot)

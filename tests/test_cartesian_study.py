@@ -35,6 +35,7 @@ orientation = "down"
 tolerance_mm = 5.0
 tool_speed_mm_s = 300.0
 grid_points = 16
+grid_refinements = 0
 front_points = 3
 """
 
@@ -44,6 +45,16 @@ def _recording(build, made: list):
 
     def wrapped(problem):
         made.append(problem.time_law)
+        return build(problem)
+
+    return wrapped
+
+
+def _recording_grid(build, made: list):
+    """PathProblem._build that first appends (knots, grid_refinements) to ``made``."""
+
+    def wrapped(problem):
+        made.append((problem.knots_m.size, problem.grid_refinements))
         return build(problem)
 
     return wrapped
@@ -65,13 +76,18 @@ def test_study_runs_end_to_end(tmp_path, capsys, monkeypatch, time_law):
     # the linear jerk asked for by the task file (the command line's: the next test).
     # At 400 mm/s, the minimum energy solved from the minimum time only, the constant
     # jerk's fastest motion is not its least-energy one (at 300 they are one motion)
+    # The constant jerk with the grid refined once (every plan), the linear jerk without
     law_key = f"\ntime_law = '{time_law}'" if time_law else ""
+    rounds = 0 if time_law else 1
     task.write_text(TASK.replace("front_points = 3", "front_points = 5" + law_key)
-                    .replace("tool_speed_mm_s = 300.0", "tool_speed_mm_s = 400.0"))  # fmt: skip
+                    .replace("tool_speed_mm_s = 300.0", "tool_speed_mm_s = 400.0")
+                    .replace("grid_refinements = 0", f"grid_refinements = {rounds}"))  # fmt: skip
     law = time_law or "constant_jerk"  # None: the default
     made = []  # the time law of every PathProblem the run builds
     monkeypatch.setattr(PathProblem, "_build",
                         _recording(PathProblem._build, made))  # fmt: skip
+    knots = []  # (knots, refinement rounds) of every PathProblem solved
+    monkeypatch.setattr(PathProblem, "_build", _recording_grid(PathProblem._build, knots))
     out = tmp_path / "out"
     built = []  # (figure, solution) of the speed figure saved as speed.png
 
@@ -94,12 +110,18 @@ def test_study_runs_end_to_end(tmp_path, capsys, monkeypatch, time_law):
     if law == "constant_jerk":  # the linear jerk's front spans 5e-7 of E here: not asserted
         assert forked == [(2, 2)]
     assert made and set(made) == {law}  # every plan: both shapes, jerk off, stop-and-go
+    # every plan solved on its default grid, then (refined) on that grid refined: the
+    # plans with two corners and the two stop-and-go lines
+    assert {rounds for _, rounds in knots} == set(range(rounds + 1))
+    refined = [n for n, r in knots if r == rounds]
+    assert len(refined) == 5  # both shapes, jerk off, two lines
     for name in ("front.parquet", "front.csv", "knee.csv", "baselines.csv", "path3d.png",
                  "speed.png", "joints.png", "summary.md"):  # fmt: skip
         assert (out / name).is_file(), name
     front = pd.read_parquet(out / "front.parquet")
     assert len(front) == 5 and front["success"].all()
     assert front["time_law"].eq(law).all()
+    assert front["grid_knots"].nunique() == 1 and front["grid_knots"].iloc[0] in refined
     assert (front["peak_tool_speed_ratio"] <= 1 + 1e-6).all()
     baselines = pd.read_csv(out / "baselines.csv").set_index("plan")
     assert baselines["success"].all()
@@ -116,6 +138,7 @@ def test_study_runs_end_to_end(tmp_path, capsys, monkeypatch, time_law):
     assert stops["worst_limit_ratio"] <= 1 + 1e-6
     assert stops["total_time_s"] > fast  # two stops at the corner cost time the blend saves
     printed = capsys.readouterr().out
+    assert f"its default grid refined {rounds} of {rounds} times" in printed
     assert "minimum time" in printed and "front spans T" in printed
     assert f"time law {law.replace('_', ' ')} per piece" in printed
     assert f"along the {chosen.split(',')[0]} (the faster corner shape" in printed
@@ -141,6 +164,21 @@ def test_study_runs_end_to_end(tmp_path, capsys, monkeypatch, time_law):
     assert np.max(jerk) == pytest.approx(np.max(fastest.peak_jerk_ratio), rel=1e-12)
     assert "(max over joints)" in lines["jerk"].get_label()
     assert fig.axes[1].get_legend().get_title().get_text() == ""  # nothing switched off
+
+
+@pytest.mark.parametrize(("in_file", "flag", "used"), [(1, None, 1), (1, "0", 0), (None, "3", 3),
+                                                     (None, None, 2)])  # fmt: skip
+def test_grid_refinements_flag_overrides_the_task_file(tmp_path, monkeypatch, in_file, flag,
+                                                       used):  # fmt: skip
+    task = tmp_path / "tiny.toml"
+    key = "" if in_file is None else f"grid_refinements = {in_file}"
+    task.write_text(TASK.replace("grid_refinements = 0", key))
+    ran = []  # the task each run was given (the solves are the end-to-end test's)
+    monkeypatch.setattr(cartesian, "run", lambda t, out, paths, workers: ran.append(t) or
+                        {"summary": ""})  # fmt: skip
+    main(["--task", str(task), "--out", str(tmp_path / "out"),
+          *(["--grid-refinements", flag] if flag else [])])  # fmt: skip
+    assert [t.grid_refinements for t in ran] == [used]
 
 
 @pytest.mark.parametrize(("in_file", "flag", "used"), [
@@ -235,6 +273,9 @@ def test_the_study_reports_the_front_s_time_anchor_as_its_minimum_time(tmp_path,
         ),
         (("[cartesian]", "speed = 1\n[cartesian]"), "key 'speed': unknown key; .*cartesian"),
         (("front_points = 3", "front_points = 100000"), "front_points must be .* <= 10000"),
+        (("grid_refinements = 0", "grid_refinements = 5"), "grid_refinements must be .* <= 4"),
+        (("grid_refinements = 0", "grid_refinements = -1"), "grid_refinements must be .* >= 0"),
+        (("grid_refinements = 0", "grid_refinements = true"), "grid_refinements"),
     ],
 )
 def test_bad_task_files_name_the_key(tmp_path, edit, key):
@@ -245,12 +286,13 @@ def test_bad_task_files_name_the_key(tmp_path, edit, key):
 
 
 # T_min (s) and exact E (N²·m²·s) of the shipped weld seam along its septic blends, as
-# studies.cartesian solves them (PathProblem's grid sized from the path, 318 pieces, and
-# the task's tool speed; 5.137936 s and 452 173.8 on the task file's former 100 knots,
-# 5.109400 s and 449 986.1 before the knots of the start from rest and the stop).
+# studies.cartesian solves them (PathProblem's grid sized from the path, 318 pieces,
+# refined twice to 715 pieces, and the task's tool speed; 5.109042 s and 449 967.8 on
+# the default grid unrefined, 5.137936 s and 452 173.8 on the task file's former 100
+# knots, 5.109400 s and 449 986.1 before the knots of the start from rest and the stop).
 # A change that makes either worse fails; one that makes it better fails too, to be
 # pinned anew with its commit saying why.
-WELD_SEAM_GOLDEN = (5.109041656376838, 449967.7945570055)
+WELD_SEAM_GOLDEN = (5.102895401143502, 449469.1010100776)
 
 
 def test_shipped_weld_seam_minimum_time_is_pinned():
