@@ -548,7 +548,8 @@ def main(argv=None) -> None:
             start, cpu = time.perf_counter(), time.process_time()
             front = pareto_front(problem, args.front, "epsilon", workers=args.workers)
             elapsed, cpu = time.perf_counter() - start, time.process_time() - cpu
-            rows.append((case, f"{args.front}-point ε front (jerk on)", np.nan, elapsed, np.nan,
+            rows.append((case, f"{args.front}-point ε front (jerk on, default grid unrefined)",
+                         np.nan, elapsed, np.nan,
                          f"wall after the minimum time, {args.workers} worker(s) (this "
                          f"process's CPU {cpu:.2f} s); "
                          f"{int(front['success'].sum())} succeeded, "
