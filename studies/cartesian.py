@@ -17,10 +17,10 @@ configuration, and timed by :class:`optim.PathProblem` with the robot's velocity
 acceleration, jerk and torque limits. Both corner shapes are timed, the default G2 septic
 blends and the quintic Hermite blends (:data:`SHAPES`); the front, the knee, the jerk-off
 baseline and the figures use the faster (``corner_shape`` in ``front.csv``,
-``front_path`` in ``baselines.csv``): on the shipped tasks, their grids refined twice,
-the quintic (contour12 3.9769 s against 3.9944 s, weld_seam 5.1016 against 5.1029 s,
-glue_contour 4.2371 against 4.5404 s); on the default grids unrefined the septic was the
-faster on contour12 and weld_seam.
+``front_path`` in ``baselines.csv``): on the shipped tasks, their grids refined as their
+files ask, the quintic (contour12 3.9769 s against 3.9944 s, weld_seam 5.1031 against
+5.1047 s, glue_contour 4.2371 against 4.5404 s); on the default grids unrefined the septic
+was the faster on contour12.
 
 Written to ``--out`` (default ``results/cartesian/<task name>``): ``front.parquet``
 and ``front.csv`` (an ε front), ``knee.csv`` (the knee, with how far the front spans:

@@ -287,12 +287,13 @@ def test_bad_task_files_name_the_key(tmp_path, edit, key):
 
 # T_min (s) and exact E (N²·m²·s) of the shipped weld seam along its septic blends, as
 # studies.cartesian solves them (PathProblem's grid sized from the path, 318 pieces,
-# refined twice to 715 pieces, and the task's tool speed; 5.109042 s and 449 967.8 on
-# the default grid unrefined, 5.137936 s and 452 173.8 on the task file's former 100
-# knots, 5.109400 s and 449 986.1 before the knots of the start from rest and the stop).
+# refined once as the task file asks, 477 pieces, and the task's tool speed; 5.109042 s
+# and 449 967.8 on the default grid unrefined, 5.102895 s and 449 469.1 refined twice,
+# 5.137936 s and 452 173.8 on the task file's former 100 knots, 5.109400 s and
+# 449 986.1 before the knots of the start from rest and the stop).
 # A change that makes either worse fails; one that makes it better fails too, to be
 # pinned anew with its commit saying why.
-WELD_SEAM_GOLDEN = (5.102895401143502, 449469.1010100776)
+WELD_SEAM_GOLDEN = (5.104665361314957, 449612.704887008)
 
 
 def test_shipped_weld_seam_minimum_time_is_pinned():
@@ -371,3 +372,7 @@ def test_every_shipped_task_loads_with_the_time_law_the_guide_gives():
     laws = {path.stem: load_cartesian_task(path).time_law for path in sorted(TASKS.glob("*.toml"))}
     assert laws == {"contour12": "constant_jerk", "glue_contour": "linear_jerk",
                     "weld_seam": "constant_jerk"}  # fmt: skip
+    # and the grid refinements the README gives: weld_seam refines once, the others twice
+    rounds = {path.stem: load_cartesian_task(path).grid_refinements
+              for path in sorted(TASKS.glob("*.toml"))}  # fmt: skip
+    assert rounds == {"contour12": 2, "glue_contour": 2, "weld_seam": 1}
