@@ -295,8 +295,9 @@ def stop_and_go(robot, points_m, rotations, q_start, grid_refinements: int = 0,
 
 def _problem(robot, joints, task, **kwargs) -> PathProblem:
     """The task's PathProblem along ``joints``, its grid refined ``task.grid_refinements``
-    times (:meth:`optim.PathProblem.refined`; a round whose minimum time fails stops the
-    refinement there, and that grid's own minimum time then says why)."""
+    times (:meth:`optim.PathProblem.refined`; where a refined grid's first-stage minimum
+    time fails, the refinement stops on the grid before it, whose own succeeded; where
+    the unrefined one fails, its minimum time then says why)."""
     problem = PathProblem(robot, joints, tool_speed_m_s=task.tool_speed_m_s,
                           grid_points=task.grid_points, time_law=task.time_law,
                           **kwargs)  # fmt: skip
@@ -304,11 +305,12 @@ def _problem(robot, joints, task, **kwargs) -> PathProblem:
 
 
 def _refined(problem: PathProblem, rounds: int) -> PathProblem:
+    previous = problem
     for _ in range(rounds):
         try:
-            problem = problem.refined()
-        except ValueError:
-            break
+            previous, problem = problem, problem.refined()
+        except ValueError:  # this grid's minimum time failed: the one it was refined from
+            return previous
     return problem
 
 

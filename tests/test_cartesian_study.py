@@ -166,6 +166,23 @@ def test_study_runs_end_to_end(tmp_path, capsys, monkeypatch, time_law):
     assert fig.axes[1].get_legend().get_title().get_text() == ""  # nothing switched off
 
 
+# the last grid's own minimum time is the study's (it fails there and says why): kept
+@pytest.mark.parametrize(("fails_at", "kept"), [(None, 2), (0, 0), (1, 0), (2, 2)])
+def test_a_grid_whose_minimum_time_fails_ends_the_refinement_on_the_grid_before(fails_at, kept):
+    # PathProblem.refined raises where the grid's own first-stage minimum time fails
+    # (tests/test_path_refine.py); a stand-in problem whose grid number ``fails_at`` does
+    class Grid:
+        def __init__(self, rounds):
+            self.grid_refinements = rounds
+
+        def refined(self):
+            if self.grid_refinements == fails_at:
+                raise ValueError("refined() needs a successful Solution of this problem: x")
+            return Grid(self.grid_refinements + 1)
+
+    assert cartesian._refined(Grid(0), 2).grid_refinements == kept
+
+
 @pytest.mark.parametrize(("in_file", "flag", "used"), [(1, None, 1), (1, "0", 0), (None, "3", 3),
                                                      (None, None, 2)])  # fmt: skip
 def test_grid_refinements_flag_overrides_the_task_file(tmp_path, monkeypatch, in_file, flag,
