@@ -333,6 +333,8 @@ class PathProblem:
             problem.grid_refinements, solution = self.grid_refinements + done, None
         return problem
 
+    # --- references -------------------------------------------------------------
+
     @property
     def references(self) -> tuple[float, float]:
         """(T_ref, E_ref): the minimum time and the minimum energy (single-objective optima)."""
