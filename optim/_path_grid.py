@@ -6,12 +6,18 @@ is active. Where none is, the grid's family, not the robot, is what holds the mo
 back (a constant or linear jerk per piece cannot follow a joint jerk limit along a blend
 whose q''' changes inside the piece). The *slack time* of a piece,
 :math:`\\int_{piece} (1 - \\max_{limit, joint} r(t))^+ dt` over the dense check's
-samples (r the ratio to the limit; position and ṡ ≥ 0 left out, they do not depend
-on the timing), measures that loss; bisecting the pieces with the most of it puts new
-knots where the grid costs time. The paper's 12-point contour, quintic blends, linear
-jerk: T_min 3.955592 s on the default 236 knots; the half of the pieces with the most
-slack bisected (354 knots) 3.948073 s, where the default grid with 400 points (412 knots)
-gives 3.948951 s.
+samples (r the ratio to the limit: a second with every limit at half its value counts
+half a second; the position and the ṡ ≥ 0 check left out, the first does not depend on
+the timing and the second is no limit), measures that room; bisecting the pieces with
+the most of it puts new knots where the grid costs time. The paper's 12-point contour,
+quintic blends, linear jerk: T_min 3.955592 s on the default 236 knots; the half of the
+pieces with the most slack bisected (354 knots) 3.948097 s, where the default placement
+with 400 points (412 knots) gives 3.948951 s.
+
+Knots are used as given: pieces far shorter than their neighbours in time scale the NLP
+badly (one knot 1e-9 m beside another on a 16-point test grid: a feasible motion 52 %
+slower), so :func:`check_knots` refuses only pieces below round-off (1e-12 of the
+path's length); the default grid's shortest are 1e-7 of it (glue_contour's rest knots).
 """
 
 from __future__ import annotations
@@ -29,6 +35,7 @@ REFINE_FRACTION = 0.5
 #: same T_min to 7 digits from every start)
 REFINE_START_SLOWDOWN = 1.1
 _FLAT = ("position", "s_dot")  # ratios the timing does not change, or no limit
+MIN_PIECE = 1e-12  # the shortest knot piece, relative to the path's length (round-off)
 
 
 def check_knots(knots_m, joints) -> np.ndarray:
@@ -36,32 +43,37 @@ def check_knots(knots_m, joints) -> np.ndarray:
     length (to 1e-12 of it) and containing the path's piece boundaries, else a ValueError
     naming the offending value."""
     refuse_text(knots_m, "knots_m", "path parameters in m")
-    knots = np.asarray(knots_m, float)
+    if np.iscomplexobj(knots_m):
+        raise TypeError("knots_m must be real path parameters in m, got complex numbers")
+    knots = np.array(knots_m, dtype=float)  # a copy: the caller's array stays the caller's
     length = joints.length_m
     if knots.ndim != 1 or knots.size < 3:
         raise ValueError(f"knots_m must be a 1-D array of at least 3 path parameters (m), "
                          f"got shape {knots.shape}")  # fmt: skip
     if not np.all(np.isfinite(knots)):
-        bad = knots[~np.isfinite(knots)][0]
+        bad = float(knots[~np.isfinite(knots)][0])
         raise ValueError(f"knots_m must be finite, got {bad!r}")
-    if np.any(np.diff(knots) <= 0):
-        k = int(np.argmax(np.diff(knots) <= 0))
-        raise ValueError(f"knots_m must increase strictly: knots_m[{k + 1}] = {knots[k + 1]!r} m "
-                         f"after {knots[k]!r} m")  # fmt: skip
+    steps = np.diff(knots)
+    if np.any(steps <= MIN_PIECE * length):
+        k = int(np.argmax(steps <= MIN_PIECE * length))
+        raise ValueError(f"knots_m must increase by more than {MIN_PIECE:g} of the path's "
+                         f"length: knots_m[{k + 1}] = {float(knots[k + 1])!r} m after "
+                         f"{float(knots[k])!r} m")  # fmt: skip
     if knots[0] != 0.0 or abs(knots[-1] - length) > 1e-12 * max(length, 1.0):
         raise ValueError(f"knots_m must run from 0 to the path's length {length!r} m, got "
-                         f"{knots[0]!r} … {knots[-1]!r} m")  # fmt: skip
+                         f"{float(knots[0])!r} … {float(knots[-1])!r} m")  # fmt: skip
     knots[-1] = length
     boundaries = np.asarray(getattr(joints.path, "boundaries_m", [0.0, length]), float)
     missing = boundaries[~np.isin(boundaries, knots)]
     if missing.size:
         raise ValueError(f"knots_m must contain the path's piece boundaries (where q''' "
-                         f"jumps): s = {missing[0]!r} m is missing")  # fmt: skip
+                         f"jumps): s = {float(missing[0])!r} m is missing")  # fmt: skip
     return knots
 
 
 def check_initial_law(law, joints):
-    """``law`` if None or a :class:`planning.TimeLaw` of the path's length, else an error."""
+    """``law`` if None or a :class:`planning.TimeLaw` of the path's length, else an error
+    (a law of another path of the same length cannot be told apart: it is the caller's)."""
     if law is None:
         return None
     if not isinstance(law, TimeLaw):
@@ -89,10 +101,9 @@ def slack_time(trajectory, dense: dict, enforced) -> np.ndarray:
 
 def bisected_knots(knots_m: np.ndarray, slack_s: np.ndarray, fraction: float) -> np.ndarray:
     """``knots_m`` with the ``fraction`` of the pieces of most ``slack_s`` split at their
-    middle in s (ties to the earlier piece: a stable order)."""
-    count = round(fraction * slack_s.size)
-    if count == 0:
-        return knots_m.copy()
+    middle in s: round(fraction × pieces) of them (Python's rounding, half to even), at
+    least one; ties to the earlier piece (a stable order)."""
+    count = max(1, round(fraction * slack_s.size))
     chosen = np.argsort(-slack_s, kind="stable")[:count]
     return np.union1d(knots_m, 0.5 * (knots_m[chosen] + knots_m[chosen + 1]))
 

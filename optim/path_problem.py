@@ -244,7 +244,7 @@ class PathProblem:
             if grid_points is not None:
                 raise ValueError("give grid_points or knots_m, not both")
             self.knots_m = check_knots(knots_m, joints)
-            self.grid_points = self.knots_m.size
+            self.grid_points = None  # refined() sets its problem's: the grid it started on
         else:
             if grid_points is None:
                 grid_points = default_grid_points(joints, limits, self.tool_speed_m_s)
@@ -313,15 +313,17 @@ class PathProblem:
         None: its first-stage minimum time (``solve_min_time(lexicographic=False)``).
         ``rounds`` > 1 refines the result again from its own first-stage minimum time.
         A pure function of the arguments; a failed solve raises ValueError with its message.
-        ``grid_refinements`` counts the rounds from the problem built on ``grid_points``."""
+        The result's ``grid_points`` is this problem's and ``grid_refinements`` counts the
+        rounds since the problem built on them (None and 0 for ``knots_m`` given)."""
         fraction, rounds = check_fraction(fraction), check_rounds(rounds)
         problem = self
         for done in range(1, rounds + 1):
             if solution is None:
                 solution = problem.solve_min_time(lexicographic=False, exact=False)
             if not isinstance(solution, Solution) or not solution.success:
-                why = getattr(solution, "message", type(solution).__name__)
-                raise ValueError(f"refined() needs a successful Solution of this problem: {why}")
+                why = getattr(solution, "message", f"got {type(solution).__name__}")
+                raise ValueError(f"refined(): the minimum time to refine from must be a "
+                                 f"successful Solution of this problem: {why}")  # fmt: skip
             trajectory = solution.trajectory
             if not np.array_equal(trajectory.law.s_m, problem.knots_m):
                 raise ValueError("refined(): the solution is not on this problem's knots")
@@ -331,6 +333,7 @@ class PathProblem:
             problem = PathProblem(problem.robot, problem.joints, **problem._arguments,
                                   knots_m=knots, initial_law=start)  # fmt: skip
             problem.grid_refinements, solution = self.grid_refinements + done, None
+            problem.grid_points = self.grid_points
         return problem
 
     # --- references -------------------------------------------------------------

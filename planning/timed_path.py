@@ -104,6 +104,8 @@ class TimeLaw:
     def slowed(self, factor: float) -> TimeLaw:
         """The same path motion at a ``factor`` times slower clock, s(t/factor): knot times
         × factor, ṡ / factor, s̈ / factor², jerks / factor³."""
+        if isinstance(factor, (bool, np.bool_)) or not isinstance(factor, (int, float, np.number)):
+            raise TypeError(f"factor must be a number, got {factor!r}")
         k = float(factor)
         if not (np.isfinite(k) and k > 0):
             raise ValueError(f"factor must be a finite number > 0, got {factor!r}")

@@ -148,8 +148,18 @@ def test_bad_knots_and_refinements_are_named(rb08a3, path, q_start, coarse):
 
     with pytest.raises(ValueError, match="not both"):
         build(grid_points=GRID, knots_m=k)
-    with pytest.raises(ValueError, match="increase strictly"):
+    with pytest.raises(ValueError, match=r"increase by more than 1e-12 .*knots_m\[3\]"):
         build(knots_m=np.concatenate([k[:3], k[2:]]))
+    with pytest.raises(ValueError, match="increase by more than"):  # below round-off
+        build(knots_m=np.sort(np.append(k, k[5] + 1e-13 * length)))
+    with pytest.raises(ValueError, match="1-D array of at least 3"):
+        build(knots_m=np.stack([k, k]))
+    with pytest.raises(ValueError, match="1-D array of at least 3"):
+        build(knots_m=[0.0, length])
+    with pytest.raises(ValueError, match="from 0 to the path's length"):
+        build(knots_m=k[1:])
+    with pytest.raises(TypeError, match="complex"):
+        build(knots_m=k + 0j)
     with pytest.raises(ValueError, match="finite"):
         build(knots_m=np.concatenate([k[:3], [np.nan], k[3:]]))
     with pytest.raises(ValueError, match="from 0 to the path's length"):
@@ -186,3 +196,46 @@ def test_rounds_refine_again_from_each_grid_s_own_minimum_time(coarse, refined):
     for bad in (0, 1.5, True, "2"):
         with pytest.raises(ValueError, match="rounds"):
             problem.refined(rounds=bad)
+
+
+def test_given_knots_are_copied_and_a_list_is_taken(rb08a3, path, q_start, coarse):
+    problem = coarse[0]
+    mine = problem.knots_m.copy()
+    given = PathProblem(rb08a3, path, q_start=q_start, knots_m=mine)
+    listed = PathProblem(rb08a3, path, q_start=q_start, knots_m=mine.tolist())
+    mine[5] += 1e-3  # the caller's array changes later: the problem's knots do not
+    np.testing.assert_array_equal(given.knots_m, problem.knots_m)
+    np.testing.assert_array_equal(listed.knots_m, problem.knots_m)
+    # knots given by the caller were not placed from grid_points, nor refined
+    assert (given.grid_points, given.grid_refinements) == (None, 0)
+
+
+def test_a_share_of_the_pieces_below_one_still_bisects_one(coarse, refined):
+    problem, solution = coarse
+    finer = refined[0]
+    assert (finer.grid_points, problem.grid_points) == (problem.grid_points, 16)
+    least = problem.refined(solution, fraction=1e-6)
+    assert least.knots_m.size == problem.knots_m.size + 1 and least.grid_refinements == 1
+    # the one bisected piece is the slackest: one of those the default half bisects
+    assert np.all(np.isin(least.knots_m, finer.knots_m))
+
+
+def test_a_tool_speed_limit_and_jerk_limits_off_are_refined_too(rb08a3, path, q_start):
+    for kwargs in ({"tool_speed_m_s": 0.2}, {"jerk_limits": False}):
+        problem = PathProblem(rb08a3, path, q_start=q_start, grid_points=GRID, **kwargs)
+        coarse = problem.solve_min_time(lexicographic=False, exact=False)
+        finer = problem.refined(coarse)
+        fastest = finer.solve_min_time(lexicographic=False, exact=False)
+        assert fastest.success, (kwargs, fastest.message)
+        assert finer.tool_speed_m_s == problem.tool_speed_m_s
+        assert finer.jerk_limits == problem.jerk_limits
+        assert fastest.total_time_s <= coarse.total_time_s * (1 + 1e-9), kwargs
+        _, _, qd, qdd, _, tau = _dense(finer, fastest)
+        lim = rb08a3.limits
+        for x, limit in ((qd, lim.velocity), (qdd, lim.acceleration), (tau, lim.torque)):
+            assert np.max(np.abs(x) / limit) <= SLACK, kwargs
+        if "tool_speed_m_s" in kwargs:  # |p'(s)| ṡ every 0.5 ms, from the pose path
+            law = fastest.trajectory.law
+            t = np.append(np.arange(0.0, law.duration, 5e-4), law.duration)
+            speed = np.linalg.norm(path.derivative(law.derivative(t, 0), 1), axis=1)
+            assert np.max(speed * law.derivative(t, 1)) <= 0.2 * SLACK
