@@ -38,7 +38,8 @@ within a 5 mm tolerance, tool pointing down):
 * with ``--refinements`` (default 2): both shapes, with each time law, on the default grid
   refined that many times (:meth:`optim.PathProblem.refined`, the pieces where no limit
   is active bisected: ``studies.cartesian``'s default), and the faster against the
-  quintic on the finest uniform grid with the same law;
+  quintic on the finest grid (the default placement with ``--finest-grid`` points)
+  with the same law;
 * contour only: the paper's blended S-curve (``planning.blended_path``, its own tool
   speeds) with its joint-limit ratios by finite differences at the 2 ms controller
   period (the jerk violation at the G1 line/arc joins is shown, not hidden);
@@ -68,7 +69,7 @@ import kinematics
 import planning
 from benchmarks._common import uptime
 from optim import TIME_LAWS, PathProblem, choose_corner_blends, pareto_front
-from studies._cli import DEFAULT_WORKERS, positive_int
+from studies._cli import DEFAULT_WORKERS, int_at_least, positive_int
 from studies.cartesian_blend import POINTS_MM, RADIUS, V_MAX
 from studies.cartesian_line import A_MAX, J_MAX, PERIOD_S, joint_samples
 
@@ -235,17 +236,16 @@ def task_rows(robot, name: str, points: int, workers: int = 1) -> list[tuple]:
     each shape's minimum time, and (``points`` > 0) the ``points``-point ε front on
     ``workers`` processes along the faster shape, timed after the minimum time and from
     the joint path (build and refinement, minimum time, front)."""
-    from studies.cartesian import TASKS, _problem, joint_paths, load_cartesian_task
+    from studies.cartesian import TASKS, _timed_problem, joint_paths, load_cartesian_task
 
     task = load_cartesian_task(TASKS / f"{name}.toml")
     rows, timed = [], {}
     for shape, (_, joints) in joint_paths(robot, task).items():
         start, cpu = time.perf_counter(), time.process_time()
-        problem = _problem(robot, joints, task)  # its grid refined as the study's
-        built = time.perf_counter() - start
-        sol = problem.solve_min_time()
-        t_min = time.perf_counter() - start - built
-        timed[shape] = (problem, sol, time.process_time() - cpu, built, t_min)
+        problem, sol = _timed_problem(robot, joints, task)  # refined as the study's
+        t_min = time.perf_counter() - start
+        built = t_min - sol.solve_time_s  # the builds and the refinement rounds' solves
+        timed[shape] = (problem, sol, time.process_time() - cpu, built, t_min - built)
         _log(f"{name} {shape}: T = {sol.total_time_s:.4f} s")
         rows.append((name, f"task file, {shape} blends v,a,j,τ, tool speed", sol.total_time_s,
                      sol.solve_time_s, sol.worst_limit_ratio,
@@ -308,7 +308,7 @@ def refined_rows(robot, case: str, joints: dict, rounds: int, laws, references: 
     """Both shapes' minimum time on PathProblem's default grid refined ``rounds`` times
     (:meth:`optim.PathProblem.refined`, as ``studies.cartesian`` does by default) with
     each time law of ``laws``, and the faster shape against the quintic ``references``
-    ({law: Solution on the finest uniform grid})."""
+    ({law: Solution on the finest grid, the default placement of ``finest`` points})."""
     rows = []
     for law in laws:
         solved = {}
@@ -328,7 +328,7 @@ def refined_rows(robot, case: str, joints: dict, rounds: int, laws, references: 
         if law in references:
             ratio = solved[best].total_time_s / references[law].total_time_s
             rows.append((case, f"{law.replace('_', ' ')}: faster shape refined {rounds}x "
-                         f"({best}) / quintic, uniform finest grid, same law", np.nan, np.nan,
+                         f"({best}) / quintic, finest grid, same law", np.nan, np.nan,
                          np.nan, f"{ratio:.4f}"))  # fmt: skip
     return rows
 
@@ -425,7 +425,7 @@ def main(argv=None) -> None:
     parser.add_argument("--linear-jerk", action=argparse.BooleanOptionalAction, default=True,
                         help="also both shapes with PathProblem(time_law='linear_jerk') "
                              "at the default and the finest grid")  # fmt: skip
-    parser.add_argument("--refinements", type=int, default=2,
+    parser.add_argument("--refinements", type=int_at_least(0), default=2,
                         help="rounds of PathProblem.refined() on the default grid for both "
                              "shapes and time laws (0: none; studies.cartesian's default "
                              "is 2)")  # fmt: skip

@@ -67,8 +67,10 @@ BUILDS = ("bench", "study")
 def _problem(case: str, timing: dict | None = None, build: str = "bench"):
     """The problem of ``case``, built (``build``: a Cartesian task as this benchmark or
     as ``studies.cartesian`` builds it), with its minimum time solved (its CPU time in
-    ``timing["min_time_cpu_s"]``, not in the front's; its T and E in ``timing``)."""
+    ``timing["min_time_cpu_s"]``, with the study build's refinement rounds, not in the
+    front's; its T and E in ``timing``)."""
     sys.path.insert(0, str(Path.cwd() / "benchmarks"))
+    started = None  # the study's build: from before its refinement rounds' solves
     import kinematics
     import planning
     from optim import PathProblem
@@ -85,13 +87,13 @@ def _problem(case: str, timing: dict | None = None, build: str = "bench"):
         problem = PathProblem(robot, bc.joints_of(robot, path, rotation), jerk_limits=True,
                               grid_points=120)  # fmt: skip
     elif build == "study":
-        from studies.cartesian import TASKS, _joint_path, load_cartesian_task
-        from studies.cartesian import _problem as study_problem
+        from studies.cartesian import TASKS, _joint_path, _timed_problem, load_cartesian_task
 
         task = load_cartesian_task(TASKS / f"{case}.toml")
         robot = kinematics.load_robot(task.robot)
         _, joints = _joint_path(robot, task)
-        problem = study_problem(robot, joints, task)
+        started = time.process_time()
+        problem = _timed_problem(robot, joints, task)[0]  # its grid refined as the study's
     else:
         import bench_cartesian as bc
 
@@ -103,7 +105,7 @@ def _problem(case: str, timing: dict | None = None, build: str = "bench"):
         joints = planning.joint_path(robot, path, robot.ik_nearest(path.pose(0.0)[0], bc.READY))
         problem = PathProblem(robot, joints, tool_speed_m_s=task.tool_speed_m_s,
                               grid_points=task.grid_points)  # fmt: skip
-    start = time.process_time()
+    start = time.process_time() if started is None else started
     fastest = problem.solve_min_time()
     if timing is not None:
         timing["min_time_cpu_s"] = time.process_time() - start

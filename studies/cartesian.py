@@ -230,8 +230,8 @@ class TimedShape:
 def timed_shape(task: CartesianTask, shape: str, paths: dict) -> TimedShape:
     """The minimum time of ``task`` along one corner ``shape`` of :func:`joint_paths`."""
     path, joints = paths[shape]
-    problem = _problem(joints.robot, joints, task)
-    return TimedShape(shape, path, joints, problem, problem.solve_min_time())
+    problem, fastest = _timed_problem(joints.robot, joints, task)
+    return TimedShape(shape, path, joints, problem, fastest)
 
 
 @dataclass(frozen=True)
@@ -240,6 +240,7 @@ class StopAndGo:
 
     segments: tuple  # of optim.Solution, in path order (up to the first failed one)
     path_error: str = ""  # why the next line could not be followed (PATH_ERRORS), if so
+    grid_refinements: tuple = ()  # of each segment's grid (optim.PathProblem.refined)
 
     @property
     def success(self) -> bool:
@@ -278,40 +279,57 @@ def stop_and_go(robot, points_m, rotations, q_start, grid_refinements: int = 0,
     rest to rest, its joint path on the branch where the previous line ended (the first
     from ``q_start``, rad). Stops at a failed segment, or at a line the robot cannot
     follow (``path_error`` says why)."""
-    segments, q = [], np.asarray(q_start, float)
+    segments, refinements, q = [], [], np.asarray(q_start, float)
     for i in range(len(points_m) - 1):
         line = planning.smooth_corners(points_m[i : i + 2], 1.0, rotations[i : i + 2])
         try:
             joints = planning.joint_path(robot, line, q)
         except PATH_ERRORS as exc:  # the polyline's line, not the smoothed path, is out
-            return StopAndGo(tuple(segments), path_error=str(exc))
-        problem = _refined(PathProblem(robot, joints, **problem_kwargs), grid_refinements)
-        segments.append(problem.solve_min_time())
+            return StopAndGo(
+                tuple(segments), path_error=str(exc), grid_refinements=tuple(refinements)
+            )
+        problem, fastest = _timed(PathProblem(robot, joints, **problem_kwargs), grid_refinements)
+        segments.append(fastest)
+        refinements.append(problem.grid_refinements)
         if not segments[-1].success:
             break
         q = joints.grid.q_rad[-1]
-    return StopAndGo(tuple(segments))
+    return StopAndGo(tuple(segments), grid_refinements=tuple(refinements))
 
 
 def _problem(robot, joints, task, **kwargs) -> PathProblem:
-    """The task's PathProblem along ``joints``, its grid refined ``task.grid_refinements``
-    times (:meth:`optim.PathProblem.refined`; where a refined grid's first-stage minimum
-    time fails, the refinement stops on the grid before it, whose own succeeded; where
-    the unrefined one fails, its minimum time then says why)."""
-    problem = PathProblem(robot, joints, tool_speed_m_s=task.tool_speed_m_s,
-                          grid_points=task.grid_points, time_law=task.time_law,
-                          **kwargs)  # fmt: skip
-    return _refined(problem, task.grid_refinements)
+    """The task's PathProblem along ``joints`` on its unrefined grid (``kwargs``: more
+    PathProblem arguments)."""
+    return PathProblem(robot, joints, tool_speed_m_s=task.tool_speed_m_s,
+                       grid_points=task.grid_points, time_law=task.time_law,
+                       **kwargs)  # fmt: skip
 
 
-def _refined(problem: PathProblem, rounds: int) -> PathProblem:
-    previous = problem
+def _timed_problem(robot, joints, task, **kwargs) -> tuple[PathProblem, Solution]:
+    """(problem, minimum time) of the task along ``joints``, the grid refined
+    ``task.grid_refinements`` times (:func:`_timed`)."""
+    return _timed(_problem(robot, joints, task, **kwargs), task.grid_refinements)
+
+
+def _timed(problem: PathProblem, rounds: int) -> tuple[PathProblem, Solution]:
+    """``problem`` refined ``rounds`` times (:meth:`optim.PathProblem.refined`) and its
+    minimum time, on the finest grid whose minimum time succeeds: a grid whose own
+    first-stage minimum time fails is not refined further nor used, and where the finest
+    grid's lexicographic one fails, the grid before it is tried (its ``grid_refinements``
+    says which was kept). Where none succeeds, the unrefined grid's failed Solution."""
+    grids = [problem]
     for _ in range(rounds):
         try:
-            previous, problem = problem, problem.refined()
-        except ValueError:  # this grid's minimum time failed: the one it was refined from
-            return previous
-    return problem
+            grids.append(grids[-1].refined())
+        except ValueError:  # that grid's first-stage minimum time failed: dropped
+            if len(grids) > 1:
+                grids.pop()
+            break
+    for grid in reversed(grids):
+        solution = grid.solve_min_time()
+        if solution.success:
+            break
+    return grid, solution
 
 
 def _write_figures(task, shape: str, path, problem, solution, out: Path) -> None:
@@ -412,7 +430,7 @@ def run(task: CartesianTask, out: Path, paths: dict | None = None, workers: int 
     if knee is not None:
         knee = pd.concat([knee, pd.Series(spans)])
         write_atomic(out / "knee.csv", knee.to_frame().T.to_csv(index=False))
-    free = _problem(robot, joints, task, jerk_limits=False).solve_min_time()
+    free_problem, free = _timed_problem(robot, joints, task, jerk_limits=False)
     # each line on PathProblem's default grid for its own time (at least 40 knots): the
     # task's 100 knots on each 10 mm chord of glue_contour took 214 s CPU for its 29
     # lines, 69 s this way, their sum 0.08 % longer
@@ -420,15 +438,18 @@ def run(task: CartesianTask, out: Path, paths: dict | None = None, workers: int 
                         task.grid_refinements, tool_speed_m_s=task.tool_speed_m_s,
                         time_law=task.time_law)  # fmt: skip
     plans = [(f"{SHAPE_NAMES[item.shape]}, v/a/j/τ (PathProblem)", item.min_time,
-              item is chosen) for item in timed]  # fmt: skip
-    plans += [(f"{SHAPE_NAMES[shape]}, jerk limits off", free, False),
-              ("stop-and-go at every corner, v/a/j/τ", stops, False)]  # fmt: skip
+              item is chosen, item.problem.grid_refinements) for item in timed]  # fmt: skip
+    plans += [(f"{SHAPE_NAMES[shape]}, jerk limits off", free, False,
+               free_problem.grid_refinements),
+              ("stop-and-go at every corner, v/a/j/τ", stops, False,
+               min(stops.grid_refinements, default=0))]  # fmt: skip
     baselines = pd.DataFrame(
         [
             {"plan": name, "front_path": front_path, "success": sol.success,
              "total_time_s": sol.total_time_s, "worst_limit_ratio": sol.worst_limit_ratio,
-             "peak_jerk_ratio": float(np.max(sol.peak_jerk_ratio)), "message": sol.message}
-            for name, sol, front_path in plans
+             "peak_jerk_ratio": float(np.max(sol.peak_jerk_ratio)),
+             "grid_refinements": rounds, "message": sol.message}
+            for name, sol, front_path, rounds in plans
         ]
     )  # fmt: skip
     write_atomic(out / "baselines.csv", baselines.to_csv(index=False))
@@ -449,21 +470,36 @@ def _percent(fraction: float) -> str:
     return f"{100 * fraction:.3g} %"
 
 
+def _grid_line(task: CartesianTask, result: dict, shape: str) -> str:
+    """The summary's line on the front's grid and its refinement."""
+    start = f"{task.grid_points} points" if task.grid_points else "the default grid"
+    line = f"  grid: {result['grid_knots']} knots along the {shape}, {start}"
+    if task.grid_refinements == 0:
+        return line + " unrefined (grid_refinements = 0)"
+    kept = result["baselines"]["grid_refinements"]
+    return (
+        line + f" refined {result['grid_refinements']} of {task.grid_refinements} times "
+        "(the pieces with the most slack below the limits bisected, "
+        "optim.PathProblem.refined; every plan's rounds in baselines.csv"
+        + ("" if kept.eq(task.grid_refinements).all() else ", not all of them")
+        + ")"
+    )
+
+
 def summary_text(task: CartesianTask, result: dict) -> str:
     """The study's findings in a few lines (printed, and written as ``summary.md``)."""
     fastest, front, spans = result["min_time"], result["front"], result["trade_off"]
     shape = SHAPE_NAMES[result["corner_shape"]]
     table = result["baselines"][["plan", "front_path", "success", "total_time_s",
-                                 "worst_limit_ratio", "peak_jerk_ratio"]]  # fmt: skip
+                                 "worst_limit_ratio", "peak_jerk_ratio",
+                                 "grid_refinements"]]  # fmt: skip
     failed = int((~front["success"]).sum())
     on_front = front.loc[front["on_front"], ["total_time_s", "energy_N2m2s"]]
     distinct = len(on_front.drop_duplicates())
     lines = [
         f"{task.name}: tolerance {task.tolerance_m / MM:g} mm, robot {task.robot}, time law "
         f"{task.time_law.replace('_', ' ')} per piece (optim.PathProblem, every plan)",
-        f"  grid: {result['grid_knots']} knots along the {shape}, its default grid refined "
-        f"{result['grid_refinements']} of {task.grid_refinements} times (every plan: the "
-        "pieces where no limit is active bisected, optim.PathProblem.refined)",
+        _grid_line(task, result, shape),
         f"  minimum time {fastest.total_time_s:.4f} s along the {shape} (the faster corner "
         f"shape; the front and the figures use it) ({fastest.message})",
         table.to_string(index=False),

@@ -19,6 +19,7 @@ from studies.cartesian import (
     CartesianTaskError,
     _joint_path,
     _problem,
+    _timed_problem,
     load_cartesian_task,
     main,
     stop_and_go,
@@ -138,7 +139,9 @@ def test_study_runs_end_to_end(tmp_path, capsys, monkeypatch, time_law):
     assert stops["worst_limit_ratio"] <= 1 + 1e-6
     assert stops["total_time_s"] > fast  # two stops at the corner cost time the blend saves
     printed = capsys.readouterr().out
-    assert f"its default grid refined {rounds} of {rounds} times" in printed
+    assert ("16 points unrefined (grid_refinements = 0)" if rounds == 0 else
+            f"16 points refined {rounds} of {rounds} times") in printed  # fmt: skip
+    assert baselines["grid_refinements"].eq(rounds).all()  # every plan, as the summary says
     assert "minimum time" in printed and "front spans T" in printed
     assert f"time law {law.replace('_', ' ')} per piece" in printed
     assert f"along the {chosen.split(',')[0]} (the faster corner shape" in printed
@@ -166,21 +169,41 @@ def test_study_runs_end_to_end(tmp_path, capsys, monkeypatch, time_law):
     assert fig.axes[1].get_legend().get_title().get_text() == ""  # nothing switched off
 
 
-# the last grid's own minimum time is the study's (it fails there and says why): kept
-@pytest.mark.parametrize(("fails_at", "kept"), [(None, 2), (0, 0), (1, 0), (2, 2)])
-def test_a_grid_whose_minimum_time_fails_ends_the_refinement_on_the_grid_before(fails_at, kept):
+@pytest.mark.parametrize(
+    ("refine_fails", "solve_fails", "kept"),
+    [((), (), 2), ((0,), (0,), 0), ((1,), (), 0), ((), (2,), 1), ((), (1, 2), 0),
+     ((1,), (0,), 0)],
+)  # fmt: skip
+def test_the_minimum_time_is_on_the_finest_grid_whose_solve_succeeds(refine_fails, solve_fails,
+                                                                     kept):  # fmt: skip
     # PathProblem.refined raises where the grid's own first-stage minimum time fails
-    # (tests/test_path_refine.py); a stand-in problem whose grid number ``fails_at`` does
+    # (tests/test_path_refine.py); stand-in grids whose refined() fails on the grids
+    # ``refine_fails`` and whose minimum time fails on ``solve_fails``
+    solved = []
+
     class Grid:
         def __init__(self, rounds):
             self.grid_refinements = rounds
 
         def refined(self):
-            if self.grid_refinements == fails_at:
-                raise ValueError("refined() needs a successful Solution of this problem: x")
+            if self.grid_refinements in refine_fails:
+                raise ValueError("refined(): the minimum time to refine from must be ...")
             return Grid(self.grid_refinements + 1)
 
-    assert cartesian._refined(Grid(0), 2).grid_refinements == kept
+        def solve_min_time(self):
+            solved.append(self.grid_refinements)
+            return _Outcome(self.grid_refinements not in solve_fails)
+
+    grid, solution = cartesian._timed(Grid(0), 2)
+    assert grid.grid_refinements == kept
+    assert solution.success == (kept not in solve_fails)
+    # a refined grid whose first stage failed is dropped, not solved again
+    assert not {k for k in refine_fails if k > 0} & set(solved)
+
+
+class _Outcome:
+    def __init__(self, success: bool):
+        self.success = success
 
 
 @pytest.mark.parametrize(("in_file", "flag", "used"), [(1, None, 1), (1, "0", 0), (None, "3", 3),
@@ -317,7 +340,8 @@ def test_shipped_weld_seam_minimum_time_is_pinned():
     task = load_cartesian_task(TASKS / "weld_seam.toml")
     robot = kinematics.load_robot(task.robot)
     _, joints = _joint_path(robot, task)
-    fastest = _problem(robot, joints, task).solve_min_time()
+    problem, fastest = _timed_problem(robot, joints, task)
+    assert problem.grid_refinements == task.grid_refinements == 1
     assert fastest.success, fastest.message
     assert max(fastest.worst_limit_ratio, 1.0) <= 1 + 1e-6
     t_golden, e_golden = WELD_SEAM_GOLDEN
