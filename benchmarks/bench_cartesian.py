@@ -345,9 +345,12 @@ def blend_search_rows(robot, case: str, args, reference_s: float) -> list[tuple]
                                   max_evaluations=args.search_evaluations,
                                   coarse_grid=args.search_grid or None,
                                   fine_grid=fine_grid,
+                                  fine_refinements=args.search_refinements,
                                   time_law=args.search_time_law)  # fmt: skip
     sol, path, grid = choice.solution, choice.path, choice.fine_grid
     search_grid = args.search_grid or grid
+    if args.search_refinements:  # each fine solve on its own path's grid refined
+        grid = f"{grid} refined {args.search_refinements}x"
     _log(f"  chosen blends: T = {sol.total_time_s:.4f} s at grid {grid} ({choice.evaluations} "
          f"solves at grid {search_grid}, {choice.fine_evaluations} at {grid}; CPU "
          f"{choice.search_cpu_s:.0f} s)")  # fmt: skip
@@ -432,6 +435,10 @@ def main(argv=None) -> None:
     parser.add_argument("--search-time-law", choices=TIME_LAWS,
                         default="constant_jerk",
                         help="PathProblem time_law of the blend search's solves")  # fmt: skip
+    parser.add_argument("--search-refinements", type=int_at_least(0), default=0,
+                        help="rounds of PathProblem.refined() of every grid the blend "
+                             "search's choice is judged on (its candidate starts and "
+                             "winner; the search's own trials stay on --search-grid)")  # fmt: skip
     parser.add_argument("--search-only", action="store_true",
                         help="only the blend search rows (no reference ratio)")  # fmt: skip
     args = parser.parse_args(argv)

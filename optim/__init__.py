@@ -31,6 +31,7 @@ from .pareto import pareto_front as pareto_front
 from .pareto import solve_point as solve_point
 from .path_problem import TIME_LAWS as TIME_LAWS
 from .path_problem import PathProblem as PathProblem
+from .path_problem import refined_min_time as refined_min_time
 from .problem import ReferenceSolveError as ReferenceSolveError
 from .problem import TimeEnergyProblem as TimeEnergyProblem
 from .reference import ReferenceSolution as ReferenceSolution

@@ -116,10 +116,10 @@ def check_fraction(fraction) -> float:
     return float(fraction)
 
 
-def check_rounds(rounds) -> int:
-    """A number of refinement rounds: an int ≥ 1."""
-    if isinstance(rounds, bool) or not isinstance(rounds, (int, np.integer)) or rounds < 1:
-        raise ValueError(f"rounds must be an int >= 1, got {rounds!r}")
+def check_rounds(rounds, minimum: int = 1, name: str = "rounds") -> int:
+    """A number of refinement rounds: an int ≥ ``minimum``, else a ValueError naming it."""
+    if isinstance(rounds, bool) or not isinstance(rounds, (int, np.integer)) or rounds < minimum:
+        raise ValueError(f"{name} must be an int >= {minimum}, got {rounds!r}")
     return int(rounds)
 
 

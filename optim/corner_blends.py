@@ -72,7 +72,8 @@ from planning import (
     smooth_corners,
 )
 
-from .path_problem import PathProblem
+from ._path_grid import check_rounds
+from .path_problem import PathProblem, refined_min_time
 from .solution import Solution
 
 __all__ = ["QUINTIC_AS_SEPTIC", "BlendChoice", "choose_corner_blends"]
@@ -211,6 +212,7 @@ def choose_corner_blends(
     coarse_grid: int | None = 60,
     coarse_check_s: float = 5e-4,
     fine_grid: int | None = None,
+    fine_refinements: int = 0,
     measure: str = "polyline",
     candidates=None,
     **problem_kwargs,
@@ -254,6 +256,10 @@ def choose_corner_blends(
     coarse_check_s : float
         ``check_period_s`` of the search's PathProblems, s (the final ones: 0.5 ms or
         ``problem_kwargs["check_period_s"]``).
+    fine_refinements : int
+        Rounds of :meth:`optim.PathProblem.refined` of every fine solve's grid (0: none;
+        ``studies.cartesian`` refines twice); the guarantee then holds on each path's own
+        refined grid (:func:`optim.refined_min_time`: the finest whose solve succeeds).
     candidates : sequence of mapping, optional
         More candidate starts, each as ``start`` (values of varied parameters only, the
         rest as ``start``; clipped to [``lower``, 1]), solved on ``fine_grid`` with
@@ -290,6 +296,7 @@ def choose_corner_blends(
         raise ValueError(f"max_evaluations must be an int >= 1, got {max_evaluations!r}")
     if "grid_points" in problem_kwargs:
         raise ValueError("pass coarse_grid and fine_grid, not grid_points")
+    check_rounds(fine_refinements, 0, "fine_refinements")
     extra = _check_candidates(shape, names, candidates)
     clock, cpu = time.perf_counter(), time.process_time()
 
@@ -308,7 +315,7 @@ def choose_corner_blends(
         problem = PathProblem(robot, joints, grid_points=fine[0], **problem_kwargs)
         fine[0], fine_solves[0] = problem.grid_points, fine_solves[0] + 1
         fine_period[0] = problem.check_period_s
-        return problem.solve_min_time()
+        return refined_min_time(problem, fine_refinements)[1]
 
     try:
         start_path = build(start)
@@ -367,7 +374,7 @@ def choose_corner_blends(
     # NLP (same grid and check period): its T is taken, not solved again (one PathProblem
     # and its cold solve fewer per call; every trial and the choice are unchanged)
     judged_start = judged[search_start][2]
-    same_nlp = coarse_grid == fine[0] and coarse_check_s == fine_period[0]
+    same_nlp = coarse_grid == fine[0] and coarse_check_s == fine_period[0] and not fine_refinements
     if same_nlp and judged_start is not None and judged_start.success:
         key = tuple(np.round(x, 12))  # the first trial, cost(x) below: counted as one
         cache[key], failures[key] = judged_start.first_stage_time_s, judged_start.message

@@ -127,7 +127,7 @@ from .options import ProblemOptions
 from .pareto import nearest_anchor
 from .solution import Solution
 
-__all__ = ["TIME_LAWS", "PathProblem"]
+__all__ = ["TIME_LAWS", "PathProblem", "refined_min_time"]
 
 _log = logging.getLogger("optim.path_problem")
 
@@ -591,3 +591,26 @@ class PathProblem:
     def _failed(self, status, message, weight, max_time_s, start, iterations=0) -> Solution:
         """A failed Solution that says why (:func:`optim._verify.failed`)."""
         return failed(self, status, message, weight, max_time_s, start, iterations)
+
+
+def refined_min_time(problem: PathProblem, rounds: int) -> tuple[PathProblem, Solution]:
+    """(problem, minimum time) of ``problem`` (an :class:`optim.PathProblem`) with its grid
+    refined ``rounds`` times (:meth:`optim.PathProblem.refined`; 0: as it is), taken on
+    the finest grid whose :meth:`~optim.PathProblem.solve_min_time` succeeds. A refined
+    grid whose own first-stage minimum time fails is neither refined further nor used;
+    where the finest grid's lexicographic minimum time fails, the grid before it is
+    tried (the returned problem's ``grid_refinements`` says which was kept). Where none
+    succeeds: ``problem`` and its failed Solution, which says why."""
+    grids = [problem]
+    for _ in range(check_rounds(rounds, 0)):
+        try:
+            grids.append(grids[-1].refined())
+        except ValueError:  # that grid's first-stage minimum time failed: dropped
+            if len(grids) > 1:
+                grids.pop()
+            break
+    for grid in reversed(grids):
+        solution = grid.solve_min_time()
+        if solution.success:
+            break
+    return grid, solution

@@ -62,6 +62,7 @@ from optim import (
     Solution,
     knee_point,
     pareto_front,
+    refined_min_time,
 )
 from studies import _figures
 from studies._cli import DEFAULT_WORKERS, make_parser, output_dir, positive_int
@@ -288,7 +289,8 @@ def stop_and_go(robot, points_m, rotations, q_start, grid_refinements: int = 0,
             return StopAndGo(
                 tuple(segments), path_error=str(exc), grid_refinements=tuple(refinements)
             )
-        problem, fastest = _timed(PathProblem(robot, joints, **problem_kwargs), grid_refinements)
+        line_problem = PathProblem(robot, joints, **problem_kwargs)
+        problem, fastest = refined_min_time(line_problem, grid_refinements)
         segments.append(fastest)
         refinements.append(problem.grid_refinements)
         if not segments[-1].success:
@@ -307,29 +309,8 @@ def _problem(robot, joints, task, **kwargs) -> PathProblem:
 
 def _timed_problem(robot, joints, task, **kwargs) -> tuple[PathProblem, Solution]:
     """(problem, minimum time) of the task along ``joints``, the grid refined
-    ``task.grid_refinements`` times (:func:`_timed`)."""
-    return _timed(_problem(robot, joints, task, **kwargs), task.grid_refinements)
-
-
-def _timed(problem: PathProblem, rounds: int) -> tuple[PathProblem, Solution]:
-    """``problem`` refined ``rounds`` times (:meth:`optim.PathProblem.refined`) and its
-    minimum time, on the finest grid whose minimum time succeeds: a grid whose own
-    first-stage minimum time fails is not refined further nor used, and where the finest
-    grid's lexicographic one fails, the grid before it is tried (its ``grid_refinements``
-    says which was kept). Where none succeeds, the unrefined grid's failed Solution."""
-    grids = [problem]
-    for _ in range(rounds):
-        try:
-            grids.append(grids[-1].refined())
-        except ValueError:  # that grid's first-stage minimum time failed: dropped
-            if len(grids) > 1:
-                grids.pop()
-            break
-    for grid in reversed(grids):
-        solution = grid.solve_min_time()
-        if solution.success:
-            break
-    return grid, solution
+    ``task.grid_refinements`` times (:func:`optim.refined_min_time`)."""
+    return refined_min_time(_problem(robot, joints, task, **kwargs), task.grid_refinements)
 
 
 def _write_figures(task, shape: str, path, problem, solution, out: Path) -> None:

@@ -11,7 +11,7 @@ import pytest
 import kinematics
 import optim.pareto as pareto
 import optim.path_problem as path_problem
-from optim import PathProblem
+from optim import PathProblem, refined_min_time
 from studies import _figures, cartesian
 from studies._figures import speed_figure
 from studies.cartesian import (
@@ -194,7 +194,10 @@ def test_the_minimum_time_is_on_the_finest_grid_whose_solve_succeeds(refine_fail
             solved.append(self.grid_refinements)
             return _Outcome(self.grid_refinements not in solve_fails)
 
-    grid, solution = cartesian._timed(Grid(0), 2)
+    grid, solution = refined_min_time(Grid(0), 2)
+    for bad in (-1, 1.5, True):
+        with pytest.raises(ValueError, match="rounds must be an int >= 0"):
+            refined_min_time(Grid(0), bad)
     assert grid.grid_refinements == kept
     assert solution.success == (kept not in solve_fails)
     # a refined grid whose first stage failed is dropped, not solved again

@@ -531,6 +531,31 @@ def test_chosen_blend_is_no_slower_than_any_candidate_start_on_the_judged_grid(r
     assert choice.improved == (choice.gain_s > 0)
 
 
+def test_with_fine_refinements_the_choice_is_judged_on_each_path_s_refined_grid(rb08a3):
+    from optim import PathProblem, choose_corner_blends
+    from planning import joint_path
+
+    q0 = _q_start(rb08a3, ONE_CORNER_M[0])
+    settings = {"check_period_s": 2e-3}
+    choice = choose_corner_blends(rb08a3, ONE_CORNER_M, 5 * MM, q0, rotation=DOWN,
+                                  max_evaluations=2, step=0.3, coarse_grid=10,
+                                  coarse_check_s=2e-3, fine_grid=12, fine_refinements=1,
+                                  **settings)  # fmt: skip
+    quintic = smooth_corners(ONE_CORNER_M, 5 * MM, shape="quintic")
+    unrefined = PathProblem(rb08a3, joint_path(rb08a3, quintic, q0, rotation=DOWN),
+                            grid_points=12, **settings)  # fmt: skip
+    plain = unrefined.solve_min_time()
+    judged = choice.candidate_solutions[1]  # the quintic, on its grid refined once
+    assert judged.success and plain.success
+    assert judged.trajectory.law.s_m.size > unrefined.knots_m.size  # more knots
+    assert judged.total_time_s <= plain.total_time_s * (1 + 1e-9)  # so no slower
+    for sol in choice.candidate_solutions:
+        assert choice.solution.total_time_s <= sol.total_time_s
+    with pytest.raises(ValueError, match="fine_refinements must be an int >= 0"):
+        choose_corner_blends(rb08a3, ONE_CORNER_M, 5 * MM, q0, rotation=DOWN,
+                             fine_refinements=-1)  # fmt: skip
+
+
 def test_search_on_the_judged_grid_takes_its_first_trial_from_the_start_s_fine_solve(
     rb08a3, monkeypatch
 ):

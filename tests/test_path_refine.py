@@ -239,3 +239,16 @@ def test_a_tool_speed_limit_and_jerk_limits_off_are_refined_too(rb08a3, path, q_
             t = np.append(np.arange(0.0, law.duration, 5e-4), law.duration)
             speed = np.linalg.norm(path.derivative(law.derivative(t, 0), 1), axis=1)
             assert np.max(speed * law.derivative(t, 1)) <= 0.2 * SLACK
+
+
+def test_refined_min_time_solves_on_the_refined_grid(rb08a3, path, q_start, refined):
+    from optim import refined_min_time
+
+    problem = PathProblem(rb08a3, path, q_start=q_start, grid_points=GRID, time_law="linear_jerk")
+    finer, fastest = refined_min_time(problem, 1)
+    assert finer.grid_refinements == 1 and fastest.success
+    np.testing.assert_array_equal(finer.knots_m, refined[0].knots_m)  # refined() as above
+    assert fastest.trajectory.law.s_m.size == finer.knots_m.size  # solved on those knots
+    assert fastest.total_time_s <= refined[1].total_time_s * (1 + 1e-9)  # lexicographic
+    same, unrefined = refined_min_time(problem, 0)
+    assert same is problem and unrefined.success
