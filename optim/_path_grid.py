@@ -27,6 +27,8 @@ import numpy as np
 from kinematics._validation import refuse_text
 from planning import TimeLaw
 
+from .solution import Solution
+
 #: the share of the pieces :meth:`optim.PathProblem.refined` bisects by default
 REFINE_FRACTION = 0.5
 #: the slowdown of the coarse law that starts the refined problem's solves: from the law
@@ -141,3 +143,29 @@ def law_point(knots_m: np.ndarray, law, jerks_per_piece: int) -> np.ndarray:
         return np.concatenate([v, a, h, np.diff(a) / h])
     start, end = law.derivative(t[:-1], 3, "right"), law.derivative(t[1:], 3, "left")
     return np.concatenate([v, a, h, start, end])
+
+
+def refine(problem, solution, fraction: float, rounds: int):
+    """:meth:`optim.PathProblem.refined` (its docstring; ``fraction`` and ``rounds``
+    checked): each round the problem of the same class and arguments on the
+    :func:`bisected_knots` of the :func:`slack_time` of the solution (or of the grid's own
+    first-stage minimum time), started from its law slowed by :data:`REFINE_START_SLOWDOWN`."""
+    refined = problem
+    for done in range(1, rounds + 1):
+        if solution is None:
+            solution = refined.solve_min_time(lexicographic=False, exact=False)
+        if not isinstance(solution, Solution) or not solution.success:
+            why = getattr(solution, "message", f"got {type(solution).__name__}")
+            raise ValueError(f"refined(): the minimum time to refine from must be a "
+                             f"successful Solution of this problem: {why}")  # fmt: skip
+        trajectory = solution.trajectory
+        if not np.array_equal(trajectory.law.s_m, refined.knots_m):
+            raise ValueError("refined(): the solution is not on this problem's knots")
+        slack = slack_time(trajectory, refined.check(trajectory), refined._enforced())
+        knots = bisected_knots(refined.knots_m, slack, fraction)
+        start = trajectory.law.slowed(REFINE_START_SLOWDOWN)
+        refined = type(problem)(refined.robot, refined.joints, **refined._arguments,
+                                knots_m=knots, initial_law=start)  # fmt: skip
+        refined.grid_refinements, solution = problem.grid_refinements + done, None
+        refined.grid_points = problem.grid_points
+    return refined

@@ -110,14 +110,12 @@ from ._path_check import (
 )
 from ._path_grid import (
     REFINE_FRACTION,
-    REFINE_START_SLOWDOWN,
-    bisected_knots,
     check_fraction,
     check_initial_law,
     check_knots,
     check_rounds,
     law_point,
-    slack_time,
+    refine,
 )
 from ._path_solution import T_CAP_NONE, path_solution
 from ._validation import check_time_cap, check_weight
@@ -315,26 +313,7 @@ class PathProblem:
         A pure function of the arguments; a failed solve raises ValueError with its message.
         The result's ``grid_points`` is this problem's and ``grid_refinements`` counts the
         rounds since the problem built on them (None and 0 for ``knots_m`` given)."""
-        fraction, rounds = check_fraction(fraction), check_rounds(rounds)
-        problem = self
-        for done in range(1, rounds + 1):
-            if solution is None:
-                solution = problem.solve_min_time(lexicographic=False, exact=False)
-            if not isinstance(solution, Solution) or not solution.success:
-                why = getattr(solution, "message", f"got {type(solution).__name__}")
-                raise ValueError(f"refined(): the minimum time to refine from must be a "
-                                 f"successful Solution of this problem: {why}")  # fmt: skip
-            trajectory = solution.trajectory
-            if not np.array_equal(trajectory.law.s_m, problem.knots_m):
-                raise ValueError("refined(): the solution is not on this problem's knots")
-            slack = slack_time(trajectory, problem.check(trajectory), problem._enforced())
-            knots = bisected_knots(problem.knots_m, slack, fraction)
-            start = trajectory.law.slowed(REFINE_START_SLOWDOWN)
-            problem = PathProblem(problem.robot, problem.joints, **problem._arguments,
-                                  knots_m=knots, initial_law=start)  # fmt: skip
-            problem.grid_refinements, solution = self.grid_refinements + done, None
-            problem.grid_points = self.grid_points
-        return problem
+        return refine(self, solution, check_fraction(fraction), check_rounds(rounds))
 
     # --- references -------------------------------------------------------------
 
