@@ -11,21 +11,15 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from test_path_problem import DOWN, GRID, POINTS, READY, SLACK, TOL, _dense
+import test_path_problem
+from test_path_problem import GRID, SLACK, _dense
 
 from optim import PathProblem
 from optim._path_grid import bisected_knots, law_point, slack_time
-from planning import TimedJointPath, TimeLaw, smooth_corners
+from planning import TimedJointPath, TimeLaw
 
-
-@pytest.fixture(scope="module")
-def path():
-    return smooth_corners(POINTS, TOL, [DOWN] * len(POINTS))
-
-
-@pytest.fixture(scope="module")
-def q_start(rb08a3, path):
-    return rb08a3.ik_nearest(path.pose(0.0)[0], READY)
+# the 3-point path and its start on the IK branch, the fixtures of test_path_problem
+path, q_start = test_path_problem.path, test_path_problem.q_start
 
 
 @pytest.fixture(scope="module")
