@@ -275,6 +275,7 @@ class PathProblem:
         self._min_time = None  # the cold lexicographic minimum time, once solved
         self._solver = None
         self._references = None
+        self._scale = None  # _energy_scale, once the NLP is built
         self._x_init = self._initial_guess()
 
     # --- construction -------------------------------------------------------------
@@ -329,7 +330,9 @@ class PathProblem:
 
     @property
     def _energy_scale(self) -> float:  # that of the smoothstep on every grid and start
-        return max(float(self._eval(_nlp.initial_guess(self))[1]), 1e-12)
+        if self._scale is None:  # once: the NLP's energy of the 20 001-point smoothstep
+            self._scale = max(float(self._eval(_nlp.initial_guess(self))[1]), 1e-12)
+        return self._scale
 
     # --- solves --------------------------------------------------------------------
 
