@@ -246,3 +246,16 @@ def test_refined_min_time_solves_on_the_refined_grid(rb08a3, path, q_start, refi
     assert fastest.total_time_s <= refined[1].total_time_s * (1 + 1e-9)  # lexicographic
     same, unrefined = refined_min_time(problem, 0)
     assert same is problem and unrefined.success
+
+
+def test_a_urdf_robot_refines_as_its_toml_twin(tmp_path, path, q_start, coarse, refined):
+    from robot_variants import rb08a3_urdf
+
+    urdf = rb08a3_urdf(tmp_path)  # the RB08A3 exported to URDF and loaded back
+    problem = PathProblem(urdf, path, q_start=q_start, grid_points=GRID, time_law="linear_jerk")
+    finer = problem.refined()
+    fastest = finer.solve_min_time(lexicographic=False)
+    assert fastest.success, fastest.message
+    assert finer.knots_m.size == refined[0].knots_m.size
+    np.testing.assert_allclose(finer.knots_m, refined[0].knots_m, rtol=0, atol=1e-12)
+    assert fastest.total_time_s == pytest.approx(refined[1].total_time_s, rel=1e-6)
