@@ -97,13 +97,24 @@ def split(p, x):
     return v, a, h, jerks[: n - 1], jerks[n - 1 :]
 
 
+def _columns(p, x):
+    """``x`` (m × 1) as m × dof, one column per joint: a product of the law's values
+    (ṡ², ṡ s̈, …) is formed once per sample and broadcast, not once per joint (the joint
+    path's constants differ per joint, the law's values do not). On contour12 (236 knots)
+    that cut the SX instructions of the Lagrangian's Hessian by 35 % (constant jerk,
+    742 -> 482 k) and 24 % (linear jerk), of the constraint Jacobian by 29–30 %."""
+    return ca.repmat(x, 1, p.dof)
+
+
 def rates(p, v, a, j, sample):
     """Joint velocity, acceleration and (with the piece jerk j) jerk rows at knots."""
     dq, d2q, d3q = (ca.DM(sample.derivative(k)) for k in (1, 2, 3))
-    v, a = ca.repmat(v, 1, p.dof), ca.repmat(a, 1, p.dof)
-    qd = dq * v
-    qdd = d2q * v * v + dq * a
-    qddd = None if j is None else d3q * v**3 + 3 * d2q * v * a + dq * ca.repmat(j, 1, p.dof)
+    vv = v * v
+    qd = dq * _columns(p, v)
+    qdd = d2q * _columns(p, vv) + dq * _columns(p, a)
+    if j is None:
+        return qd, qdd, None
+    qddd = d3q * _columns(p, vv * v) + 3 * d2q * _columns(p, v * a) + dq * _columns(p, j)
     return qd, qdd, qddd
 
 
@@ -133,8 +144,7 @@ def _scaled(rows, limit):
 def torque_rows(p, v, a, qd):
     """τ at every knot (n × dof), affine in (ṡ², s̈) plus friction (module docstring)."""
     m, c, g = _torque_coefficients(p, p._right)
-    v, a = ca.repmat(v, 1, p.dof), ca.repmat(a, 1, p.dof)
-    tau = ca.DM(m) * a + ca.DM(c) * v * v + ca.DM(g)
+    tau = ca.DM(m) * _columns(p, a) + ca.DM(c) * _columns(p, v * v) + ca.DM(g)
     if p.options.friction:
         friction = friction_casadi(p.robot)
         tau = tau + ca.horzcat(*(friction(qd[k, :].T) for k in range(qd.shape[0]))).T
@@ -265,9 +275,8 @@ def _middle_integrand(p, v0, a0, j, je, h):
     q = interpolated([sample.q_rad for sample in samples])
     dq = interpolated([sample.dq_rad_m for sample in samples])
     m, c, g = (interpolated([k[i] for k in coefficients]) for i in range(3))
-    vv, aa = ca.repmat(speed, 1, p.dof), ca.repmat(acceleration, 1, p.dof)
-    qd = dq * vv
-    tau = m * aa + c * vv * vv + g
+    qd = dq * _columns(p, speed)
+    tau = m * _columns(p, acceleration) + c * _columns(p, speed * speed) + g
     if p.options.friction:
         friction = friction_casadi(p.robot)
         tau = tau + ca.horzcat(*(friction(qd[k, :].T) for k in range(qd.shape[0]))).T
@@ -283,9 +292,8 @@ def _integrand_rates(p, functions, sample, rows, v, a, j, tau):
     m, c, _ = _torque_coefficients(p, r)
     m1, c1, g1 = torque_rate_coefficients(p, r)
     qd, qdd, _ = rates(p, v, a, None, r)
-    vv, aa, jj = (ca.repmat(x, 1, p.dof) for x in (v, a, j))
-    tau_rate = (ca.DM(m1) * vv * aa + ca.DM(m) * jj + ca.DM(c1) * vv**3
-                + 2 * ca.DM(c) * vv * aa + ca.DM(g1) * vv)  # fmt: skip
+    tau_rate = (ca.DM(m1 + 2 * c) * _columns(p, v * a) + ca.DM(m) * _columns(p, j)
+                + ca.DM(c1) * _columns(p, v * v * v) + ca.DM(g1) * _columns(p, v))  # fmt: skip
     if friction is not None:
         tau_rate = tau_rate + ca.horzcat(*(friction(qd[k, :].T, qdd[k, :].T)
                                            for k in range(qd.shape[0]))).T  # fmt: skip
