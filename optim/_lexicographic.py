@@ -96,6 +96,7 @@ import dataclasses
 import numpy as np
 
 from ._active_set import sliver_test
+from ._parallel import map_forked
 from ._solve import solve_rounds
 from .lower_bound import stop_to_stop_time
 from .solution import Solution
@@ -197,15 +198,17 @@ def _outcome(solution: Solution, cap: float) -> str:
     return f"{solution.objective_energy:.10g}"
 
 
-def optima(problem, fastest: Solution | None = None) -> tuple[Solution, Solution]:
+def optima(problem, fastest: Solution | None = None, workers: int = 1
+           ) -> tuple[Solution, Solution]:  # fmt: skip
     """(minimum time, minimum energy): the lexicographic minimum time (cold) and the least
     exact energy of the minimum-energy solves from the starts of
     ``problem.options.energy_starts`` (:func:`least_energy`), the two ends as
     :func:`front_ends` makes them. ``fastest``: the minimum time when already solved
-    (cold)."""
+    (cold). The starts are independent solves: on ``workers`` forked processes
+    (:func:`optim._parallel.map_forked`), the same bits."""
     fastest = problem.solve_min_time(warm_start=False) if fastest is None else fastest
-    starts = [problem.solve_min_energy(None, warm_start=start)
-              for start in _energy_starts(problem, fastest)]  # fmt: skip
+    starts = map_forked(lambda start: problem.solve_min_energy(None, warm_start=start),
+                        _energy_starts(problem, fastest), workers)  # fmt: skip
     return front_ends(fastest, least_energy(starts))
 
 

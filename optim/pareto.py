@@ -218,13 +218,14 @@ def sweep_parameters(method: str, points: int) -> np.ndarray:
     return grid[::-1].copy() if method == "weighted" else grid
 
 
-def epsilon_anchors(problem) -> tuple[Any, Any]:
+def epsilon_anchors(problem, workers: int = 1) -> tuple[Any, Any]:
     """The two ends of an ε sweep: the min-time and the min-energy (uncapped) solutions.
 
     Cached by the problem (:meth:`optim.TimeEnergyProblem.single_objective_optima`),
-    which also takes its normalisers from them.
+    which also takes its normalisers from them; ``workers`` processes solve the minimum
+    energy's starts (the same bits for every count).
     """
-    return problem.single_objective_optima()
+    return problem.single_objective_optima(workers=workers)
 
 
 def _near_fast(method: str, parameter: float) -> bool:
@@ -480,8 +481,9 @@ def pareto_front(
         only on the problem and ``points``.
     workers : int
         Processes forked from this one (:mod:`optim._parallel`) for the front's
-        independent parts: the two chains (``"even"``, weighted), the bisection's open
-        gaps (``"hypervolume"``, ``"adaptive"``'s first pass: :func:`_bisection`) and
+        independent parts: the minimum energy's starts (when the anchors are not solved
+        yet), the two chains (``"even"``, weighted), the bisection's open gaps
+        (``"hypervolume"``, ``"adaptive"``'s first pass: :func:`_bisection`) and
         ``"adaptive"``'s second pass. The rows are the same bits for every ``workers``.
 
     Returns
@@ -510,7 +512,7 @@ def pareto_front(
         spacing = "adaptive" if method == "epsilon" else "even"
     parameters = sweep_parameters(method, points)
     try:
-        anchors = epsilon_anchors(problem)
+        anchors = epsilon_anchors(problem, workers)
     except Exception as exc:  # recorded on every point below
         message = f"{type(exc).__name__}: {exc}"
         rows = [{**_failed_row("Exception", message), "method": method, "parameter": float(p),

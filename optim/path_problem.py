@@ -86,6 +86,7 @@ from __future__ import annotations
 import logging
 import time
 from dataclasses import replace
+from functools import partial
 
 import numpy as np
 
@@ -94,6 +95,7 @@ from planning import TimedJointPath, TimeLaw, dense_joint_path
 from . import _path_nlp as _nlp
 from . import _screen
 from ._lexicographic import TIME_SLACK, front_ends, least_energy
+from ._parallel import check_workers, map_forked
 from ._path_check import (
     check_arguments,
     check_grid_points,
@@ -416,24 +418,24 @@ class PathProblem:
             warm_start = nearest_anchor("weighted", weight, self.single_objective_optima())
         return self._solve(weight, t_ref, e_ref, T_CAP_NONE, warm_start, weight=weight)
 
-    def single_objective_optima(self) -> tuple[Solution, Solution]:
+    def single_objective_optima(self, *, workers: int = 1) -> tuple[Solution, Solution]:
         """(minimum-time, minimum-energy) solutions, cached: the ends of every front.
 
-        The minimum energy is solved from each start of ``options.energy_starts`` a path
-        has (:data:`PATH_ENERGY_STARTS`: the minimum-time motion, and that motion slowed
-        by :data:`STRETCH`), the least exact energy winning
-        (:func:`optim._lexicographic.least_energy`): the s-grid NLP is not convex (the
-        slowed start: 1.45e-5 lower on the 12-point contour, as low as a cold start in
-        2–5× less time on five paths). A minimum energy no lower than the fastest
-        motion's (a local minimum of its refined NLP) makes the fastest motion both ends,
-        one faster and no costlier makes itself both (:func:`optim._lexicographic.front_ends`)."""
+        The minimum energy is solved from each start of ``options.energy_starts`` a path has
+        (:data:`PATH_ENERGY_STARTS`: the minimum-time motion, and it slowed by :data:`STRETCH`)
+        on ``workers`` processes (:func:`optim._parallel.map_forked`, the same bits), the least
+        exact energy winning (:func:`optim._lexicographic.least_energy`): the s-grid NLP is not
+        convex (the slowed start: 1.45e-5 lower on the 12-point contour, as low as a cold start
+        in 2–5× less time on five paths). A minimum energy no lower than the fastest motion's
+        (a local minimum of its refined NLP) makes the fastest motion both ends, one faster and
+        no costlier makes itself both (:func:`optim._lexicographic.front_ends`)."""
+        check_workers(workers)
         if self._optima is None:
             fastest = self.solve_min_time()
             names = [n for n in self.options.energy_starts if n in PATH_ENERGY_STARTS]
             starts = [self._energy_start(n, fastest) for n in names or ["min_time"]]
-            cheapest = least_energy([self._solve(0.0, 1.0, self._energy_scale, T_CAP_NONE, x)
-                                     for x in starts])  # fmt: skip
-            self._optima = front_ends(fastest, cheapest)
+            solve = partial(self._solve, 0.0, 1.0, self._energy_scale, T_CAP_NONE)
+            self._optima = front_ends(fastest, least_energy(map_forked(solve, starts, workers)))
         return self._optima
 
     def _energy_start(self, name: str, fastest: Solution):

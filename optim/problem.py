@@ -130,6 +130,7 @@ from planning import PiecewisePolynomial
 from ._compiled import use_compiled
 from ._durations import duration_bounds, initial_durations
 from ._lexicographic import min_time, optima
+from ._parallel import check_workers
 from ._solve import decision_vector, make_solver, solve_rounds
 from ._validation import (
     as_real_array,
@@ -404,7 +405,7 @@ class TimeEnergyProblem:
         e_n2m2s = E if model == "torque_squared" else nan
         return Evaluation(T, e_n2m2s, worst, energy=E, energy_model=model)
 
-    def single_objective_optima(self) -> tuple[Solution, Solution]:
+    def single_objective_optima(self, *, workers: int = 1) -> tuple[Solution, Solution]:
         """(minimum-time, minimum-energy) solutions: the two ends of every front.
 
         Solved once, deterministically, and cached; they also give the default
@@ -417,10 +418,12 @@ class TimeEnergyProblem:
         apart); the starts' spread is kept as ``energy_spread`` and, beyond 1e-6, said in
         the message. Where that motion is faster than the minimum time and no costlier, it
         is both ends (:func:`optim._lexicographic.front_ends`); :meth:`solve_min_time`
-        still returns its own.
+        still returns its own. ``workers``: processes for the minimum energy's starts
+        (:func:`optim._parallel.map_forked`; the same bits for every count).
         """
+        check_workers(workers)
         if self._optima is None:
-            self._optima = optima(self)
+            self._optima = optima(self, workers=workers)
         return self._optima
 
     def solve(self, weight: float, *, warm_start: bool | Solution | None = None) -> Solution:

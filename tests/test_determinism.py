@@ -70,6 +70,21 @@ def test_pareto_front_chains_on_two_forked_workers_are_the_same_bits():
     _same_rows(parallel, pareto_front(task.problem(), 4, "weighted"))
 
 
+@pytest.mark.skipif(not can_fork(), reason="no fork here: workers > 1 runs serially")
+def test_the_minimum_energy_starts_on_two_workers_are_the_same_bits():
+    # the default starts (the minimum time, the initial guess, stretched, stop-and-go) on
+    # two forked processes, against a fresh problem solving them here
+    task = load_task(TASK)
+    serial = task.problem().single_objective_optima()
+    parallel = task.problem().single_objective_optima(workers=2)
+    assert serial[1].success and serial[1].energy_spread >= 0
+    _same_rows(pd.DataFrame([s.to_dict() for s in serial]),
+               pd.DataFrame([s.to_dict() for s in parallel]))  # fmt: skip
+    for a, b in zip(serial, parallel, strict=True):
+        for name, value in a.warm_start.items():
+            np.testing.assert_array_equal(value, b.warm_start[name], err_msg=name)
+
+
 def test_sweep_rows_identical_serial_parallel_methods_and_killed(tmp_path):
     epsilon = run_sweep([TASK], points=4, methods=("epsilon",), out=tmp_path / "e", progress=False)
     both = run_sweep([TASK], points=4, out=tmp_path / "b", progress=False)

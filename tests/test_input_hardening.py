@@ -283,7 +283,7 @@ class _Stub:
     def solve_min_energy(self, max_time_s=None, warm_start=True):
         return self._solution(1.0, max_time_s=max_time_s)
 
-    def single_objective_optima(self):
+    def single_objective_optima(self, *, workers=1):
         return self.solve_min_time(), self.solve_min_energy()
 
 

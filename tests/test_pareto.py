@@ -160,7 +160,7 @@ class AnalyticProblem:
     def solve_min_time(self, warm_start=True):
         return self._solution(self.h_min.copy(), weight=1.0)
 
-    def single_objective_optima(self):
+    def single_objective_optima(self, *, workers=1):
         return self.solve_min_time(), self.solve_min_energy(None)
 
     def _h_eps(self, lam):
@@ -295,7 +295,7 @@ class Recording(AnalyticProblem):
         self.serial, self.produced, self.received = 0, {}, {}
         self.optima = super().single_objective_optima()  # tags 1 and 2, solved once
 
-    def single_objective_optima(self):
+    def single_objective_optima(self, *, workers=1):
         return self.optima
 
     def _solution(self, h, weight=None, max_time_s=None, success=True):

@@ -17,6 +17,7 @@ from robot_variants import rb08a3_urdf
 from test_corners import _distance_to_polyline
 
 from optim import PathProblem, ProblemOptions, pareto_front
+from optim._parallel import can_fork
 from optim.path_problem import PATH_ENERGY_STARTS, STRETCH
 from planning import JointPathError, joint_path, smooth_corners
 
@@ -365,6 +366,25 @@ def test_a_faster_and_cheaper_min_energy_motion_is_both_ends_of_the_front(rb08a3
     assert fast.total_time_s < own.total_time_s  # this path's case: the anchor moved
     assert "dominates that motion" in fast.message and "best of 2 starts" in fast.message
     assert front["total_time_s"].min() >= fast.total_time_s
+
+
+@pytest.mark.skipif(not can_fork(), reason="no fork here: workers > 1 runs serially")
+def test_the_energy_starts_on_two_workers_are_the_same_bits(rb08a3, path, q_start):
+    """The minimum energy's two starts (the minimum time, and it slowed) solved on two
+    forked processes, against a fresh problem of the same path solving them here."""
+    here, forked = (PathProblem(rb08a3, path, q_start=q_start, grid_points=GRID)
+                    for _ in range(2))  # fmt: skip
+    serial = here.single_objective_optima()
+    parallel = forked.single_objective_optima(workers=2)
+    assert serial[1].success and "min_time" in PATH_ENERGY_STARTS
+    for a, b in zip(serial, parallel, strict=True):
+        assert (a.total_time_s, a.energy_N2m2s, a.message) == (b.total_time_s, b.energy_N2m2s,
+                                                               b.message)  # fmt: skip
+        np.testing.assert_equal(a.energy_spread, b.energy_spread)  # NaN where not solved
+        for name, value in a.warm_start.items():
+            np.testing.assert_array_equal(value, b.warm_start[name], err_msg=name)
+    with pytest.raises(ValueError, match=re.escape("workers must be a positive integer, got 0")):
+        here.single_objective_optima(workers=0)
 
 
 def test_the_slowed_start_is_the_minimum_time_law_at_a_slower_clock(problem, fastest):

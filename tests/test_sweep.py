@@ -51,7 +51,7 @@ class CountingProblem:
         h = 1.0 if max_time_s is None else min(1.0, max_time_s / self.n)
         return self._solution(h, max_time_s=max_time_s)
 
-    def single_objective_optima(self):
+    def single_objective_optima(self, *, workers=1):
         return self.solve_min_time(), self.solve_min_energy(None)
 
 
