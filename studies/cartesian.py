@@ -38,8 +38,9 @@ and ``summary.md``, what the run prints. Each file is written atomically.
 
 Run: ``python -m studies.cartesian --task weld_seam [--workers 2] [--time-law linear_jerk]
 [--grid-refinements 0]``
-(a shipped task's name, or the path of a task file; ``--workers``: processes for the front,
-default 2).
+(a shipped task's name, or the path of a task file; ``--workers``: processes for the
+front's independent solves and the stop-and-go lines, default 2; the same numbers for any
+count).
 """
 
 from __future__ import annotations
@@ -64,6 +65,7 @@ from optim import (
     pareto_front,
     refined_min_time,
 )
+from optim._parallel import map_forked
 from studies import _figures
 from studies._cli import DEFAULT_WORKERS, make_parser, output_dir, positive_int
 from studies._common import write_atomic, write_parquet_atomic
@@ -272,31 +274,36 @@ class StopAndGo:
 
 
 def stop_and_go(robot, points_m, rotations, q_start, grid_refinements: int = 0,
-                **problem_kwargs) -> StopAndGo:  # fmt: skip
+                workers: int = 1, **problem_kwargs) -> StopAndGo:  # fmt: skip
     """Rest at every corner: each segment a straight line (SLERP between its end
     orientations, rotation matrices (N, 3, 3)) timed by :class:`optim.PathProblem`
     (``problem_kwargs``; without ``grid_points``, each line on PathProblem's default grid
     for its own time, refined ``grid_refinements`` times as the study's other plans) from
     rest to rest, its joint path on the branch where the previous line ended (the first
     from ``q_start``, rad). Stops at a failed segment, or at a line the robot cannot
-    follow (``path_error`` says why)."""
-    segments, refinements, q = [], [], np.asarray(q_start, float)
+    follow (``path_error`` says why). The lines' joint paths are made in order; their
+    timings are independent solves, on ``workers`` forked processes (the same bits)."""
+    lines, path_error, q = [], "", np.asarray(q_start, float)
     for i in range(len(points_m) - 1):
         line = planning.smooth_corners(points_m[i : i + 2], 1.0, rotations[i : i + 2])
         try:
-            joints = planning.joint_path(robot, line, q)
+            lines.append(planning.joint_path(robot, line, q))
         except PATH_ERRORS as exc:  # the polyline's line, not the smoothed path, is out
-            return StopAndGo(
-                tuple(segments), path_error=str(exc), grid_refinements=tuple(refinements)
-            )
-        line_problem = PathProblem(robot, joints, **problem_kwargs)
-        problem, fastest = refined_min_time(line_problem, grid_refinements)
-        segments.append(fastest)
-        refinements.append(problem.grid_refinements)
-        if not segments[-1].success:
+            path_error = str(exc)
             break
-        q = joints.grid.q_rad[-1]
-    return StopAndGo(tuple(segments), grid_refinements=tuple(refinements))
+        q = lines[-1].grid.q_rad[-1]
+
+    def timed(i: int) -> tuple[Solution, int]:
+        problem, fastest = refined_min_time(PathProblem(robot, lines[i], **problem_kwargs),
+                                            grid_refinements)  # fmt: skip
+        return fastest, problem.grid_refinements
+
+    solved = map_forked(timed, range(len(lines)), workers)
+    failed = next((i for i, (fastest, _) in enumerate(solved) if not fastest.success), None)
+    if failed is not None:  # the lines after it are not part of the plan
+        solved, path_error = solved[: failed + 1], ""
+    return StopAndGo(tuple(fastest for fastest, _ in solved), path_error=path_error,
+                     grid_refinements=tuple(rounds for _, rounds in solved))  # fmt: skip
 
 
 def _problem(robot, joints, task, **kwargs) -> PathProblem:
@@ -386,7 +393,8 @@ def trade_off(front: pd.DataFrame) -> dict[str, float | bool]:
 def run(task: CartesianTask, out: Path, paths: dict | None = None, workers: int = 1) -> dict:
     """Solve, write the files of the module docstring; returns a summary dict.
     ``paths``: :func:`joint_paths` of the task, if made already; ``workers``: processes
-    for the front (:func:`optim.pareto_front`; the same rows for any count)."""
+    for the front (:func:`optim.pareto_front`) and the stop-and-go lines (the same
+    numbers for any count)."""
     paths = paths or joint_paths(kinematics.load_robot(task.robot), task)
     out.mkdir(parents=True, exist_ok=True)
     timed = [timed_shape(task, shape, paths) for shape in SHAPES]
@@ -416,7 +424,7 @@ def run(task: CartesianTask, out: Path, paths: dict | None = None, workers: int 
     # task's 100 knots on each 10 mm chord of glue_contour took 214 s CPU for its 29
     # lines, 69 s this way, their sum 0.08 % longer
     stops = stop_and_go(robot, task.points_m, task.rotations, joints.grid.q_rad[0],
-                        task.grid_refinements, tool_speed_m_s=task.tool_speed_m_s,
+                        task.grid_refinements, workers, tool_speed_m_s=task.tool_speed_m_s,
                         time_law=task.time_law)  # fmt: skip
     plans = [(f"{SHAPE_NAMES[item.shape]}, v/a/j/τ (PathProblem)", item.min_time,
               item is chosen, item.problem.grid_refinements) for item in timed]  # fmt: skip
@@ -533,8 +541,8 @@ def main(argv=None) -> None:
         "--workers",
         type=positive_int,
         default=DEFAULT_WORKERS,
-        help="processes that solve the front's independent points (1: serial; the rows "
-        "are the same for any count)",
+        help="processes that solve the front's independent points and the stop-and-go "
+        "lines (1: serial; the numbers are the same for any count)",
     )
     args = parser.parse_args(argv)
     try:

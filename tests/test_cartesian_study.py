@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -12,6 +14,7 @@ import kinematics
 import optim.pareto as pareto
 import optim.path_problem as path_problem
 from optim import PathProblem, refined_min_time
+from optim._parallel import can_fork
 from studies import _figures, cartesian
 from studies._figures import speed_figure
 from studies.cartesian import (
@@ -104,12 +107,20 @@ def test_study_runs_end_to_end(tmp_path, capsys, monkeypatch, time_law):
         return inner(function, items, workers)
 
     monkeypatch.setattr(pareto, "map_forked", spy)
+    lines_forked, lines_inner = [], cartesian.map_forked  # the stop-and-go lines' map
+
+    def lines_here(function, items, workers):  # solved here: the recorders above see them
+        lines_forked.append((len(items), workers))
+        return lines_inner(function, items, 1)
+
+    monkeypatch.setattr(cartesian, "map_forked", lines_here)
     # the minimum energy from the minimum time only: from the slowed law too, on these 16
     # knots, it ends at a motion as fast or faster and no costlier, a front of one motion
     monkeypatch.setattr(path_problem, "PATH_ENERGY_STARTS", ("min_time",))
     main(["--task", str(task), "--out", str(out), "--workers", "2"])
     if law == "constant_jerk":  # the linear jerk's front spans 5e-7 of E here: not asserted
         assert forked == [(2, 2)]
+    assert lines_forked == [(2, 2)]  # the two stop-and-go lines, on the study's workers
     assert made and set(made) == {law}  # every plan: both shapes, jerk off, stop-and-go
     # every plan solved on its default grid, then (refined) on that grid refined: the
     # plans with two corners and the two stop-and-go lines
@@ -392,6 +403,51 @@ def test_stop_and_go_says_which_line_the_robot_cannot_follow():
     assert not stops.success and np.isnan(stops.total_time_s)
     assert stops.message.startswith("segment 1: the path leaves the workspace")
     assert stops.worst_limit_ratio == stops.segments[0].worst_limit_ratio
+
+
+@pytest.mark.skipif(not can_fork(), reason="no fork here: workers > 1 runs serially")
+def test_stop_and_go_lines_on_two_workers_are_the_same_bits():
+    robot = kinematics.load_robot("rb08a3")
+    points = np.array([[0.80, -0.25, 1.00], [0.95, -0.25, 1.00], [0.95, -0.12, 1.02],
+                       [0.85, -0.12, 1.02]])  # fmt: skip
+    rotations = np.repeat(DOWN[None], len(points), axis=0)
+    q0 = robot.ik_nearest(np.block([[DOWN, points[0][:, None]], [0, 0, 0, 1]]),
+                          robot.configurations["ready"])  # fmt: skip
+    serial = stop_and_go(robot, points, rotations, q0, 1, grid_points=12)
+    forked = stop_and_go(robot, points, rotations, q0, 1, 2, grid_points=12)
+    assert serial.success and len(serial.segments) == 3 and serial.grid_refinements == (1,) * 3
+    assert forked.grid_refinements == serial.grid_refinements
+    for a, b in zip(serial.segments, forked.segments, strict=True):
+        assert (a.total_time_s, a.energy_N2m2s, a.message) == (b.total_time_s, b.energy_N2m2s,
+                                                               b.message)  # fmt: skip
+        np.testing.assert_array_equal(a.durations_s, b.durations_s)
+    # each line starts where the previous ended, on the same branch
+    ends = [s.trajectory.evaluate(np.array([0.0, s.total_time_s])) for s in serial.segments]
+    for before, after in itertools.pairwise(ends):
+        np.testing.assert_allclose(after[0], before[1], atol=1e-9)
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_stop_and_go_ends_at_its_first_failed_line(monkeypatch, workers):
+    robot = kinematics.load_robot("rb08a3")
+    points = np.array([[0.80, -0.25, 1.00], [0.95, -0.25, 1.00], [0.95, -0.12, 1.02],
+                       [0.85, -0.12, 1.02]])  # fmt: skip
+    rotations = np.repeat(DOWN[None], len(points), axis=0)
+    q0 = robot.ik_nearest(np.block([[DOWN, points[0][:, None]], [0, 0, 0, 1]]),
+                          robot.configurations["ready"])  # fmt: skip
+    inner = cartesian.refined_min_time
+
+    def second_fails(problem, rounds):  # a stand-in failure of the second line
+        problem, fastest = inner(problem, rounds)
+        if np.isclose(problem.joints.length_m, np.hypot(0.13, 0.02), rtol=1e-9):
+            fastest = replace(fastest, success=False, message="stand-in failure")
+        return problem, fastest
+
+    monkeypatch.setattr(cartesian, "refined_min_time", second_fails)
+    stops = stop_and_go(robot, points, rotations, q0, 0, workers, grid_points=12)
+    assert len(stops.segments) == 2 and stops.segments[0].success and not stops.success
+    assert stops.message == "segment 1: stand-in failure" and stops.path_error == ""
+    assert stops.grid_refinements == (0, 0)
 
 
 def test_an_unknown_robot_is_a_clear_error(tmp_path, capsys):
