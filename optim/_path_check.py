@@ -266,6 +266,9 @@ def _rest_knots(dq_end, limits, tau: float, room: float, base_spacing) -> np.nda
 #: Largest step of the fine samples, m: the Hermite interpolant between them
 #: (planning.DenseJointPath) is then within ~1e-8 of q'' (its error ∝ h⁴)
 FINE_STEP_M = 1e-4
+#: The fewest fine intervals in each piece of the pose path: a blend shorter than a few
+#: FINE_STEP_M (a tight tolerance, a short segment) is resolved too
+MIN_PIECE_INTERVALS = 16
 #: The most fine samples a problem makes (about 200 MB of q and its derivatives): 400 s
 #: of motion at the velocity limits, checked every 0.5 ms
 MAX_FINE_SAMPLES = 1_000_000
@@ -274,8 +277,9 @@ MAX_FINE_SAMPLES = 1_000_000
 def fine_samples(joints: JointPath, limits, knots_m, check_period_s: float, tool_speed_m_s):
     """q and its s-derivatives (exact) at the knots and at fine path parameters spaced so
     that a motion within the velocity (and tool speed) limits passes them at most
-    0.8·``check_period_s`` apart (∫ ds / v_cap(s)), and at most :data:`FINE_STEP_M`
-    apart; computed once per problem."""
+    0.8·``check_period_s`` apart (∫ ds / v_cap(s)), at most :data:`FINE_STEP_M`
+    apart, and at least :data:`MIN_PIECE_INTERVALS` in each piece of the pose path;
+    computed once per problem."""
     g = joints.grid
     cap = np.min(limits.velocity / np.maximum(np.abs(g.dq_rad_m), 1e-12), axis=1)
     if tool_speed_m_s is not None:
@@ -292,6 +296,9 @@ def fine_samples(joints: JointPath, limits, knots_m, check_period_s: float, tool
                          f"{MAX_FINE_SAMPLES:,} (a faster tool speed, a longer period up to "
                          f"2 ms, or a shorter path)")  # fmt: skip
     s = np.union1d(np.interp(np.linspace(0.0, cum[-1], m), cum, g.s_m), knots_m)
+    ends = np.asarray(getattr(joints.path, "boundaries_m", [0.0, joints.length_m]), float)
+    u = np.arange(1, MIN_PIECE_INTERVALS) / MIN_PIECE_INTERVALS
+    s = np.union1d(s, (ends[:-1, None] + np.diff(ends)[:, None] * u).ravel())
     gaps = np.diff(s)  # no gap longer than FINE_STEP_M (the interpolant's accuracy)
     s = np.union1d(s, _fill(s, FINE_STEP_M)) if np.any(gaps > FINE_STEP_M) else s
     return joints.evaluate(s, "right")

@@ -19,7 +19,8 @@ remainder (e.g. Stoer & Bulirsch, *Introduction to Numerical Analysis*, §2.1.5)
     f(s) - H(s) = \\frac{f^{(2m)}(\\xi)}{(2m)!}\\, h_i^{2m}\\, u^m (1 - u)^m .
 
 The error is *measured* at construction against the exact joint path at
-:math:`u^* = 1/4` of every ``error_stride``-th interval, scaled by
+:math:`u^* = 1/4` of every ``error_stride``-th interval (of every interval in a short
+piece of the pose path, :data:`DENSE_PROBE_STRIDES`), scaled by
 :math:`\\sup_u u^m(1-u)^m / (u^*(1-u^*))^m = (4/3)^m` and a safety factor 2 (the
 estimate takes :math:`f^{(2m)}` as near constant on an interval), plus a floor of
 1e-12 of the largest value (the nodes are exact to the IK's tolerance and round-off):
@@ -156,6 +157,24 @@ def _coefficients(right: JointPathSample, left: JointPathSample) -> tuple:
     return tuple(out)
 
 
+#: A pose-path piece with fewer intervals than this many strides has every interval
+#: probed: its derivatives change at the scale of the piece (a blend of 0.3 mm crossed by
+#: 3 nodes), so every stride-th interval may miss its worst one (a jerk of 1.22 times its
+#: limit went unseen so, the bound of q‴ printing as 0.0)
+DENSE_PROBE_STRIDES = 8
+
+
+def _probed_intervals(s: np.ndarray, boundaries: np.ndarray, stride: int) -> np.ndarray:
+    """Every ``stride``-th interval of the nodes ``s``, and every interval of the pose
+    path's pieces (between ``boundaries``) that have fewer than
+    :data:`DENSE_PROBE_STRIDES` · ``stride`` of them."""
+    intervals = np.arange(s.size - 1)
+    piece = np.searchsorted(boundaries, s[:-1], side="right")  # of each interval
+    counts = np.bincount(piece, minlength=boundaries.size + 1)
+    return np.flatnonzero((intervals % stride == 0)
+                          | (counts[piece] < DENSE_PROBE_STRIDES * stride))  # fmt: skip
+
+
 def dense_joint_path(
     joints: JointPath, nodes: JointPathSample, *, error_stride: int = 1
 ) -> DenseJointPath:
@@ -184,7 +203,7 @@ def dense_joint_path(
             left[f][at] = getattr(sample, f)
     left = JointPathSample(s, **left, min_singular_value=nodes.min_singular_value)
     coefficients = _coefficients(nodes, left)
-    probe = np.arange(0, s.size - 1, int(error_stride))
+    probe = _probed_intervals(s, boundaries, int(error_stride))
     s_probe = s[probe] + _U_STAR * np.diff(s)[probe]
     bare = DenseJointPath(joints, nodes, coefficients, np.zeros((4, nodes.q_rad.shape[1])))
     exact, approx = joints.evaluate(s_probe), bare.evaluate(s_probe)

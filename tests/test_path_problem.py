@@ -78,6 +78,25 @@ def test_limits_hold_every_half_millisecond(problem, fastest, rb08a3):
     assert max(np.max(fastest.peak_jerk_ratio), np.max(fastest.peak_acceleration_ratio)) > 0.999
 
 
+def test_a_blend_of_a_tight_tolerance_holds_its_jerk_between_fine_samples(rb08a3):
+    """A 10 µm tolerance makes 0.27 mm blends, crossed in about 37 ms. The dense check
+    screens the samples between its fine path samples by their Hermite interpolant, its
+    error measured on every 8th interval: with 2 fine samples in a blend it missed a
+    jerk of 1.22 times the limit (success=True, T = 1.8563 s). Oracle: the joint path
+    and the time law every 0.5 ms, by the chain rule written here."""
+    q0 = np.radians([0.0, -60.0, 20.0, 0.0, -50.0, 0.0])
+    corners = rb08a3.fk(q0)[:3, 3] + np.array([[0, 0, 0], [0.2, 0, 0], [0.2, 0.2, 0],
+                                               [0, 0.2, 0.05]])  # fmt: skip
+    problem = PathProblem(rb08a3, smooth_corners(corners, 1e-5), q_start=q0, grid_points=40)
+    solution = problem.solve_min_time()
+    assert solution.success, solution.message
+    _, _, qd, qdd, qddd, tau = _dense(problem, solution)
+    lim = rb08a3.limits
+    for name, x, limit in (("velocity", qd, lim.velocity), ("acceleration", qdd, lim.acceleration),
+                           ("jerk", qddd, lim.jerk), ("torque", tau, lim.torque)):  # fmt: skip
+        assert np.max(np.abs(x) / limit) <= SLACK, name
+
+
 def test_trajectory_derivatives_match_finite_differences(fastest):
     traj = fastest.trajectory
     t = np.linspace(0.05, traj.duration - 0.05, 40)
