@@ -278,6 +278,14 @@ def smooth_corners(
                     f"but half of the shorter adjacent segment is {room:.6g} m"
                 )
             ell[i] = fraction[i] * room / geo.d
+            if ell[i] * geo.d < MIN_TOLERANCE_M:  # its curvature ~ the turn / this length
+                raise CornerSmoothingError(
+                    f"corner at points_m[{i}] (turn {np.degrees(theta[i]):.4g} deg): half of "
+                    f"the shorter adjacent segment, {room:.3g} m, leaves room for a blend of "
+                    f"{ell[i] * geo.d:.3g} m along each segment only, shorter than "
+                    f"{MIN_TOLERANCE_M:g} m (1 µm): too sharp to time (a segment this short "
+                    "is likely noise in the points: merge them)"
+                )
         else:
             ell[i] = fraction[i] * wanted
 

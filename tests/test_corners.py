@@ -360,6 +360,22 @@ def test_tolerance_too_large_for_half_a_segment_raises_naming_the_corner():
         smooth_corners([[0, 0, 0], [0.1, 0, 0], [0.1, 0.1, 0]], 0.06, fit="full")
 
 
+@pytest.mark.parametrize("gap_m", [1e-8, 1.9e-6])
+def test_a_segment_too_short_for_a_1_um_blend_raises_naming_the_corner(gap_m):
+    # CAD noise: a short segment at a 90° corner; shrunk into half of it, the blends
+    # would reach 5 nm and 0.95 µm along the segments (curvature ~1e8 and 2e6 1/m)
+    points = np.array([[0.0, 0.0, 0.0], [0.2, 0.0, 0.0], [0.2, gap_m, 0.0], [0.2, 0.2, 0.0]])
+    match = (
+        rf"corner at points_m\[1\] \(turn 90 deg\): half of the shorter adjacent "
+        rf"segment, {gap_m / 2:.3g} m, leaves room for a blend of .* m along each segment only"
+    )
+    with pytest.raises(CornerSmoothingError, match=match):
+        smooth_corners(points, 5 * MM)
+    wider = points.copy()
+    wider[2, 1] = 2.1e-6  # room for a blend of 1.05 µm along each segment: smoothed
+    assert smooth_corners(wider, 5 * MM).corner_error_m[1] > 0
+
+
 def test_bad_orientations_and_options_raise():
     R = Rotation.from_euler("xyz", ORIENT_EULER_DEG, degrees=True).as_matrix()
     with pytest.raises(CornerSmoothingError, match=r"one per point, got shape \(6, 3, 3\)"):
