@@ -40,6 +40,7 @@ def start_joints(robot, path, q_start) -> JointPath:
         raise ValueError(f"q_start must be {robot.n_joints} finite joint angles (rad), "
                          f"got {q_start!r}")  # fmt: skip
     if isinstance(path, JointPath):
+        _check_same_kinematics(robot, path)
         if start is not None and np.max(np.abs(path.grid.q_rad[0] - start)) > 1e-6:
             raise ValueError("q_start is not the start of the joint path (another IK branch?): "
                              f"{np.round(start, 6)} vs {np.round(path.grid.q_rad[0], 6)} "
@@ -48,6 +49,28 @@ def start_joints(robot, path, q_start) -> JointPath:
     if start is None:
         raise ValueError("q_start is required to follow a pose path (it picks the IK branch)")
     return joint_path(robot, path, start)
+
+
+def _check_same_kinematics(robot, joints: JointPath) -> None:
+    """ValueError unless ``robot``'s FK at ``joints``' grid (first, middle, last sample)
+    is on the path there to 1e-6 m (and its orientation, where the path has one, to 1e-6):
+    a joint path made for another arm would be timed along a path its tool misses."""
+    if joints.robot is robot:
+        return
+    g, path = joints.grid, joints.path
+    rows = np.unique([0, g.s_m.size // 2, g.s_m.size - 1])
+    tool = robot.fk(g.q_rad[rows])
+    gap = np.max(np.linalg.norm(tool[:, :3, 3] - path.position(g.s_m[rows]), axis=1))
+    turn, turned = 0.0, ""
+    if getattr(path, "has_orientation", False):
+        turn = np.max(np.abs(tool[:, :3, :3] - path.pose(g.s_m[rows])[:, :3, :3]))
+        turned = f", its rotation matrix {turn:.3g} off"
+    if not (gap <= 1e-6 and turn <= 1e-6):
+        raise ValueError(
+            f"the joint path was made for {joints.robot.name}, not for {robot.name}: "
+            f"{robot.name}'s tool is {gap:.3g} m from the path there{turned} (make the joint "
+            "path with planning.joint_path(robot, ...))"
+        )
 
 
 #: The knot counts ``PathProblem(grid_points=)`` accepts (and task files may ask for)

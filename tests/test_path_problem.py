@@ -16,6 +16,7 @@ import pytest
 from robot_variants import rb08a3_urdf
 from test_corners import _distance_to_polyline
 
+import kinematics
 from optim import PathProblem, ProblemOptions, pareto_front
 from optim._parallel import can_fork
 from optim.path_problem import PATH_ENERGY_STARTS, STRETCH
@@ -132,6 +133,17 @@ def test_urdf_robot_gives_the_same_minimum_time(tmp_path, path, q_start, fastest
     other = PathProblem(urdf, path, q_start=q_start, grid_points=GRID).solve_min_time()
     assert other.success, other.message
     assert other.total_time_s == pytest.approx(fastest.total_time_s, rel=1e-6)
+
+
+def test_a_joint_path_made_for_another_arm_is_refused(rb08a3, path, q_start, tmp_path):
+    joints = joint_path(rb08a3, path, q_start)
+    kr16 = kinematics.load_robot("kr16_2")
+    match = (r"the joint path was made for GSK RB08A3, not for KUKA KR 16-2: KUKA KR 16-2's "
+             r"tool is .* m from the path there, its rotation matrix .* off")  # fmt: skip
+    with pytest.raises(ValueError, match=match):
+        PathProblem(kr16, joints, grid_points=GRID)
+    twin = kinematics.load_robot(rb08a3.to_urdf(tmp_path / "rb08a3.urdf"))  # same kinematics
+    assert PathProblem(twin, joints, grid_points=GRID).joints is joints
 
 
 def test_jerk_limits_cost_time(rb08a3, problem, fastest):
