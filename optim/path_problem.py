@@ -20,11 +20,10 @@ value :math:`j^e_k` (two variables per piece; the terms :math:`(j^e_k - j_k)h_k^
 :math:`(j^e_k - j_k)h_k^2/6`, :math:`(j^e_k - j_k)h_k/2` join the three rows): it holds
 the constant jerk, so on the same knots it is never slower, and its error falls faster
 with the grid (where a jerk limit binds, the joint jerk follows it inside each piece to
-second order instead of first). At every knot the joint rates follow by
-the chain rule from the exact q', q'', q''' there (Verscheure et al. 2009: velocity
-and acceleration are linear in (ṡ², s̈) at fixed s, torque
-:math:`\\tau = m(s)\\ddot s + c(s)\\dot s^2 + g(s)` + friction, here the robot's own
-:meth:`kinematics.Robot.rne_casadi`):
+second order instead of first). At every knot the joint rates follow by the chain rule
+from the exact q', q'', q''' there (Verscheure et al. 2009: velocity and acceleration
+are linear in (ṡ², s̈) at fixed s, torque :math:`\\tau = m(s)\\ddot s + c(s)\\dot s^2 + g(s)`
++ friction, here the robot's own :meth:`kinematics.Robot.rne_casadi`):
 
 * velocity :math:`|q'_j v_k| \\le \\dot q_{j,\\max}`,
 * acceleration :math:`|q''_j v_k^2 + q'_j a_k| \\le \\ddot q_{j,\\max}`,
@@ -54,10 +53,9 @@ parameters at most 0.1 mm apart, solved once per problem; the samples in between
 where the motion is slow, screened by their Hermite interpolant with its error bound
 and solved by IK wherever a ratio comes within 1e-3 of its limit).
 Where a limit is exceeded by more than 1e-6 relative, the rows of that limit and joint in
-the piece are tightened by the ratio found (NLP bounds, nothing rebuilt)
-and the problem is re-solved warm, up to ``refinement_rounds`` times; a trajectory
-that still violates is a failed :class:`optim.Solution` (``Limit_Violation``) that
-says which limit and by how much.
+the piece are tightened by the ratio found (NLP bounds, nothing rebuilt) and the problem
+is re-solved warm, up to ``refinement_rounds`` times; a trajectory that still violates
+is a failed :class:`optim.Solution` (``Limit_Violation``) saying which limit, how much.
 
 Warm solves
 -----------
@@ -333,6 +331,8 @@ class PathProblem:
     @property
     def _energy_scale(self) -> float:  # that of the smoothstep on every grid and start
         if self._scale is None:  # once: the NLP's energy of the 20 001-point smoothstep
+            if self._solver is None:  # a warm first solve asks before _solve builds
+                self._build()
             self._scale = max(float(self._eval(_nlp.initial_guess(self))[1]), 1e-12)
         return self._scale
 

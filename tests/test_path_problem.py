@@ -165,6 +165,16 @@ def test_min_energy_at_a_looser_cap_uses_no_more_energy(problem, fastest):
     assert slow.energy_N2m2s <= fastest.energy_N2m2s * (1 + 1e-3)
 
 
+def test_a_warm_first_solve_of_a_fresh_problem_works(rb08a3, path, q_start, problem, fastest):
+    # it asked for the energy scale before the NLP was built (AttributeError: _eval)
+    fresh = PathProblem(rb08a3, path, q_start=q_start, grid_points=GRID)
+    cap = 1.05 * fastest.total_time_s
+    first = fresh.solve_min_energy(cap, warm_start=fastest)
+    assert first.success, first.message
+    again = problem.solve_min_energy(cap, warm_start=fastest)  # after other solves
+    assert (first.total_time_s, first.energy_N2m2s) == (again.total_time_s, again.energy_N2m2s)
+
+
 def test_a_cap_below_the_minimum_time_fails_and_says_so(problem, fastest):
     cap = 0.9 * fastest.total_time_s
     capped = problem.solve_min_energy(cap, warm_start=fastest)
