@@ -99,6 +99,7 @@ from ._active_set import sliver_test
 from ._parallel import map_forked
 from ._solve import solve_rounds
 from .lower_bound import stop_to_stop_time
+from .pareto import nearest_anchor
 from .solution import Solution
 
 TIME_SLACK = 1e-9  # δ: stage 2 caps T at T₁·(1 + δ)
@@ -277,3 +278,28 @@ def _energy_starts(problem, fastest) -> list:
             x = problem.family.initial_guess(np.clip(durations, lo, hi))
             starts.append(np.clip(x, *problem.bounds))
     return starts
+
+
+def min_energy_start(anchors: tuple[Solution, Solution], cap: float) -> Solution:
+    """The warm start of ``solve_min_energy(cap)`` without one (both problem classes): the
+    end of the front nearer the cap (:func:`nearest_anchor`), or without a finite cap (or
+    an anchor failed) the energy anchor, else the time anchor."""
+    fastest, cheapest = anchors
+    if fastest.success and cheapest.success and np.isfinite(cap):
+        span = max(cheapest.total_time_s - fastest.total_time_s, 0.0)
+        fraction = (cap - fastest.total_time_s) / span if span > 0 else 1.0
+        return nearest_anchor("epsilon", fraction, anchors)
+    return cheapest if cheapest.success else fastest
+
+
+def cheaper_of(result: Solution, anchor: Solution) -> Solution:
+    """An uncapped minimum energy re-solved from the front's energy ``anchor``: ``result``,
+    or the anchor where the re-solve failed or ended costlier in the minimised exact energy
+    (it can leave the anchor for a worse local minimum: +2.7e-5 on a two-corner path,
+    slower too), its message saying so."""
+    if not anchor.success or (result.success
+                              and result.objective_energy <= anchor.objective_energy):  # fmt: skip
+        return result
+    ended = f"E {result.objective_energy:.9g}" if result.success else result.status
+    note = f"the front's energy anchor: re-solved from it the minimum energy ended at {ended}"
+    return dataclasses.replace(anchor, message=f"{anchor.message}; {note}")

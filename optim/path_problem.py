@@ -92,7 +92,7 @@ from planning import TimedJointPath, TimeLaw, dense_joint_path
 
 from . import _path_nlp as _nlp
 from . import _screen
-from ._lexicographic import TIME_SLACK, front_ends, least_energy
+from ._lexicographic import TIME_SLACK, cheaper_of, front_ends, least_energy, min_energy_start
 from ._parallel import check_workers, map_forked
 from ._path_check import (
     check_arguments,
@@ -399,15 +399,12 @@ class PathProblem:
         check_warm_start(warm_start)
         limit = check_time_cap(max_time_s)  # inf: no cap, the NLP's bound T_CAP_NONE
         cap = min(limit, T_CAP_NONE)
+        anchor = None
         if warm_start is None:
-            fastest, cheapest = self.single_objective_optima()
-            if fastest.success and cheapest.success and np.isfinite(limit):
-                span = max(cheapest.total_time_s - fastest.total_time_s, 0.0)
-                fraction = (cap - fastest.total_time_s) / span if span > 0 else 1.0
-                warm_start = nearest_anchor("epsilon", fraction, (fastest, cheapest))
-            else:
-                warm_start = cheapest if cheapest.success else fastest
-        return self._solve(0.0, 1.0, self._energy_scale, cap, warm_start, max_time_s=max_time_s)
+            warm_start = min_energy_start(self.single_objective_optima(), limit)
+            anchor = None if np.isfinite(limit) else warm_start
+        result = self._solve(0.0, 1.0, self._energy_scale, cap, warm_start, max_time_s=max_time_s)
+        return result if anchor is None else cheaper_of(result, anchor)
 
     def solve(self, weight: float, *, warm_start=None) -> Solution:
         """Minimise w·T/T_ref + (1 − w)·E/E_ref."""

@@ -129,7 +129,7 @@ from planning import PiecewisePolynomial
 
 from ._compiled import use_compiled
 from ._durations import duration_bounds, initial_durations
-from ._lexicographic import min_time, optima
+from ._lexicographic import cheaper_of, min_energy_start, min_time, optima
 from ._parallel import check_workers
 from ._solve import decision_vector, make_solver, solve_rounds
 from ._validation import (
@@ -486,15 +486,12 @@ class TimeEnergyProblem:
         """
         check_warm_start(warm_start, self.n_var)
         cap = check_time_cap(max_time_s)  # None: no cap, inf
+        anchor = None
         if warm_start is None:
-            fastest, cheapest = self.single_objective_optima()
-            if fastest.success and cheapest.success and np.isfinite(cap):
-                span = max(cheapest.total_time_s - fastest.total_time_s, 0.0)
-                fraction = (cap - fastest.total_time_s) / span if span > 0 else 1.0
-                warm_start = nearest_anchor("epsilon", fraction, (fastest, cheapest))
-            else:
-                warm_start = cheapest if cheapest.success else fastest
-        return self._solve(0.0, 1.0, self._energy_scale, cap, warm_start, max_time_s=max_time_s)
+            warm_start = min_energy_start(self.single_objective_optima(), cap)
+            anchor = None if np.isfinite(cap) else warm_start
+        result = self._solve(0.0, 1.0, self._energy_scale, cap, warm_start, max_time_s=max_time_s)
+        return result if anchor is None else cheaper_of(result, anchor)
 
     # --- construction ----------------------------------------------------------
 

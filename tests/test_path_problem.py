@@ -18,6 +18,7 @@ from test_corners import _distance_to_polyline
 
 import kinematics
 from optim import PathProblem, ProblemOptions, pareto_front
+from optim._lexicographic import cheaper_of
 from optim._parallel import can_fork
 from optim.path_problem import PATH_ENERGY_STARTS, STRETCH
 from planning import JointPathError, joint_path, smooth_corners
@@ -173,6 +174,38 @@ def test_a_warm_first_solve_of_a_fresh_problem_works(rb08a3, path, q_start, prob
     assert first.success, first.message
     again = problem.solve_min_energy(cap, warm_start=fastest)  # after other solves
     assert (first.total_time_s, first.energy_N2m2s) == (again.total_time_s, again.energy_N2m2s)
+
+
+def test_the_uncapped_minimum_energy_is_never_costlier_than_the_front_s_energy_anchor(rb08a3):
+    """On this path the front's energy anchor is the fastest motion (the minimum energy from
+    it and from it slowed ended costlier); re-solved from it, the uncapped minimum energy
+    ended at a motion slower (2.195667 s) and costlier (+2.7e-5) than it. Oracle:
+    dominance between what the problem returns."""
+    q0 = np.radians([0.0, -60.0, 20.0, 0.0, -50.0, 0.0])
+    corners = rb08a3.fk(q0)[:3, 3] + np.array([[0, 0, 0], [0.2, 0, 0], [0.2, 0.2, 0],
+                                               [0, 0.2, 0.05]])  # fmt: skip
+    problem = PathProblem(rb08a3, smooth_corners(corners, 0.01), q_start=q0, grid_points=40,
+                          tool_speed_m_s=0.3)  # fmt: skip
+    fastest, anchor = problem.single_objective_optima()
+    cheapest = problem.solve_min_energy()
+    assert cheapest.success and cheapest.objective_energy <= anchor.objective_energy
+    assert not (fastest.total_time_s <= cheapest.total_time_s
+                and fastest.objective_energy < cheapest.objective_energy)  # fmt: skip
+
+
+def test_the_cheaper_of_a_re_solve_and_its_anchor_is_kept(fastest):
+    assert fastest.energy_model == "torque_squared"  # its objective energy: energy_N2m2s
+    costlier = replace(fastest, energy_N2m2s=2 * fastest.energy_N2m2s)
+    cheaper = replace(fastest, energy_N2m2s=0.5 * fastest.energy_N2m2s)
+    failed = replace(fastest, success=False, status="Limit_Violation")
+    kept = cheaper_of(costlier, fastest)
+    assert kept.objective_energy == fastest.objective_energy
+    assert kept.message.endswith(
+        f"; the front's energy anchor: re-solved from it the minimum energy ended at "
+        f"E {costlier.objective_energy:.9g}")  # fmt: skip
+    assert cheaper_of(cheaper, fastest) is cheaper
+    assert cheaper_of(failed, fastest).message.endswith("ended at Limit_Violation")
+    assert cheaper_of(costlier, failed) is costlier  # a failed anchor is not kept
 
 
 def test_a_cap_below_the_minimum_time_fails_and_says_so(problem, fastest):
