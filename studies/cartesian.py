@@ -70,6 +70,7 @@ from studies import _figures
 from studies._cli import DEFAULT_WORKERS, make_parser, output_dir, positive_int
 from studies._common import write_atomic, write_parquet_atomic
 from studies._trajectories import FEASIBLE_RATIO
+from studies.tasks import SAFE_NAME_RULE, is_safe_name
 
 MM = 1e-3
 TASKS = Path(__file__).resolve().parent / "tasks" / "cartesian"
@@ -140,15 +141,25 @@ def load_cartesian_task(path) -> CartesianTask:
         or not np.all(np.isfinite(points))
     ):
         raise bad("points_mm", "must be >= 2 finite [x, y, z] points in mm")
+    if "tool_euler_deg" in table and "orientation" in table:
+        raise bad("orientation", "and tool_euler_deg both give the tool's orientation: keep one")
     if "tool_euler_deg" in table:
-        euler = np.asarray(table["tool_euler_deg"], dtype=float)
+        triples = f"must be one finite xyz triple per point ({len(points)})"
+        try:
+            euler = np.asarray(table["tool_euler_deg"], dtype=float)
+        except (ValueError, TypeError) as exc:  # text, ragged lists
+            raise bad("tool_euler_deg", triples) from exc
         if euler.shape != points.shape or not np.all(np.isfinite(euler)):
-            raise bad("tool_euler_deg", f"must be one finite xyz triple per point ({len(points)})")
+            raise bad("tool_euler_deg", triples)
         rotations = Rotation.from_euler("xyz", euler, degrees=True).as_matrix()
     elif table.get("orientation", "down") == "down":
         rotations = np.repeat(DOWN[None], len(points), axis=0)
     else:
         raise bad("orientation", 'must be "down" (or give tool_euler_deg)')
+    name = table.get("name", path.stem)
+    if not is_safe_name(name):
+        raise bad("name", f"is not a safe task name: {SAFE_NAME_RULE} (it names the output "
+                          "folder)")  # fmt: skip
     tolerance = table.get("tolerance_mm")
     if (
         isinstance(tolerance, bool)
@@ -178,7 +189,7 @@ def load_cartesian_task(path) -> CartesianTask:
         raise bad("time_law", f"must be one of {', '.join(map(repr, TIME_LAWS))}")
     return CartesianTask(
         time_law=time_law,
-        name=str(table.get("name", path.stem)),
+        name=name,
         robot=str(table.get("robot", "rb08a3")),
         points_m=points,
         rotations=rotations,
@@ -396,8 +407,8 @@ def run(task: CartesianTask, out: Path, paths: dict | None = None, workers: int 
     for the front (:func:`optim.pareto_front`) and the stop-and-go lines (the same
     numbers for any count)."""
     paths = paths or joint_paths(kinematics.load_robot(task.robot), task)
-    out.mkdir(parents=True, exist_ok=True)
     timed = [timed_shape(task, shape, paths) for shape in SHAPES]
+    out.mkdir(parents=True, exist_ok=True)  # after the problems are made: their errors first
     chosen = min(timed, key=lambda item: item.speed_rank)  # the first (septic) on a tie
     shape, path, joints, problem, fastest = (chosen.shape, chosen.path, chosen.joints,
                                              chosen.problem, chosen.min_time)  # fmt: skip
@@ -562,7 +573,10 @@ def main(argv=None) -> None:
         paths = joint_paths(robot, task)
     except PATH_ERRORS as exc:  # before any solve: say why, no traceback
         parser.exit(2, f"error: {args.task}: the path cannot be followed: {exc}\n")
-    result = run(task, out, paths, workers=args.workers)
+    try:
+        result = run(task, out, paths, workers=args.workers)
+    except ValueError as exc:  # a problem that cannot be made (e.g. too slow to check)
+        parser.exit(2, f"error: {args.task}: {' '.join(str(exc).split())}\n")
     print(result["summary"], end="")
     print(f"  wrote {out}")
 

@@ -330,6 +330,25 @@ def test_the_study_reports_the_front_s_time_anchor_as_its_minimum_time(tmp_path,
         (("grid_refinements = 0", "grid_refinements = 5"), "grid_refinements must be .* <= 4"),
         (("grid_refinements = 0", "grid_refinements = -1"), "grid_refinements must be .* >= 0"),
         (("grid_refinements = 0", "grid_refinements = true"), "grid_refinements"),
+        # numpy's tracebacks before, and the orientation silently dropped
+        (
+            ('orientation = "down"', 'tool_euler_deg = ["x", "y", "z"]'),
+            r"tool_euler_deg must be one finite xyz triple per point \(3\)",
+        ),
+        (
+            ('orientation = "down"', "tool_euler_deg = [[180, 0, 0], [180, 0], [180, 0, 0]]"),
+            r"tool_euler_deg must be one finite xyz triple per point",
+        ),
+        (
+            (
+                'orientation = "down"',
+                'orientation = "up"\ntool_euler_deg = [[180, 0, 0], [180, 0, 0], [180, 0, 0]]',
+            ),
+            "orientation and tool_euler_deg both give the tool's orientation: keep one",
+        ),
+        # the name names the output folder: never outside results/cartesian/
+        (('name = "tiny"', 'name = "../../escaped"'), r"name is not a safe task name"),
+        (('name = "tiny"', 'name = ".hidden"'), r"name is not a safe task name"),
     ],
 )
 def test_bad_task_files_name_the_key(tmp_path, edit, key):
@@ -390,6 +409,14 @@ def test_a_path_the_robot_cannot_follow_is_a_clear_error_before_any_solve(
         f"points_mm = {points}"))  # fmt: skip
     assert err.startswith(f"error: {task}: the path cannot be followed: ") and why in err
     assert "Traceback" not in err and not (tmp_path / "out").exists()
+
+
+def test_a_tool_speed_too_slow_to_check_is_a_one_line_error(tmp_path, capsys):
+    # 1 µm/s: its dense check would need 1e9 samples (a traceback, exit 1, before)
+    task, err = _cli_error(tmp_path, capsys, TASK.replace("tool_speed_mm_s = 300.0",
+                                                          "tool_speed_mm_s = 0.001"))  # fmt: skip
+    assert err.startswith(f"error: {task}: the motion along this path takes at least ")
+    assert err.count("\n") == 1 and "Traceback" not in err and not (tmp_path / "out").exists()
 
 
 def test_stop_and_go_says_which_line_the_robot_cannot_follow():
