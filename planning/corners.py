@@ -229,8 +229,8 @@ def smooth_corners(
         whose blend needs more than half a segment (names the corner, both lengths).
     """
     P = _check_points(points_m)
-    number = np.ndim(tolerance_m) == 0 and not isinstance(tolerance_m, (str, bytes, bool, np.bool_))
-    tol = float(tolerance_m) if number else np.nan  # a string "0.01" too is refused
+    number = np.ndim(tolerance_m) == 0 and np.asarray(tolerance_m).dtype.kind in "iuf"
+    tol = float(tolerance_m) if number else np.nan  # text, None, bool, complex: refused
     if not np.isfinite(tol) or tol < MIN_TOLERANCE_M:
         raise CornerSmoothingError(f"tolerance_m must be finite and at least {MIN_TOLERANCE_M:g} "
                                    f"m (1 µm), got {tolerance_m!r}")  # fmt: skip

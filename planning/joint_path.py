@@ -425,6 +425,9 @@ def joint_path(
         ("singular_tol", singular_tol),
         ("start_tolerance_rad", start_tolerance_rad),
     ):
+        real = isinstance(value, (int, float, np.integer, np.floating))
+        if not real or isinstance(value, (bool, np.bool_)):  # text, None, complex
+            raise TypeError(f"{name} must be a real number, got {value!r}")
         if not (np.isfinite(value) and value > 0):
             raise ValueError(f"{name} must be finite and > 0, got {value!r}")
     missing = [a for a in ("length_m", "derivative") if not hasattr(path, a)]

@@ -347,7 +347,7 @@ def test_bad_points_raise_naming_the_value(points, match):
 
 
 @pytest.mark.parametrize("tol", [0.0, -1e-3, np.nan, np.inf, [1e-3, 2e-3], "0.01", True, np.True_,
-                                 1e-9, 0.99e-6])  # fmt: skip
+                                 1e-9, 0.99e-6, 0.01 + 0j, None])  # fmt: skip
 def test_bad_tolerance_raises(tol):
     # below 1 µm: a 1 nm tolerance's path did not finish timing within a minute
     message = r"tolerance_m must be finite and at least 1e-06 m"

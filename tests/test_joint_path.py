@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import itertools
+import re
 
 import numpy as np
 import pytest
@@ -285,6 +286,11 @@ def test_bad_arguments(rb08a3, seam_path):
         joint_path(rb08a3, seam_path, q0[:5])
     with pytest.raises(ValueError, match=r"step_m must be finite and > 0, got 0"):
         joint_path(rb08a3, seam_path, q0, step_m=0)
+    for value in ("a", None, 1j, True):  # numpy's own errors before
+        with pytest.raises(
+            TypeError, match=re.escape(f"step_m must be a real number, got {value!r}")
+        ):
+            joint_path(rb08a3, seam_path, q0, step_m=value)
     with pytest.raises(ValueError, match=r"rotation is only for paths without orientations"):
         joint_path(rb08a3, seam_path, q0, rotation=np.eye(3))
     timed = planning.line_path([0.8, 0, 1], [0.9, 0, 1], 0.1, 1.0, 5.0)
