@@ -331,6 +331,26 @@ def _timed_problem(robot, joints, task, **kwargs) -> tuple[PathProblem, Solution
     return refined_min_time(_problem(robot, joints, task, **kwargs), task.grid_refinements)
 
 
+def _tube_rings(path, tolerance_m: float, per_side: int = 4) -> list[np.ndarray]:
+    """Circles (40, 3) of radius ``tolerance_m`` around the polyline of ``path`` (a
+    :class:`planning.SmoothPath`), perpendicular to each segment, at ``per_side`` + 1
+    stations from every corner over the half of its blend on that segment: the tube the
+    corner error is measured against (the distance to the polyline, not to the corner)."""
+    u = np.linspace(0.0, 2.0 * np.pi, 40)[:, None]
+    points, rings = path.points_m, []
+    for i in range(1, len(points) - 1):
+        for neighbour in (points[i - 1], points[i + 1]):
+            along = neighbour - points[i]
+            reach = min(0.5 * path.blend_length_m[i], 0.5 * np.linalg.norm(along))
+            d = along / np.linalg.norm(along)
+            e1 = np.cross(d, np.eye(3)[np.argmin(np.abs(d))])
+            e1 /= np.linalg.norm(e1)
+            e2 = np.cross(d, e1)
+            for x in np.linspace(0.0, reach, per_side + 1):
+                rings.append(points[i] + x * d + tolerance_m * (np.cos(u) * e1 + np.sin(u) * e2))
+    return rings
+
+
 def _write_figures(task, shape: str, path, problem, solution, out: Path) -> None:
     """path3d.png, speed.png and joints.png of the minimum-time ``solution`` along the
     corner ``shape``'s ``path`` (each title names the task and the shape)."""
@@ -346,15 +366,11 @@ def _write_figures(task, shape: str, path, problem, solution, out: Path) -> None
     ax = fig.add_subplot(projection="3d")
     ax.plot(*(task.points_m.T / MM), "k--", lw=0.8, label="polyline")
     ax.plot(*(p.T / MM), "C0", lw=1.5, label="smoothed path (G2)")
-    u = np.linspace(0, 2 * np.pi, 40)
-    for corner in task.points_m[1:-1]:  # the tolerance tube around each corner point
-        for axis in range(3):
-            ring = np.zeros((u.size, 3))
-            a, b = [k for k in range(3) if k != axis]
-            ring[:, a], ring[:, b] = np.cos(u), np.sin(u)
-            ax.plot(*((corner + task.tolerance_m * ring).T / MM), "C3", lw=0.4)
+    for ring in _tube_rings(path, task.tolerance_m):
+        ax.plot(*(ring.T / MM), "C3", lw=0.4)
     ax.set_xlabel("x mm"), ax.set_ylabel("y mm"), ax.set_zlabel("z mm")
-    ax.set_title(f"{name}: tolerance {task.tolerance_m / MM:g} mm (red rings)")
+    ax.set_title(f"{name}: tolerance {task.tolerance_m / MM:g} mm\n(red rings: the tube of "
+                 "that radius around the polyline, along each blend)")  # fmt: skip
     ax.legend()
     fig.savefig(out / "path3d.png", dpi=120)
     plt.close(fig)
@@ -437,11 +453,12 @@ def run(task: CartesianTask, out: Path, paths: dict | None = None, workers: int 
     stops = stop_and_go(robot, task.points_m, task.rotations, joints.grid.q_rad[0],
                         task.grid_refinements, workers, tool_speed_m_s=task.tool_speed_m_s,
                         time_law=task.time_law)  # fmt: skip
-    plans = [(f"{SHAPE_NAMES[item.shape]}, v/a/j/τ (PathProblem)", item.min_time,
+    held = "v/a/j/τ" + ("" if task.tool_speed_m_s is None else ", tool speed")  # enforced
+    plans = [(f"{SHAPE_NAMES[item.shape]}, {held} (PathProblem)", item.min_time,
               item is chosen, item.problem.grid_refinements) for item in timed]  # fmt: skip
     plans += [(f"{SHAPE_NAMES[shape]}, jerk limits off", free, False,
                free_problem.grid_refinements),
-              ("stop-and-go at every corner, v/a/j/τ", stops, False,
+              (f"stop-and-go at every corner, {held}", stops, False,
                min(stops.grid_refinements, default=0))]  # fmt: skip
     baselines = pd.DataFrame(
         [

@@ -9,10 +9,12 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from test_corners import _distance_to_polyline
 
 import kinematics
 import optim.pareto as pareto
 import optim.path_problem as path_problem
+import planning
 from optim import PathProblem, refined_min_time
 from optim._parallel import can_fork
 from studies import _figures, cartesian
@@ -137,8 +139,9 @@ def test_study_runs_end_to_end(tmp_path, capsys, monkeypatch, time_law):
     assert (front["peak_tool_speed_ratio"] <= 1 + 1e-6).all()
     baselines = pd.read_csv(out / "baselines.csv").set_index("plan")
     assert baselines["success"].all()
-    shapes = baselines.loc[["septic G2 blends, v/a/j/τ (PathProblem)",
-                            "quintic Hermite blends, v/a/j/τ (PathProblem)"]]  # fmt: skip
+    # the tiny task's tool speed is enforced, and every plan's name says so
+    names = ("septic G2 blends", "quintic Hermite blends")
+    shapes = baselines.loc[[f"{name}, v/a/j/τ, tool speed (PathProblem)" for name in names]]
     [chosen] = shapes.index[shapes["front_path"]]  # the front runs on the faster shape
     fast = shapes["total_time_s"].min()
     assert shapes.loc[chosen, "total_time_s"] == fast
@@ -146,7 +149,7 @@ def test_study_runs_end_to_end(tmp_path, capsys, monkeypatch, time_law):
     assert front["total_time_s"].min() == pytest.approx(fast, rel=1e-9)
     free = baselines.loc[chosen.split(",")[0] + ", jerk limits off", "total_time_s"]
     assert free <= fast  # dropping the jerk limits cannot make the motion slower
-    stops = baselines.loc["stop-and-go at every corner, v/a/j/τ"]
+    stops = baselines.loc["stop-and-go at every corner, v/a/j/τ, tool speed"]
     assert stops["worst_limit_ratio"] <= 1 + 1e-6
     assert stops["total_time_s"] > fast  # two stops at the corner cost time the blend saves
     printed = capsys.readouterr().out
@@ -417,6 +420,32 @@ def test_a_tool_speed_too_slow_to_check_is_a_one_line_error(tmp_path, capsys):
                                                           "tool_speed_mm_s = 0.001"))  # fmt: skip
     assert err.startswith(f"error: {task}: the motion along this path takes at least ")
     assert err.count("\n") == 1 and "Traceback" not in err and not (tmp_path / "out").exists()
+
+
+def test_path3d_rings_are_the_tolerance_tube_around_the_polyline():
+    # they were circles of radius tol centred on the corner points, which the path misses
+    # by its apex deviation (8.5 mm at 5 mm on contour12): a broken tolerance, read alone
+    points = np.array([[0.80, -0.25, 1.00], [0.95, -0.25, 1.00], [0.95, -0.12, 1.02],
+                       [0.85, -0.12, 1.02]])  # fmt: skip
+    path = planning.smooth_corners(points, 5e-3)
+    rings = cartesian._tube_rings(path, 5e-3)
+    assert len(rings) == 2 * 2 * 5  # two corners, both segments, five stations each
+    reach = []
+    for k, ring in enumerate(rings):  # a circle of 5 mm round a point of its segment
+        corner, neighbour = points[1 + k // 10], points[1 + k // 10 + (-1 if k % 10 < 5 else 1)]
+        direction = (neighbour - corner) / np.linalg.norm(neighbour - corner)
+        centre = ring[:-1].mean(axis=0)  # the closed circle's first point is its last
+        np.testing.assert_allclose(np.linalg.norm(ring - centre, axis=1), 5e-3, rtol=1e-12)
+        np.testing.assert_allclose((ring - centre) @ direction, 0.0, atol=1e-15)
+        along = (centre - corner) @ direction
+        np.testing.assert_allclose(centre, corner + along * direction, atol=1e-15)
+        reach.append(along)
+    # the last station: half the blend's length, or half the segment where that is shorter
+    half = 0.5 * np.linalg.norm(np.diff(points, axis=0), axis=1)
+    ends = [min(0.5 * path.blend_length_m[i], half[i + side]) for i in (1, 2) for side in (-1, 0)]
+    np.testing.assert_allclose(np.reshape(reach, (4, 5))[:, -1], ends, rtol=1e-12)
+    s = np.linspace(0.0, path.length_m, 20001)  # the path stays inside that tube
+    assert _distance_to_polyline(path.position(s), points).max() <= 5e-3 * (1 + 1e-12)
 
 
 def test_stop_and_go_says_which_line_the_robot_cannot_follow():
