@@ -320,8 +320,11 @@ def fine_samples(joints: JointPath, limits, knots_m, check_period_s: float, tool
                          f"2 ms, or a shorter path)")  # fmt: skip
     s = np.union1d(np.interp(np.linspace(0.0, cum[-1], m), cum, g.s_m), knots_m)
     ends = np.asarray(getattr(joints.path, "boundaries_m", [0.0, joints.length_m]), float)
-    u = np.arange(1, MIN_PIECE_INTERVALS) / MIN_PIECE_INTERVALS
-    s = np.union1d(s, (ends[:-1, None] + np.diff(ends)[:, None] * u).ravel())
+    short = np.bincount(np.searchsorted(ends, s, side="right") - 1,
+                        minlength=ends.size)[:-1] < MIN_PIECE_INTERVALS  # fmt: skip
+    if np.any(short):  # those pieces, evenly divided too
+        u = np.arange(1, MIN_PIECE_INTERVALS) / MIN_PIECE_INTERVALS
+        s = np.union1d(s, (ends[:-1][short, None] + np.diff(ends)[short, None] * u).ravel())
     gaps = np.diff(s)  # no gap longer than FINE_STEP_M (the interpolant's accuracy)
     s = np.union1d(s, _fill(s, FINE_STEP_M)) if np.any(gaps > FINE_STEP_M) else s
     return joints.evaluate(s, "right")
