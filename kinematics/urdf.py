@@ -715,7 +715,8 @@ def to_urdf(robot, path: str | Path) -> Path:
     ----------
     robot : Robot
     path : str or Path
-        Output ``.urdf`` file.
+        Output ``.urdf`` file, suffix of any case (as :func:`load_urdf` accepts):
+        ``ARM.URDF`` writes ``ARM.limits.toml`` next to it, the sidecar the loader reads.
 
     Returns
     -------
@@ -723,7 +724,7 @@ def to_urdf(robot, path: str | Path) -> Path:
         The URDF written.
     """
     path = Path(path)
-    if path.suffix != ".urdf":
+    if path.suffix.lower() != ".urdf":
         raise ValueError(f"to_urdf path must end in .urdf, got {str(path)!r}")
     chain, limits, dyn = robot.joint_chain, robot.limits, robot.dynamics
     n = chain.n_joints

@@ -508,6 +508,15 @@ def test_to_urdf_writes_the_sidecar_load_urdf_reads(tmp_path, rng, rb08a3):
     np.testing.assert_allclose(kinematics.load_robot(path).fk(q), rb08a3.fk(q), atol=1e-12)
 
 
+def test_to_urdf_accepts_an_upper_case_suffix_as_load_robot_does(tmp_path, rng, rb08a3):
+    path = rb08a3.to_urdf(tmp_path / "ARM.URDF")  # load_robot reads any case; so does to_urdf
+    assert path == tmp_path / "ARM.URDF" and (tmp_path / "ARM.limits.toml").is_file()
+    reloaded = kinematics.load_robot(path)
+    np.testing.assert_array_equal(reloaded.limits.jerk, rb08a3.limits.jerk)  # sidecar read
+    q = rng.uniform(*rb08a3.limits.position.T, (20, 6))
+    np.testing.assert_allclose(reloaded.fk(q), rb08a3.fk(q), atol=1e-12)
+
+
 # --- drive and dynamics constants of robot files: sane physical ranges -----------------
 
 _CONSTANTS = [
