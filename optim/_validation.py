@@ -280,10 +280,24 @@ def check_warm_start(warm_start, n_var: int | None = None) -> None:
                     f"got {type(warm_start).__name__} {warm_start!r}")  # fmt: skip
 
 
+def _single_number(value, name: str) -> float:
+    """``value`` as a float, or an error naming ``name``: an array (even of one entry,
+    ``np.array([0.5])``) is refused with its shape, as one solve takes one number, where
+    ``float`` would fail with numpy's unnamed "only 0-dimensional arrays" TypeError."""
+    if np.ndim(value) != 0:
+        raise ValueError(f"{name} must be a single number, got an array of shape "
+                         f"{np.shape(value)}")  # fmt: skip
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise TypeError(f"{name} must be a number, got "
+                        f"{type(value).__name__} {value!r}") from None  # fmt: skip
+
+
 def check_weight(weight) -> float:
     """A weighted solve's ``weight`` w as a float in [0, 1] (a string or bool refused)."""
     _not_text(weight, "weight", "a number in [0, 1]")
-    w = float(weight)
+    w = _single_number(weight, "weight")
     if not np.isfinite(w) or not 0.0 <= w <= 1.0:
         raise ValueError(f"weight must be in [0, 1], got {w}")
     return w
@@ -292,7 +306,7 @@ def check_weight(weight) -> float:
 def check_time_cap(max_time_s) -> float:
     """A solve's ``max_time_s`` as its time cap, s: a number > 0, or None (no cap: inf)."""
     _not_text(max_time_s, "max_time_s", "a number of seconds or None")
-    cap = np.inf if max_time_s is None else float(max_time_s)
+    cap = np.inf if max_time_s is None else _single_number(max_time_s, "max_time_s")
     if np.isnan(cap) or cap <= 0:
         raise ValueError(f"max_time_s must be > 0, got {max_time_s}")
     return cap

@@ -466,6 +466,20 @@ def test_a_warm_start_or_time_cap_of_the_wrong_kind_is_refused_before_any_solve(
     assert "_solver" not in problem.__dict__  # nothing was solved (or built) for them
 
 
+def test_an_array_weight_or_time_cap_is_refused_naming_argument_and_shape(rb08a3):
+    # np.array([0.5]) gave numpy's "only 0-dimensional arrays can be converted", unnamed
+    waypoints = load_task("pick_and_place").waypoints_rad[:4]
+    problem = TimeEnergyProblem(rb08a3, waypoints, rb08a3.limits)
+    shape = r"must be a single number, got an array of shape \({}\)$"
+    with pytest.raises(ValueError, match="^weight " + shape.format("1,")):
+        problem.solve(np.array([0.5]))
+    with pytest.raises(ValueError, match="^max_time_s " + shape.format("2,")):
+        problem.solve_min_energy(max_time_s=np.array([2.0, 3.0]))
+    with pytest.raises(TypeError, match=r"^weight must be a number, got dict"):
+        problem.solve({})
+    assert "_solver" not in problem.__dict__  # refused before anything was built
+
+
 def test_a_non_finite_warm_start_vector_is_refused_before_any_solve(rb08a3):
     # a NaN vector ran IPOPT ("NaN detected for output grad_f_x") and returned NaN T and E
     waypoints = load_task("pick_and_place").waypoints_rad[:4]
