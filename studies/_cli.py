@@ -187,7 +187,11 @@ def run_tag(task, robot: str | None) -> str:
 
 def output_dir(text: str) -> Path:
     """An argparse ``type``: a folder to write into (missing is fine, a file is not, nor a
-    file on the way to it: the folders are made after the solves)."""
+    file on the way to it: the folders are made after the solves). An empty or blank
+    ``text`` is refused: ``Path("")`` is ``.``, and a study would write into the current
+    folder, mixing its files with whatever is there."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError(f"must name a folder, got {text!r}")
     path = Path(text)
     for part in (path, *path.parents):
         if part.exists():

@@ -146,6 +146,19 @@ def test_points_below_two_and_out_a_file_are_argparse_errors(name, capsys, tmp_p
     assert "argument --out" in line and f"cannot be made: {str(a_file)!r} is a file" in line
 
 
+@pytest.mark.parametrize("out", ["", "  "])
+@pytest.mark.parametrize("name", ["pareto", "sweep", "export"])
+def test_an_empty_out_is_an_argparse_error(name, out, capsys, tmp_path, monkeypatch):
+    # Path("") is ".": --out '' wrote the study's files into the current folder
+    monkeypatch.chdir(tmp_path)
+    main = importlib.import_module(f"studies.{name}").main
+    argv = {"pareto": ["--task", "paper_joints123"], "sweep": ["--tasks", "paper_joints123"],
+            "export": [str(tmp_path)]}[name]  # fmt: skip
+    line = _error(main, [*argv, "--out", out], capsys)  # not the current folder
+    assert line.endswith(f"argument --out: must name a folder, got {out!r}"), line
+    assert not any(tmp_path.iterdir())  # nothing written
+
+
 @pytest.mark.parametrize("workers", ["0", "-3"])
 def test_sweep_workers_must_be_positive(workers, capsys):
     from studies import sweep
