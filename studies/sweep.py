@@ -92,11 +92,11 @@ from studies._cli import (
     add_robot_option,
     connect_scheduler,
     front_points,
+    int_at_least,
     load_task_or_exit,
     make_parser,
     output_dir,
     positive_float,
-    positive_int,
     run_tag,
     task_spec,
 )
@@ -118,6 +118,11 @@ DEFAULT_OUT = Path("results/sweep")
 # part of the fingerprint: see front_chains; v2: the ends are the anchors themselves
 CHAIN_RULE = "two-chains-from-the-anchors-v2"
 _STATE = "chain_warm_start"  # the chain's primal-dual point after a point, in its file
+#: The most local worker processes ``--workers`` takes: each holds about 8 file
+#: descriptors open in the driver (its pool's pipes), so 100 stay well within the
+#: common limit of 1024 open files (100 000 failed with "Too many open files"); more
+#: processes than that are a cluster's job (``--scheduler``).
+MAX_LOCAL_WORKERS = 100
 
 
 class SweepFileWarning(UserWarning):
@@ -428,7 +433,8 @@ def run_sweep(
     out : Path
         Output folder (see the module docstring for the layout).
     workers : int
-        Local worker processes; 1 runs serially in this process.
+        Local worker processes, at most one per point still to solve; 1 runs serially
+        in this process.
     client : dask.distributed.Client, optional
         Run the points on this Dask cluster instead of local processes.
     factory : callable
@@ -463,7 +469,8 @@ def run_sweep(
 
     done = len(keys) - sum(len(chain.keys) - chain.position for chain in runs)
     bar = tqdm(total=len(keys), initial=done, disable=not progress, desc="sweep", unit="pt")
-    slots = _Slots(workers, client)
+    # no more processes than points to solve (each chain runs one point at a time)
+    slots = _Slots(min(workers, max(len(keys) - done, 1)), client)
     completed = False
     try:
         _drive(slots, runs, factory, out, bar)
@@ -717,9 +724,10 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument(
         "--workers",
-        type=positive_int,
+        type=int_at_least(1, MAX_LOCAL_WORKERS),
         default=DEFAULT_WORKERS,
-        help="local worker processes (1: serial); ignored with --scheduler",
+        help="local worker processes (1: serial; at most one per point to solve); "
+        "ignored with --scheduler",
     )
     parser.add_argument(
         "--scheduler",

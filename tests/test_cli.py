@@ -159,12 +159,12 @@ def test_an_empty_out_is_an_argparse_error(name, out, capsys, tmp_path, monkeypa
     assert not any(tmp_path.iterdir())  # nothing written
 
 
-@pytest.mark.parametrize("workers", ["0", "-3"])
-def test_sweep_workers_must_be_positive(workers, capsys):
+@pytest.mark.parametrize("workers", ["0", "-3", "101", "100000"])
+def test_sweep_workers_must_be_positive_and_at_most_100(workers, capsys):
     from studies import sweep
 
     line = _error(sweep.main, ["--tasks", "paper_joints123", "--workers", workers], capsys)
-    assert f"argument --workers: must be an integer >= 1, got {workers}" in line
+    assert f"argument --workers: must be an integer >= 1 and <= 100, got {workers}" in line
 
 
 def test_unreachable_scheduler_fails_fast_with_one_line(capsys, tmp_path):

@@ -11,6 +11,7 @@ import pandas as pd
 import pytest
 
 import studies._common as common
+import studies.sweep as sweep
 from optim.solution import Solution
 from studies.sweep import PointKey, collect, point_path, run_sweep
 from studies.tasks import load_task
@@ -167,6 +168,21 @@ def test_process_pool_equals_serial(tmp_path):
     )
     drop = ["wall_time_s", "solve_time_s"]
     pd.testing.assert_frame_equal(serial.drop(columns=drop), parallel.drop(columns=drop))
+
+
+def test_workers_beyond_the_points_start_one_process_per_point(tmp_path, monkeypatch):
+    # --workers 100000 for 4 points opened 100000 pools: OSError "Too many open files"
+    sizes = []
+    original = sweep._Slots.__init__
+
+    def spy(self, workers=1, client=None):
+        original(self, workers, client)
+        sizes.append(len(self.pools))
+
+    monkeypatch.setattr(sweep._Slots, "__init__", spy)
+    frame = run_sweep([TASK], points=2, out=tmp_path, factory=counting_factory,
+                      workers=100_000, progress=False)  # fmt: skip
+    assert sizes == [4] and len(frame) == 4 and frame["success"].all()  # 2 methods × 2
 
 
 def test_a_dead_worker_is_a_failed_point_and_the_sweep_goes_on(tmp_path):
