@@ -257,6 +257,30 @@ def check_waypoints(
     return W
 
 
+def check_rest_torque(robot: Robot, waypoints, limits: JointLimits, boundary, enforced) -> None:
+    """Raise when a joint cannot hold an end waypoint at which the trajectory rests.
+
+    At an end whose boundary velocity and acceleration are zero (``boundary.at_rest()``)
+    the torque is the gravity torque g(q) = rne(q, 0, 0) (friction off: none at rest),
+    N·m; above ``limits.torque`` no trajectory meets the torque limit there, and IPOPT
+    would only report ``Infeasible_Problem_Detected`` without naming the joint. The
+    formula of :func:`optim._path_check.check_static`, for the joint problem's rest ends;
+    nothing to check unless the torque limits are ``enforced``.
+    """
+    ends = (0, waypoints.shape[0] - 1)
+    for index, at_rest in zip(ends, boundary.at_rest(), strict=True):
+        if not (enforced and at_rest):
+            continue  # moving there: the torque is not g(q) alone
+        q = waypoints[index]
+        gravity = np.abs(robot.rne(q, 0 * q, 0 * q, friction=False))
+        ratio = gravity / limits.torque
+        j = int(np.argmax(ratio))
+        if ratio[j] > 1.0:
+            raise ValueError(f"joint {j + 1} cannot hold waypoint {index} at rest: its gravity "
+                             f"torque {gravity[j]:.6g} N·m is above its torque limit "
+                             f"{limits.torque[j]:.6g} N·m ({ratio[j]:.3g}×)")  # fmt: skip
+
+
 def check_warm_start(warm_start, n_var: int | None = None) -> None:
     """A solve's ``warm_start``: None, True, False, a :class:`optim.Solution` or a
     decision vector (anything else, e.g. the string "no", would be read as its truth

@@ -64,6 +64,13 @@ class Boundary:
     def as_kwargs(self) -> dict:
         return {name: getattr(self, name) for name in self.__dataclass_fields__}
 
+    def at_rest(self) -> tuple[bool, bool]:
+        """(start, end): whether the velocity and acceleration are zero at that end."""
+        return (
+            bool(np.all(self.start_velocity == 0.0) and np.all(self.start_acceleration == 0.0)),
+            bool(np.all(self.end_velocity == 0.0) and np.all(self.end_acceleration == 0.0)),
+        )
+
     @classmethod
     def checked(cls, dof: int, limits, **values) -> Boundary:
         """From numbers or (dof,) arrays (default 0), within the velocity/acceleration limits."""

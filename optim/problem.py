@@ -135,6 +135,7 @@ from ._solve import decision_vector, make_solver, solve_rounds
 from ._validation import (
     as_real_array,
     check_limits,
+    check_rest_torque,
     check_robot,
     check_size,
     check_time_cap,
@@ -225,7 +226,8 @@ class TimeEnergyProblem:
         One line naming the argument and value, before anything is built: a robot
         without dynamics or mass, waypoints outside the limits, a size beyond
         :data:`optim._validation.SIZE_LIMITS`, a rate limit so small that a segment
-        would last over 1e9 s, an unknown keyword, ….
+        would last over 1e9 s, a torque limit (enforced) below the gravity torque at an
+        end waypoint where the trajectory rests, an unknown keyword, ….
     """
 
     def __init__(
@@ -256,6 +258,7 @@ class TimeEnergyProblem:
         )
         self.boundary = Boundary.checked(self.dof, self.limits, **routed["boundary"])
         self.torque_limits = self.torque_constraint is not None
+        check_rest_torque(robot, self.waypoints, self.limits, self.boundary, self.torque_limits)
         options = ProblemOptions() if options is None else options
         if not isinstance(options, ProblemOptions):
             raise TypeError(f"options must be an optim.ProblemOptions, got {options!r}")
@@ -316,11 +319,7 @@ class TimeEnergyProblem:
         It assumes rest (zero velocity and acceleration) at both ends: NaN when the
         problem's boundary conditions are not at rest. Computed once.
         """
-        b = self.boundary
-        at_rest = all(
-            np.all(v == 0.0)
-            for v in (b.start_velocity, b.start_acceleration, b.end_velocity, b.end_acceleration)
-        )
+        at_rest = all(self.boundary.at_rest())
         return float(time_lower_bound(self.limits, self.waypoints)) if at_rest else float("nan")
 
     @property

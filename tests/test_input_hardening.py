@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import re
 import warnings
 from pathlib import Path
 
@@ -464,6 +465,26 @@ def test_a_warm_start_or_time_cap_of_the_wrong_kind_is_refused_before_any_solve(
     with pytest.raises(TypeError, match=r"weight must be a number in \[0, 1\], got '0\.5'"):
         problem.solve("0.5")  # not read as w = 0.5 (the same check as PathProblem's)
     assert "_solver" not in problem.__dict__  # nothing was solved (or built) for them
+
+
+def test_a_torque_limit_below_gravity_at_a_rest_end_is_named_before_the_build(rb08a3):
+    # joint 2's limit at half its gravity torque at waypoint 0: IPOPT said only
+    # Infeasible_Problem_Detected, naming no joint, waypoint or value
+    waypoints = load_task("pick_and_place").waypoints_rad[:4]
+    for index, moving_start in ((0, {}), (3, {"start_velocity": 0.01})):  # the end alone
+        g = rb08a3.gravity_torque(waypoints[index])[1]
+        torque = rb08a3.limits.torque.copy()
+        torque[1] = 0.5 * abs(g)
+        limits = dataclasses.replace(rb08a3.limits, torque=torque)
+        message = (
+            f"joint 2 cannot hold waypoint {index} at rest: its gravity torque "
+            f"{abs(g):.6g} N·m is above its torque limit {torque[1]:.6g} N·m (2×)"
+        )
+        with pytest.raises(ValueError, match=f"^{re.escape(message)}$"):
+            TimeEnergyProblem(rb08a3, waypoints, limits, **moving_start)
+        TimeEnergyProblem(rb08a3, waypoints, limits, torque_limits=False, **moving_start)
+    # neither end at rest: the torque there is not g(q) alone, nothing to refuse early
+    TimeEnergyProblem(rb08a3, waypoints, limits, start_velocity=0.01, end_velocity=0.01)
 
 
 def test_an_array_weight_or_time_cap_is_refused_naming_argument_and_shape(rb08a3):
