@@ -697,8 +697,9 @@ def save_trajectories_and_robot(
     """What every study with a robot leaves beside its summary.
 
     ``trajectories.json`` + ``trajectories.parquet`` (:func:`studies._trajectories.
-    write_trajectories`, the exporter's input) for ``trajectories`` (name → trajectory),
-    and ``robot.png``: the robot along the trajectory named ``drawn``.
+    write_trajectories`, the exporter's input; ``trajectories.INFEASIBLE.parquet`` for
+    those outside their limits) for ``trajectories`` (name → trajectory), and
+    ``robot.png``: the robot along the trajectory named ``drawn``.
     """
     write_trajectories(out, trajectories, robot, fmt)
     trajectory = trajectories[drawn]

@@ -37,7 +37,6 @@ from kinematics.energy import energy_metrics
 from studies._common import (
     trajectory_frame,
     write_atomic,
-    write_frame_atomic,
     write_long_parquet,
 )
 from studies.tasks import SAFE_NAME_RULE, is_safe_name
@@ -49,8 +48,12 @@ __all__ = [
     "SAMPLES_FILE",
     "check_trajectory_name",
     "definition",
+    "limit_note",
     "limit_ratios",
     "load_definitions",
+    "marked_name",
+    "noted",
+    "write_marked_parquet",
     "write_trajectories",
 ]
 
@@ -76,6 +79,55 @@ def check_trajectory_name(name, where: str = "") -> str:
     raise ValueError(
         f"{where}trajectory name {shown} is not safe: {SAFE_NAME_RULE} (it names a file)"
     )
+
+
+def limit_note(ratios) -> str:
+    """``""`` within the limits, else which limit is exceeded by how much (one line).
+
+    ``ratios``: a trajectory's ``limit_ratios`` (kind → per-joint peak / limit), or None
+    when none were recorded (``UNCHECKED``). The note's first word (``INFEASIBLE`` or
+    ``UNCHECKED``) is the mark of its file names (:func:`marked_name`).
+    """
+    if ratios is None:
+        return ("UNCHECKED: no limit_ratios recorded for this trajectory (an older study): "
+                "its limits were not checked")  # fmt: skip
+    worst = max(ratios, key=lambda kind: float(np.max(ratios[kind])))
+    peak = float(np.max(ratios[worst]))
+    if peak <= FEASIBLE_RATIO:
+        return ""
+    joint = int(np.argmax(ratios[worst])) + 1
+    others = [k for k in ratios if k != worst and float(np.max(ratios[k])) > FEASIBLE_RATIO]
+    also = f"; also exceeds {', '.join(others)}" if others else ""
+    return (f"INFEASIBLE: exceeds its {worst} limit, peak {peak:.4g}x the limit at joint "
+            f"{joint}{also}")  # fmt: skip
+
+
+def marked_name(stem: str, note: str, suffix: str) -> str:
+    """``<stem>.<suffix>``, or ``<stem>.INFEASIBLE.<suffix>`` (the note's mark) when the
+    :func:`limit_note` is not empty: the name says what the file holds."""
+    mark = note.split(":")[0]
+    return f"{stem}.{mark}.{suffix}" if mark else f"{stem}.{suffix}"
+
+
+def noted(text: str, note: str) -> str:
+    """``text`` with the note as a ``#`` first line when there is one (YAML, CSV)."""
+    return f"# {note}\n{text}" if note else text
+
+
+def write_marked_parquet(frames: dict, notes: dict[str, str], folder: Path) -> list[Path]:
+    """The samples of ``frames`` (name → frame) as long parquet files, one per mark, so
+    that a file's name is true of every trajectory in it: those within their limits in
+    ``trajectories.parquet``, the others in ``trajectories.INFEASIBLE.parquet`` with a
+    ``limit_note`` column (:func:`limit_note`). Returns the files written."""
+    groups: dict[str, dict] = {}
+    for name, frame in frames.items():
+        if notes[name]:
+            frame = frame.assign(limit_note=notes[name])
+        file = marked_name(Path(SAMPLES_FILE).stem, notes[name], "parquet")
+        groups.setdefault(file, {})[name] = frame
+    for file, members in groups.items():
+        write_long_parquet(members, Path(folder) / file)
+    return [Path(folder) / file for file in groups]
 
 
 def limit_ratios(spline: planning.PiecewisePolynomial, robot, limits) -> dict[str, list[float]]:
@@ -227,7 +279,8 @@ def write_trajectories(
     robot : kinematics.Robot
         For the torque columns (``robot.rne``) and the joint count.
     fmt : {"parquet", "csv"}
-        One ``trajectories.parquet`` (zstd, long format) or ``trajectories/<name>.csv``.
+        ``trajectories.parquet`` (zstd, long format) or ``trajectories/<name>.csv``;
+        marked ``INFEASIBLE`` outside the limits (see Returns).
     extra : dict, optional
         Per-trajectory metadata stored beside each definition (e.g. durations,
         waypoints, boundary conditions of a 5-3-5 solution).
@@ -237,8 +290,13 @@ def write_trajectories(
 
     Returns
     -------
-    list of Path
-        The files written.
+    dict of str → Path
+        Name → the samples file holding that trajectory (``trajectories.json`` is
+        written too). A trajectory outside its limits (:func:`limit_note`) is marked as
+        ``python -m studies.export --include-infeasible`` marks it: its CSV is
+        ``<name>.INFEASIBLE.csv`` with the note as a ``#`` first line; in parquet it goes
+        to ``trajectories.INFEASIBLE.parquet`` with a ``limit_note`` column
+        (:func:`write_marked_parquet`).
     """
     if fmt not in FORMATS:
         raise ValueError(f"fmt must be one of {FORMATS}, got {fmt!r}")
@@ -270,16 +328,16 @@ def write_trajectories(
             name: {**definitions[name], **extra.get(name, {})} for name in trajectories
         },
     }
-    written = [out / DEFINITIONS_FILE]
-    write_atomic(written[0], json.dumps(document, indent=1))
+    write_atomic(out / DEFINITIONS_FILE, json.dumps(document, indent=1))
     frames = {name: trajectory_frame(t, robot) for name, t in trajectories.items()}
+    notes = {name: limit_note(definitions[name]["limit_ratios"]) for name in trajectories}
     if fmt == "csv":
-        folder = out / "trajectories"
+        files = {name: out / "trajectories" / marked_name(name, notes[name], "csv")
+                 for name in frames}  # fmt: skip
         for name, frame in frames.items():
-            write_frame_atomic(frame, folder / f"{name}.csv")
-            written.append(folder / f"{name}.csv")
-        return written
-    path = out / SAMPLES_FILE
-    write_long_parquet(frames, path)
-    written.append(path)
-    return written
+            write_atomic(files[name], noted(frame.to_csv(index=False, float_format="%.12g"),
+                                            notes[name]))  # fmt: skip
+        return files
+    paths = {path.name: path for path in write_marked_parquet(frames, notes, out)}
+    stem = Path(SAMPLES_FILE).stem
+    return {name: paths[marked_name(stem, notes[name], "parquet")] for name in frames}

@@ -389,7 +389,8 @@ def main(argv: list[str] | None = None) -> int:
     numbers = run_study(task, args.points, out, method=args.method, models=models)
     print(numbers["markdown"])
     print(f"wrote {out}/: fronts.csv, cross_table.csv, stop_and_go.csv, energy_models.png, "
-          "trajectories.json, trajectories.parquet, robot.png, summary.md")  # fmt: skip
+          "trajectories.json, trajectories.parquet (.INFEASIBLE.parquet: any outside its "
+          "limits), robot.png, summary.md")  # fmt: skip
     return 0
 
 

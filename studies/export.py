@@ -47,8 +47,15 @@ import numpy as np
 import pandas as pd
 
 from studies._cli import make_parser, output_dir, positive_float
-from studies._common import sample_times, write_atomic, write_long_parquet
-from studies._trajectories import FEASIBLE_RATIO, check_trajectory_name, load_definitions
+from studies._common import sample_times, write_atomic
+from studies._trajectories import (
+    check_trajectory_name,
+    limit_note,
+    load_definitions,
+    marked_name,
+    noted,
+    write_marked_parquet,
+)
 
 __all__ = ["FORMATS", "Export", "export", "joint_trajectory_yaml", "main", "sample_frame"]
 
@@ -140,22 +147,6 @@ class Export:
     skipped: dict[str, str]
 
 
-def _limit_note(ratios) -> str:
-    """``""`` within the limits, else which limit is exceeded by how much (one line)."""
-    if ratios is None:
-        return ("UNCHECKED: no limit_ratios recorded for this trajectory (an older study): "
-                "its limits were not checked")  # fmt: skip
-    worst = max(ratios, key=lambda kind: float(np.max(ratios[kind])))
-    peak = float(np.max(ratios[worst]))
-    if peak <= FEASIBLE_RATIO:
-        return ""
-    joint = int(np.argmax(ratios[worst])) + 1
-    others = [k for k in ratios if k != worst and float(np.max(ratios[k])) > FEASIBLE_RATIO]
-    also = f"; also exceeds {', '.join(others)}" if others else ""
-    return (f"INFEASIBLE: exceeds its {worst} limit, peak {peak:.4g}x the limit at joint "
-            f"{joint}{also}")  # fmt: skip
-
-
 def export(
     folder: Path,
     fmt: str,
@@ -180,7 +171,7 @@ def export(
     for name in names or ():
         check_trajectory_name(name, "--trajectory: ")
     trajectories, meta = load_definitions(folder)
-    notes = {n: _limit_note(r) for n, r in meta["limit_ratios"].items()}
+    notes = {n: limit_note(r) for n, r in meta["limit_ratios"].items()}
     if names:
         unknown = sorted(set(names) - set(trajectories))
         if unknown:
@@ -201,37 +192,19 @@ def export(
                              "(--include-infeasible writes them, marked so)")  # fmt: skip
     out = Path(out) if out is not None else Path(folder) / "export"
 
-    def mark(name: str) -> str:
-        return notes[name].split(":")[0]  # "INFEASIBLE", "UNCHECKED" or ""
-
-    def file_name(stem: str, mark: str, suffix: str) -> str:
-        return f"{stem}.{mark}.{suffix}" if mark else f"{stem}.{suffix}"
-
     texts: dict[Path, str] = {}  # everything sampled and checked before anything is written
     if fmt == "ros2":
         for name, trajectory in trajectories.items():
-            texts[out / file_name(name, mark(name), "yaml")] = joint_trajectory_yaml(
+            texts[out / marked_name(name, notes[name], "yaml")] = joint_trajectory_yaml(
                 trajectory, meta["joint_names"], period_s, name, notes[name]
             )
     elif fmt == "csv":
         for name, trajectory in trajectories.items():
             csv = sample_frame(trajectory, period_s, name).to_csv(index=False, float_format="%.17g")
-            texts[out / file_name(name, mark(name), "csv")] = (
-                f"# {notes[name]}\n" if notes[name] else ""
-            ) + csv
-    else:
-        # one file per mark, so that a file's name is true of every trajectory in it:
-        # the feasible ones in trajectories.parquet, as without --include-infeasible
-        groups: dict[str, dict[str, pd.DataFrame]] = {}
-        for name, trajectory in trajectories.items():
-            frame = sample_frame(trajectory, period_s, name)
-            if mark(name):
-                frame = frame.assign(limit_note=notes[name])
-            groups.setdefault(mark(name), {})[name] = frame
-        paths = [out / file_name("trajectories", m, "parquet") for m in groups]
-        for path, frames in zip(paths, groups.values(), strict=True):
-            write_long_parquet(frames, path)
-        return Export(paths, skipped)
+            texts[out / marked_name(name, notes[name], "csv")] = noted(csv, notes[name])
+    else:  # the feasible ones in trajectories.parquet, as without --include-infeasible
+        frames = {name: sample_frame(t, period_s, name) for name, t in trajectories.items()}
+        return Export(write_marked_parquet(frames, notes, out), skipped)
     for path, text in texts.items():
         write_atomic(path, text)
     return Export(list(texts), skipped)

@@ -447,7 +447,7 @@ def main(argv: list[str] | None = None) -> int:
     print(numbers["markdown"])
     print(
         f"wrote {out}/: front.csv, families.csv, fronts.png, jerk.png, trajectories.json, "
-        "trajectories.parquet, robot.png, summary.md"
+        "trajectories.parquet (.INFEASIBLE.parquet: any outside its limits), robot.png, summary.md"
     )
     return 0 if numbers["success"] else 1
 

@@ -22,7 +22,12 @@ writes to ``DIR`` (default ``results/pareto/<task>/``):
   ``--trajectory-format csv``): those trajectories sampled at 2 ms, long format with a
   ``trajectory`` column — ``t_s``, ``q{j}_rad``, ``qd{j}_rad_s``, ``qdd{j}_rad_s2``,
   ``qddd{j}_rad_s3``, ``tau{j}_Nm`` — including ``time_optimal``, ``knee``,
-  ``energy_optimal``, ``baseline_cubic`` and ``baseline_stop_and_go``;
+  ``energy_optimal``, ``baseline_cubic`` and ``baseline_stop_and_go``. One outside its
+  limits (usually ``baseline_cubic``) is marked as ``python -m studies.export
+  --include-infeasible`` marks it: in ``trajectories.INFEASIBLE.parquet`` with a
+  ``limit_note`` column, or ``trajectories/<name>.INFEASIBLE.csv`` whose first line
+  (``#``) says which limit it exceeds by how much; ``front.csv``'s ``trajectory_file``
+  names the file of each point;
 * ``pareto_front.png``: time vs energy, knee marked, the two baselines as points
   (classical cubic B-spline with the time-optimal durations; stop at every waypoint);
 * ``profiles.png``: position, velocity, acceleration, jerk and torque of the
@@ -272,13 +277,20 @@ def run_study(
     definitions = {names[i]: _definition_of(problem, solutions[i]) for i in solutions}
     definitions.update({label: definitions[names[i]] for label, i in picks.items()})
     step(f"writing trajectories.json and the 2 ms samples ({len(named)} trajectories)")
-    write_trajectories(out, named, task.robot, trajectory_format, definitions, task.limits)
+    files = write_trajectories(out, named, task.robot, trajectory_format, definitions,
+                               task.limits)  # fmt: skip
+    written = [files[n].relative_to(out).as_posix() if n else "" for n in front["trajectory"]]
+    if written != front["trajectory_file"].tolist():  # a point marked INFEASIBLE: its file
+        front["trajectory_file"] = written
+        _write_front(front, out)
 
     if figures:
         _draw(task, problem, front, picks, bases, solutions, out, step, animate)
     timings["total_s"] = time.perf_counter() - start
     step(f"done: wall time {timings['total_s']:.1f} s (build {timings['build_s']:.1f} s)")
     headline = _summary(task, problem, front, picks, bases, timings, points, methods)
+    parquet = sorted({f.name for f in files.values()})  # with the INFEASIBLE one, if any
+    headline["sample_files"] = ["trajectories/"] if trajectory_format == "csv" else parquet
     write_atomic(out / "summary.md", headline["markdown"])
     return headline
 
@@ -513,7 +525,7 @@ def main(argv: list[str] | None = None) -> int:
     if not numbers.get("success", True):
         print(f"wrote {out}/: {_front_files()}, summary.md (no successful point: no figures)")
         return 1
-    samples = "trajectories/" if args.trajectory_format == "csv" else SAMPLES_FILE
+    samples = ", ".join(numbers["sample_files"])
     drawn = "" if args.no_figures else (
         "pareto_front.png, profiles.png, profiles_normalised.png, robot.png, "
         + ("robot.gif, " if args.animate else "")

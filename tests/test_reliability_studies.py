@@ -243,6 +243,30 @@ def test_default_export_leaves_out_the_infeasible_and_says_so(study, tmp_path, c
     assert "not written: fast: INFEASIBLE: exceeds its" in err
 
 
+@pytest.mark.parametrize("fmt", ["csv", "parquet"])
+def test_a_study_marks_its_infeasible_samples_as_the_export_does(study, tmp_path, fmt):
+    # the study wrote fast.csv unmarked, which studies.export refuses to write unmarked
+    _, trajectories, task = study
+    files = write_trajectories(tmp_path / "s", trajectories, task.robot, fmt, limits=task.limits)
+    out = tmp_path / "o"
+    export.main([str(tmp_path / "s"), "--format", fmt, "--out", str(out), "--include-infeasible"])
+    exported = sorted(p.name for p in out.iterdir())
+    assert sorted({path.name for path in files.values()}) == exported  # the same names
+    if fmt == "csv":
+        assert files["fast"] == tmp_path / "s" / "trajectories" / "fast.INFEASIBLE.csv"
+        first = (out / "fast.INFEASIBLE.csv").read_text().splitlines()[0]
+        assert files["fast"].read_text().splitlines()[0] == first  # "# INFEASIBLE: exceeds its"
+        assert first.startswith("# INFEASIBLE: exceeds its ")
+        assert not files["slow"].read_text().startswith("#")
+    else:
+        marked = pd.read_parquet(files["fast"])
+        assert files["fast"].name == "trajectories.INFEASIBLE.parquet"
+        assert set(marked["trajectory"]) == {"fast"}
+        note = pd.read_parquet(out / "trajectories.INFEASIBLE.parquet")["limit_note"].iloc[0]
+        assert (marked["limit_note"] == note).all() and note.startswith("INFEASIBLE: exceeds")
+        assert "limit_note" not in pd.read_parquet(files["slow"])
+
+
 @pytest.mark.parametrize("fmt", ["ros2", "csv", "parquet"])
 def test_include_infeasible_marks_the_file_name_and_header(study, tmp_path, fmt):
     _, trajectories, task = study

@@ -66,10 +66,12 @@ def test_pareto_trajectories_are_controller_ready_and_within_limits(pareto_out):
     assert not (pareto_out / "trajectories").exists()  # one parquet file, not dozens of CSVs
     samples = pd.read_parquet(pareto_out / "trajectories.parquet")
     names = set(samples["trajectory"].astype(str))
-    assert {"time_optimal", "knee", "energy_optimal", "baseline_cubic",
-            "baseline_stop_and_go"} <= names  # fmt: skip
-    assert len(names) == 6 + 5 and set(front["trajectory"]) <= names
-    assert (front["trajectory_file"] == "trajectories.parquet").all()
+    marked = pd.read_parquet(pareto_out / "trajectories.INFEASIBLE.parquet")  # as the export
+    assert set(marked["trajectory"]) == {"baseline_cubic"} and "limit_note" not in samples
+    assert marked["limit_note"].str.startswith("INFEASIBLE: exceeds its ").all()
+    assert {"time_optimal", "knee", "energy_optimal", "baseline_stop_and_go"} <= names
+    assert len(names) == 6 + 4 and set(front["trajectory"]) <= names
+    assert (front["trajectory_file"] == "trajectories.parquet").all()  # the file written
     fastest = front.loc[front["total_time_s"].idxmin()]
     traj = samples[samples["trajectory"] == "time_optimal"]
     t = traj["t_s"].to_numpy()
