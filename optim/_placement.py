@@ -27,6 +27,7 @@ from collections.abc import Callable
 import numpy as np
 
 from ._parallel import forked_pool
+from .solution import energy_column
 
 #: samples of the model inside each gap (positions are chosen among them)
 GAP_SAMPLES = 160
@@ -164,9 +165,10 @@ def first_pass(points: int) -> int:
 
 
 def spans(anchors) -> tuple[float, float]:
-    """(T(E_min) − T_min, E(T_min) − E_min) of the anchors, each at least 0."""
+    """(T(E_min) − T_min, E(T_min) − E_min) of the anchors, each at least 0; E the
+    minimised model's exact energy (``Solution.objective_energy``)."""
     span_t = max(anchors[1].total_time_s - anchors[0].total_time_s, 0.0)
-    span_e = max(anchors[0].energy_N2m2s - anchors[1].energy_N2m2s, 0.0)
+    span_e = max(anchors[0].objective_energy - anchors[1].objective_energy, 0.0)
     return span_t, span_e
 
 
@@ -189,7 +191,8 @@ def bisect(link: Callable, solved: list, points: int, span_t: float, span_e: flo
         (fa, a, _), (fb, b, _) = left, right
         if not (a["success"] and b["success"]) or span_t <= 0 or span_e <= 0:
             return (fb - fa) ** 2
-        dt, de = b["total_time_s"] - a["total_time_s"], a["energy_N2m2s"] - b["energy_N2m2s"]
+        energy = energy_column(a)  # the minimised model's, as the anchors' span
+        dt, de = b["total_time_s"] - a["total_time_s"], a[energy] - b[energy]
         return dt / span_t * (de / span_e)
 
     def gap(i: int) -> tuple[float, float]:  # (f at its faster end, f at its middle)

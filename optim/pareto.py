@@ -41,6 +41,7 @@ import pandas as pd
 from ._parallel import check_workers, map_forked
 from ._placement import bisect, first_pass, model_fractions, spans
 from ._validation import as_real_array, check_count, check_sweep_point, check_sweep_problem
+from .solution import energy_column
 
 __all__ = [
     "Chain",
@@ -134,8 +135,9 @@ def knee_point(front: pd.DataFrame) -> pd.Series:
     Parameters
     ----------
     front : pandas.DataFrame
-        Rows of :func:`pareto_front` (columns ``total_time_s``, ``energy_N2m2s`` and,
-        if present, ``success`` and ``dominated``).
+        Rows of :func:`pareto_front` (columns ``total_time_s``, the minimised energy's
+        :func:`optim.solution.energy_column`, ``energy_N2m2s`` for ``torque_squared``,
+        and, if present, ``success`` and ``dominated``).
 
     Returns
     -------
@@ -145,14 +147,15 @@ def knee_point(front: pd.DataFrame) -> pd.Series:
     if not isinstance(front, pd.DataFrame):
         raise TypeError(f"front must be a pandas.DataFrame of pareto_front rows, got "
                         f"{type(front).__name__}")  # fmt: skip
-    for column in ("total_time_s", "energy_N2m2s"):
+    energy = energy_column(front)
+    for column in ("total_time_s", energy):
         if column not in front.columns:
             raise ValueError(f"front has no column {column!r}")
     keep = np.ones(len(front), dtype=bool)
     if "success" in front.columns:
         keep &= front["success"].to_numpy(dtype=bool)
     T = front["total_time_s"].to_numpy(dtype=float)
-    E = front["energy_N2m2s"].to_numpy(dtype=float)
+    E = front[energy].to_numpy(dtype=float)
     keep &= np.isfinite(T) & np.isfinite(E)
     keep &= non_dominated_mask(np.where(keep, T, np.nan), np.where(keep, E, np.nan))
     rows = np.flatnonzero(keep)
@@ -411,6 +414,8 @@ def solve_link(
 def flag_dominated(frame: pd.DataFrame) -> pd.DataFrame:
     """Add ``dominated`` (among successful rows) and ``on_front`` columns, in place.
 
+    Judged on ``total_time_s`` and the energy the front minimised
+    (:func:`optim.solution.energy_column`: ``energy_N2m2s`` or ``energy_<model>_J``).
     Ties within 1e-9 × the objective's magnitude are not dominance. Failed rows have
     ``dominated=False`` and ``on_front=False``.
     """
@@ -422,7 +427,7 @@ def flag_dominated(frame: pd.DataFrame) -> pd.DataFrame:
 
     ok = column("success", False)
     T = np.where(ok, column("total_time_s", np.nan), np.nan)
-    E = np.where(ok, column("energy_N2m2s", np.nan), np.nan)
+    E = np.where(ok, column(energy_column(frame), np.nan), np.nan)
     scale_t = np.nanmax(np.abs(T)) if ok.any() else 0.0
     scale_e = np.nanmax(np.abs(E)) if ok.any() else 0.0
     tolerance = (_DOMINANCE_RTOL * scale_t, _DOMINANCE_RTOL * scale_e)
@@ -564,8 +569,8 @@ def _adaptive_rows(problem, points: int, anchors, workers: int = 1) -> list[dict
     ok = [(f, r, s) for f, r, s in solved if r["success"]]
     x = np.array([(r["total_time_s"] - anchors[0].total_time_s) / span_t if span_t > 0 else 0
                   for _, r, _ in ok])  # fmt: skip
-    y = np.array([(r["energy_N2m2s"] - anchors[1].energy_N2m2s) / span_e if span_e > 0 else 0
-                  for _, r, _ in ok])  # fmt: skip
+    y = np.array([(r[energy_column(r)] - anchors[1].objective_energy) / span_e if span_e > 0
+                  else 0 for _, r, _ in ok])  # fmt: skip
     usable = len(ok) >= 2 and span_t > 0 and span_e > 0
     order = np.argsort(x, kind="stable") if usable else np.arange(len(ok))
     x, y = x[order], y[order]

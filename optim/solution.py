@@ -9,7 +9,29 @@ import numpy as np
 
 from .objective import energy_key
 
-__all__ = ["Evaluation", "Solution"]
+__all__ = ["Evaluation", "Solution", "energy_column"]
+
+
+def energy_column(source) -> str:
+    """The column of the energy a front minimised (its :attr:`Solution.objective_energy`
+    in ``to_dict`` rows): ``energy_N2m2s`` ((N·m)²·s) for ``torque_squared``, else
+    ``energy_<model>_J`` (:func:`optim.objective.energy_key`), so that a front is judged
+    on the energy its problem minimised, not on ∫Στ² dt. ``source``: a model name, a
+    problem or Solution (its ``energy_model``), a row or a front (its ``energy_model``
+    column; none, or failed rows only: ``torque_squared``). A front of several models
+    has no one energy: ValueError naming them."""
+    if hasattr(source, "columns"):  # a DataFrame of rows
+        column = source["energy_model"] if "energy_model" in source.columns else ()
+        models = sorted({m for m in column if isinstance(m, str)}) or ["torque_squared"]
+        if len(models) > 1:
+            raise ValueError(f"the front mixes energy models {models}: judge each on its own")
+        model = models[0]
+    elif isinstance(source, dict):  # a row
+        model = source.get("energy_model")
+    else:  # a model name, a problem, a Solution, a row as a pandas.Series
+        model = source if isinstance(source, str) else getattr(source, "energy_model", None)
+    model = model if isinstance(model, str) else "torque_squared"  # a failed row has none
+    return "energy_N2m2s" if model == "torque_squared" else energy_key(model)
 
 
 @dataclass(frozen=True)
@@ -91,7 +113,9 @@ class Solution:
     ``energy_mechanical_positive_work_J`` (J). None for a failed solve."""
     nlp_objective_energy: float = float("nan")
     """The minimised model's E as the NLP computes it (its quadrature nodes, smoothed
-    Coulomb friction and smoothed max), in that model's unit."""
+    Coulomb friction and smoothed max), in that model's unit: (N·m)²·s for
+    ``torque_squared``, J for the others (``energy_model`` names it; its exact value is
+    the :func:`energy_column` of the row)."""
     limit_ratios: dict[str, np.ndarray] | None = field(default=None, compare=False)
     """Exact peak/limit ratio of every polynomial limit of the problem, by its name
     (``"position"``, ``"velocity"``, …, ``"snap"`` and any limit part given as

@@ -33,6 +33,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.text import Annotation
 
+from kinematics.energy_models import ENERGY_MODEL_UNITS
+from optim.solution import energy_column
 from studies._common import sample_times, trajectory_frame
 from studies._trajectories import write_trajectories
 
@@ -168,7 +170,35 @@ def _crowding(times: np.ndarray, span: tuple[float, float]) -> int:
     return int(np.sum(times <= low + 0.1 * (high - low)))
 
 
-def plot_front(front, picks, bases, title: str, path: Path, lower_bound_s=None) -> None:
+#: Each energy model in words, for labels (the unit from :func:`energy_unit`).
+MODEL_NAMES = {
+    "torque_squared": "∫Σ τ² dt",
+    "copper_loss": "copper loss ∫Σ R i² dt",
+    "electrical_regen": "electrical energy drawn, with regeneration",
+    "electrical_no_regen": "electrical energy drawn, no regeneration",
+    "mechanical_positive_work": "positive mechanical work ∫Σ max(τ q̇, 0) dt",
+}
+
+
+def energy_unit(model: str) -> str:
+    """``"(N·m)²·s"`` for ``torque_squared``, else ``"J"``."""
+    return "(N·m)²·s" if ENERGY_MODEL_UNITS[model] == "N2m2s" else "J"
+
+
+def energy_label(model: str) -> str:
+    """``"copper loss ∫Σ R i² dt [J]"``: the model in words, with its unit."""
+    return f"{MODEL_NAMES.get(model, model)} [{energy_unit(model)}]"
+
+
+def _energy_axis(model: str) -> tuple[float, str]:
+    """(divisor, axis label) of a front's energy: ∫Στ² in 10³ (N·m)²·s, the J models in J."""
+    scale = 1e3 if ENERGY_MODEL_UNITS[model] == "N2m2s" else 1.0
+    unit = f"10³ {energy_unit(model)}" if scale > 1 else energy_unit(model)
+    return scale, f"energy E = {MODEL_NAMES.get(model, model)} [{unit}]"
+
+
+def plot_front(front, picks, bases, title: str, path: Path, lower_bound_s=None,
+               model: str = "torque_squared") -> None:  # fmt: skip
     """The front (both methods), the knee and the baselines; left full, right zoomed.
 
     The ε-constraint points are the front drawn as a line; the weighted-sum points are
@@ -178,7 +208,15 @@ def plot_front(front, picks, bases, title: str, path: Path, lower_bound_s=None) 
     hypervolume, from the caps' parameters). ``lower_bound_s``: the proven
     lower bound on T (:func:`optim.time_lower_bound`), drawn as a vertical line on the
     full view when finite. The legend sits below the two views, outside the data.
+    ``model``: the energy the front minimised, drawn and labelled (its
+    :func:`optim.solution.energy_column`; the baselines' ``objective_energy`` unless
+    ``torque_squared``, their ``energy_N2m2s``).
     """
+    energy, (scale, ylabel) = energy_column(model), _energy_axis(model)
+
+    def base_energy(base) -> float:
+        return base.energy_N2m2s if energy == "energy_N2m2s" else base.objective_energy
+
     fig, axes = plt.subplots(1, 2, figsize=(13, 6.6))
     knee = front.loc[picks["knee"]]
     ok_all = front[front["success"].astype(bool)]
@@ -204,17 +242,17 @@ def plot_front(front, picks, bases, title: str, path: Path, lower_bound_s=None) 
                 "weighted": f"5-3-5, weighted sum: {len(on)} non-dominated points, "
                 f"{_crowding(times, span)} of them in the fastest tenth of the front",
             }[method]
-            ax.plot(times, on["energy_N2m2s"] / 1e3, fmt, label=label if a == 0 else None, **kw)
+            ax.plot(times, on[energy] / scale, fmt, label=label if a == 0 else None, **kw)
             if len(off):
-                ax.plot(off["total_time_s"], off["energy_N2m2s"] / 1e3, "x", color="grey",
+                ax.plot(off["total_time_s"], off[energy] / scale, "x", color="grey",
                         label=f"{method}: dominated" if a == 0 else None)  # fmt: skip
-        ax.plot(knee["total_time_s"], knee["energy_N2m2s"] / 1e3, "*", ms=16, color="crimson",
+        ax.plot(knee["total_time_s"], knee[energy] / scale, "*", ms=16, color="crimson",
                 label="knee" if a == 0 else None, zorder=5)  # fmt: skip
         ax.set_xlabel("total time T [s]")
-        ax.set_ylabel("energy E = ∫Σ τ² dt [10³ (N·m)²·s]")
+        ax.set_ylabel(ylabel)
         ax.grid(alpha=0.3)
         if a == 1:  # zoom on the front, baselines left out
-            T, E = ok_all["total_time_s"], ok_all["energy_N2m2s"] / 1e3
+            T, E = ok_all["total_time_s"], ok_all[energy] / scale
             pad_t, pad_e = 0.08 * max(np.ptp(T), 1e-3), 0.08 * max(np.ptp(E), 1e-3)
             ax.set_xlim(T.min() - pad_t, T.max() + pad_t)
             ax.set_ylim(E.min() - pad_e, E.max() + pad_e)
@@ -222,7 +260,7 @@ def plot_front(front, picks, bases, title: str, path: Path, lower_bound_s=None) 
             continue
         for key, marker in (("cubic", "^"), ("stop_and_go", "D")):
             base = bases[key]
-            _baseline_marker(ax, base.total_time_s, base.energy_N2m2s / 1e3, marker,
+            _baseline_marker(ax, base.total_time_s, base_energy(base) / scale, marker,
                              base.name, base.worst_limit_ratio)  # fmt: skip
         if lower_bound_s is not None and np.isfinite(lower_bound_s):
             ax.axvline(lower_bound_s, color="k", ls=":", lw=1.2,
@@ -402,10 +440,13 @@ def _waypoint_times(row) -> np.ndarray:
 
 
 def _column_title(label: str, row) -> str:
+    """Name, T and the energy the row minimised (:func:`optim.solution.energy_column`)."""
+    energy = energy_column(row)
+    shown = (f"{row[energy] / 1e3:.1f}·10³ (N·m)²·s" if energy == "energy_N2m2s"
+             else f"{row[energy]:.1f} J ({row['energy_model']})")  # fmt: skip
     return (
         f"{label.replace('_', '-')}: T = {row['total_time_s']:.3f} s\n"
-        f"E = {row['energy_N2m2s'] / 1e3:.1f}·10³ (N·m)²·s, "
-        f"peak τ/τ_max {row['peak_torque_ratio']:.3f}"
+        f"E = {shown}, peak τ/τ_max {row['peak_torque_ratio']:.3f}"
     )
 
 

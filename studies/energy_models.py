@@ -69,13 +69,7 @@ _STOP_FORMATS = {
     "saved_within_cap_pct": "saving", "within_cap_how": "",
 }  # fmt: skip
 # Readable names of the models, for axis labels and table headers
-MODEL_NAMES = {
-    "torque_squared": "∫Σ τ² dt",
-    "copper_loss": "copper loss ∫Σ R i² dt",
-    "electrical_regen": "electrical energy drawn, with regeneration",
-    "electrical_no_regen": "electrical energy drawn, no regeneration",
-    "mechanical_positive_work": "positive mechanical work ∫Σ max(τ q̇, 0) dt",
-}
+MODEL_NAMES = _figures.MODEL_NAMES  # each model in words (for labels)
 
 
 def supported_models(task: Task) -> tuple[str, ...]:
@@ -104,13 +98,8 @@ class TimeScaled:
         return self._trajectory.evaluate(t, derivative) / self._c**derivative
 
 
-def _unit(model: str) -> str:
-    return "(N·m)²·s" if ENERGY_MODEL_UNITS[model] == "N2m2s" else "J"
-
-
-def _label(model: str) -> str:
-    """``"copper loss ∫Σ R i² dt [J]"``: the model in words, with its unit."""
-    return f"{MODEL_NAMES.get(model, model)} [{_unit(model)}]"
+_unit = _figures.energy_unit
+_label = _figures.energy_label  # "copper loss ∫Σ R i² dt [J]": the model in words, its unit
 
 
 _saving = saving_or_cost
@@ -120,7 +109,8 @@ def _front_of(problem, model: str, points: int, method: str, progress: bool) -> 
     (front,) = fronts_with_progress(problem, points, (method,), model, None, progress)
     front = front.copy()
     front["optimised_model"] = model
-    # dominance and knee under the model's own energy (optim.pareto reads energy_N2m2s)
+    # dominance under the model's exact value, energy_key(model) for every model as in
+    # the cross table (optim.pareto's energy_column takes energy_N2m2s for torque_squared)
     own = front.assign(energy_N2m2s=front.get(energy_key(model), np.nan))
     flag_dominated(own)
     front["dominated"], front["on_front"] = own["dominated"], own["on_front"]

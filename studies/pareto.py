@@ -13,7 +13,11 @@ writes to ``DIR`` (default ``results/pareto/<task>/``):
 * ``front.csv`` and ``front.parquet``: one row per point — trajectory name,
   method, weight or ε cap, total time, energy, mechanical work, peak velocity /
   acceleration / jerk / torque ratios, status, iterations, solve time, durations,
-  ``dominated`` and ``on_front`` flags;
+  ``dominated`` and ``on_front`` flags (judged on the minimised model's exact energy:
+  ``energy_N2m2s`` for ``torque_squared``, else ``energy_<model>_J``), ``energy_model``
+  and every model's exact ``energy_<model>_<unit>``; ``nlp_objective_energy`` is the
+  NLP's own value of the minimised model, in that model's unit: (N·m)²·s for
+  ``torque_squared``, J for the others;
 * ``trajectories.json``: the exact spline of every successful solution and both
   baselines (breakpoints and piece coefficients; for the 5-3-5 solutions also the
   durations, waypoints and boundary conditions), which ``python -m studies.export``
@@ -57,8 +61,9 @@ import pandas as pd
 
 import planning
 from kinematics.energy import energy_metrics
-from kinematics.energy_models import ENERGY_MODELS
+from kinematics.energy_models import ENERGY_MODELS, energy_values
 from optim import knee_point
+from optim.solution import energy_column
 from studies import _figures
 from studies._cli import (
     add_robot_option,
@@ -95,6 +100,7 @@ class Baseline:
     worst_limit_ratio: float  # max of peak |q̇|, |q̈|, |q⃛| / limit (exact) and |τ| / τ_max
     peak_torque_ratio: float  # max over joints of |τ_j| / τ_max,j (0.5 ms samples), or NaN
     boundary_note: str = ""  # how its ends differ from the task's (boundary_note), or ""
+    objective_energy: float = float("nan")  # exact value of the front's model (J or (N·m)²·s)
 
     def caveats(self) -> list[str]:
         """What makes a comparison with it unequal: ``"it violates limits ×1.18"``, ``"it
@@ -121,13 +127,14 @@ def boundary_note(task: Task) -> str:
     return f"starts and ends at zero velocity, where the task has {', '.join(moving)}"
 
 
-def _baseline(name: str, trajectory, task: Task) -> Baseline:
+def _baseline(name: str, trajectory, task: Task, model: str = "torque_squared") -> Baseline:
     """A baseline's figures, with its worst ratio over every limit the task has.
 
     Position (exact range; the stop-and-go plan's straight-line moves sampled at 0.5 ms,
     their extremes are waypoints), velocity, acceleration, jerk (exact extrema) and, when the
     robot has torque limits, torque (refined maxima, :func:`kinematics.energy_metrics`)
-    whether or not the optimiser enforces them.
+    whether or not the optimiser enforces them. ``objective_energy``: its exact energy
+    under ``model`` (:func:`kinematics.energy_values`; ∫Στ² dt for ``torque_squared``).
     """
     limits = task.limits
     metrics = energy_metrics(trajectory, task.robot, torque_limits_Nm=limits.torque)
@@ -148,6 +155,8 @@ def _baseline(name: str, trajectory, task: Task) -> Baseline:
         torque = float(np.max(metrics.peak_torque_ratio))
         ratios.append(torque)
     note = boundary_note(task)
+    own = (metrics.torque_squared_N2m2s if model == "torque_squared"
+           else energy_values(trajectory, task.robot, model).value(model))  # fmt: skip
     return Baseline(
         f"{name}; {note}" if note else name,
         trajectory,
@@ -157,17 +166,20 @@ def _baseline(name: str, trajectory, task: Task) -> Baseline:
         max(ratios),
         torque,
         note,
+        own,
     )
 
 
-def baselines(task: Task, durations_s: np.ndarray) -> dict[str, Baseline]:
-    """The classical cubic B-spline with ``durations_s`` and the stop-and-go plan."""
+def baselines(task: Task, durations_s: np.ndarray, model="torque_squared") -> dict[str, Baseline]:
+    """The classical cubic B-spline with ``durations_s`` and the stop-and-go plan, their
+    ``objective_energy`` under ``model`` (the energy model the front minimised)."""
     cubic = planning.CubicBSpline(task.waypoints_rad, durations_s)
     stop = planning.joint_stop_and_go(task.waypoints_rad, task.limits)
+    name = "classical cubic B-spline (time-optimal durations)"
     return {
-        "cubic": _baseline("classical cubic B-spline (time-optimal durations)", cubic, task),
+        "cubic": _baseline(name, cubic, task, model),
         "stop_and_go": _baseline(
-            "stop at every waypoint (time-optimal straight-line moves)", stop, task
+            "stop at every waypoint (time-optimal straight-line moves)", stop, task, model
         ),
     }
 
@@ -177,8 +189,9 @@ def _pick(front: pd.DataFrame) -> dict[str, int]:
     ok = front[front["success"].astype(bool)]
     if ok.empty:
         raise RuntimeError("no point of the front was solved successfully")
-    fastest = ok.sort_values(["total_time_s", "energy_N2m2s"]).index[0]
-    cheapest = ok.sort_values(["energy_N2m2s", "total_time_s"]).index[0]
+    energy = energy_column(front)  # the energy the front minimised, as its knee
+    fastest = ok.sort_values(["total_time_s", energy]).index[0]
+    cheapest = ok.sort_values([energy, "total_time_s"]).index[0]
     return {"time_optimal": fastest, "knee": knee_point(front).name, "energy_optimal": cheapest}
 
 
@@ -270,7 +283,7 @@ def run_study(
         return {"markdown": markdown, "success": False, "failed_points": len(front)}
 
     picks = _pick(front)
-    bases = baselines(task, _durations(front.loc[picks["time_optimal"]]))
+    bases = baselines(task, _durations(front.loc[picks["time_optimal"]]), problem.energy_model)
     named = {names[i]: solutions[i] for i in solutions}
     named.update({label: solutions[i] for label, i in picks.items()})
     named.update({f"baseline_{key}": base.trajectory for key, base in bases.items()})
@@ -300,7 +313,7 @@ def _draw(task, problem, front, picks, bases, solutions, out: Path, step, animat
     title = _figure_title(task, problem, front)
     step("drawing pareto_front.png")
     _figures.plot_front(front, picks, bases, title, out / "pareto_front.png",
-                        lower_bound_s=problem.lower_bound_s)  # fmt: skip
+                        problem.lower_bound_s, problem.energy_model)  # fmt: skip
     picked = {label: solutions[i] for label, i in picks.items()}
     step("drawing profiles.png")
     _figures.plot_profiles(task, picked, front, picks, title, out / "profiles.png")
@@ -355,6 +368,18 @@ def _local_note(spread: float) -> str:
     )
 
 
+def _judged_on(model: str) -> str:
+    """What the summary's energies are: the picks follow the minimised model's energy."""
+    if model == "torque_squared":
+        return (
+            "(front, knee and E below are ∫Στ²; front.csv has every model's exact value per point)."
+        )
+    return (f"(the front's dominance, its knee and energy-optimal point judged on that model's "
+            f"exact energy, front.csv's {energy_column(model)}, as the headline energies; "
+            "E in the table is ∫Στ², W the mechanical work; front.csv has every model's "
+            "exact value per point).")  # fmt: skip
+
+
 def _summary(task, problem, front, picks, bases, timings, points, methods) -> dict:
     sel = {label: front.loc[i] for label, i in picks.items()}
     t_min = sel["time_optimal"]["total_time_s"]
@@ -371,8 +396,7 @@ def _summary(task, problem, front, picks, bases, timings, points, methods) -> di
         f"Robot {task.robot.name}, {task.n_segments + 1} waypoints, {task.limits_note}, "
         f"{_torque_note(problem)}; "
         f"{points} points per method ({', '.join(methods)}); energy model minimised: "
-        f"{problem.energy_model} (front, knee and E below are ∫Στ²; front.csv has every "
-        "model's exact value per point).",
+        f"{problem.energy_model} {_judged_on(problem.energy_model)}",
         "",
         "| trajectory | T [s] | E [(N·m)²·s] | W [J] | worst limit ratio | peak τ/τ_max |",
         "|---|---:|---:|---:|---:|---:|",
@@ -407,18 +431,16 @@ def _summary(task, problem, front, picks, bases, timings, points, methods) -> di
         f"/{int((front['method'] == m).sum())}"
         for m in methods
     )
+    # the energies of the minimised model (∫Στ² dt: energy_N2m2s, as its picks)
+    e = {label: row[energy_column(front)] for label, row in sel.items()}
+    squared = problem.energy_model == "torque_squared"
+    e_sg, e_cubic = (b.energy_N2m2s if squared else b.objective_energy for b in (sg, cubic))
     numbers = {
         "time_saved_vs_stop_and_go_pct": pct(t_min, sg.total_time_s),
-        "energy_saved_knee_vs_stop_and_go_pct": pct(sel["knee"]["energy_N2m2s"], sg.energy_N2m2s),
-        "energy_saved_min_energy_vs_cubic_pct": pct(
-            sel["energy_optimal"]["energy_N2m2s"], cubic.energy_N2m2s
-        ),
-        "energy_saved_time_optimal_vs_cubic_pct": pct(
-            sel["time_optimal"]["energy_N2m2s"], cubic.energy_N2m2s
-        ),
-        "front_energy_range_pct": pct(
-            sel["energy_optimal"]["energy_N2m2s"], sel["time_optimal"]["energy_N2m2s"]
-        ),
+        "energy_saved_knee_vs_stop_and_go_pct": pct(e["knee"], e_sg),
+        "energy_saved_min_energy_vs_cubic_pct": pct(e["energy_optimal"], e_cubic),
+        "energy_saved_time_optimal_vs_cubic_pct": pct(e["time_optimal"], e_cubic),
+        "front_energy_range_pct": pct(e["energy_optimal"], e["time_optimal"]),
         "front_time_range_pct": -pct(sel["energy_optimal"]["total_time_s"], t_min),
         "failed_points": int((~ok).sum()),
         **timings,

@@ -9,6 +9,7 @@ from dh_reference import naive_fk, naive_frames
 import kinematics
 import planning
 from studies import _figures
+from studies.pareto import _pick
 from studies.tasks import load_task
 
 
@@ -192,6 +193,32 @@ def test_front_marks_an_infeasible_baseline_below_the_front(tmp_path, figures):
     legend = " ".join(t.get_text() for t in fig.legends[0].get_texts())
     # the weighted sum's crowding at T_min is stated, not hidden
     assert "weighted sum: 21 non-dominated points, 12 of them in the fastest tenth" in legend
+
+
+@dataclass(frozen=True)
+class _ModelBase(_Base):
+    objective_energy: float = float("nan")
+
+
+def test_the_picks_and_the_front_figure_follow_the_minimised_model(tmp_path, figures):
+    # with energy="copper_loss" the energy-optimal pick and the drawn front were ∫Στ²'s
+    front = _synthetic_front()
+    front["energy_copper_loss_J"] = front["energy_N2m2s"] / 1e3  # falls with T, in J
+    front["energy_N2m2s"] = 1e5 * front["total_time_s"]  # rises with T
+    front["energy_model"] = "copper_loss"
+    picks = _pick(front)
+    assert front.loc[picks["energy_optimal"], "total_time_s"] == front["total_time_s"].max()
+    assert picks["knee"] not in (picks["time_optimal"], picks["energy_optimal"])
+    bases = {"cubic": _ModelBase("classical cubic B-spline", 3.0, 9e5, 1.06, 610.0),
+             "stop_and_go": _ModelBase("stop at every waypoint", 4.6, 9e5, 1.0, 900.0)}  # fmt: skip
+    _figures.plot_front(front, picks, bases, "task (robot, limits ×1)\nline two",
+                        tmp_path / "front.png", model="copper_loss")  # fmt: skip
+    (fig,) = figures
+    ax = fig.axes[0]
+    assert ax.get_ylabel() == "energy E = copper loss ∫Σ R i² dt [J]"
+    drawn = {line.get_label(): line.get_ydata() for line in ax.get_lines()}
+    assert drawn["knee"][0] == front.loc[picks["knee"], "energy_copper_loss_J"]
+    assert any(len(y) == 1 and y[0] == 900.0 for y in drawn.values())  # the stop-and-go's J
 
 
 def test_the_note_of_an_infeasible_slowest_baseline_stays_inside_its_panel(tmp_path, figures):

@@ -9,6 +9,7 @@ import pandas as pd
 import pytest
 
 from optim.pareto import (
+    flag_dominated,
     front_chains,
     hypervolume_2d,
     knee_point,
@@ -19,7 +20,7 @@ from optim.pareto import (
     solve_point,
     sweep_parameters,
 )
-from optim.solution import Solution
+from optim.solution import Solution, energy_column
 
 pymoo = pytest.importorskip("pymoo")
 from pymoo.indicators.hv import HV  # noqa: E402
@@ -98,6 +99,29 @@ def test_knee_ignores_failed_and_dominated_rows_and_degenerate_fronts():
         knee_point(frame.assign(success=False))
     with pytest.raises(ValueError, match="no column 'energy_N2m2s'"):
         knee_point(frame.drop(columns="energy_N2m2s"))
+
+
+def _model_front(T, model="mechanical_positive_work") -> pd.DataFrame:
+    """A front minimising ``model`` (E = 1/T, all on the front) whose ∫Στ² rises with T."""
+    return pd.DataFrame({"total_time_s": T, "success": True, "energy_model": model,
+                         f"energy_{model}_J": 1.0 / T, "energy_N2m2s": 1e5 * T})  # fmt: skip
+
+
+def test_a_front_is_judged_on_the_energy_its_problem_minimised():
+    # under another model the least-work point was flagged dominated (its ∫Στ² is the
+    # highest) and the knee was the fastest, costliest point
+    front = flag_dominated(_model_front(np.linspace(1.0, 4.0, 31)))
+    assert front["on_front"].all() and not front["dominated"].any()
+    knee = knee_point(front)
+    assert knee["total_time_s"] == pytest.approx(2.0)  # as for E = 1/T in energy_N2m2s
+    assert energy_column(front) == "energy_mechanical_positive_work_J"
+    assert energy_column(front.assign(energy_model="torque_squared")) == "energy_N2m2s"
+    assert energy_column(front.drop(columns="energy_model")) == "energy_N2m2s"  # older rows
+    with pytest.raises(ValueError, match="no column 'energy_mechanical_positive_work_J'"):
+        knee_point(front.drop(columns="energy_mechanical_positive_work_J"))
+    mixed = pd.concat([front, _model_front(np.array([1.0, 2.0]), "copper_loss")])
+    with pytest.raises(ValueError, match="mixes energy models"):
+        knee_point(mixed)
 
 
 def test_sweep_parameters():
@@ -347,6 +371,29 @@ def test_hypervolume_spacing_beats_even_caps_on_the_analytic_front():
     again = pareto_front(AnalyticProblem(), points=7, method="epsilon", spacing="hypervolume")
     pd.testing.assert_frame_equal(greedy.drop(columns="wall_time_s"),
                                   again.drop(columns="wall_time_s"))  # fmt: skip
+
+
+class ModelProblem(AnalyticProblem):
+    """The analytic front minimising ``copper_loss``: its exact energy in J, with an
+    ∫Στ² (``energy_N2m2s``) that rises with T, opposite to it."""
+
+    def _solution(self, h, weight=None, max_time_s=None, success=True):
+        solution = super()._solution(h, weight, max_time_s, success)
+        return dataclasses.replace(
+            solution, energy_model="copper_loss", energy_N2m2s=1e5 * solution.total_time_s,
+            energy_values={"energy_copper_loss_J": solution.energy_N2m2s},
+        )  # fmt: skip
+
+
+@pytest.mark.parametrize("spacing", ["adaptive", "hypervolume"])
+def test_epsilon_caps_and_flags_follow_the_minimised_model_not_the_torque_squared(spacing):
+    # the placement's spans and gap areas read energy_N2m2s: under another model they
+    # saw a front rising in E and placed the caps as on no front at all
+    own = pareto_front(ModelProblem(), points=7, method="epsilon", spacing=spacing)
+    plain = pareto_front(AnalyticProblem(), points=7, method="epsilon", spacing=spacing)
+    np.testing.assert_array_equal(own["parameter"], plain["parameter"])
+    np.testing.assert_array_equal(own["energy_copper_loss_J"], plain["energy_N2m2s"])
+    assert own["on_front"].all() and knee_point(own).name == knee_point(plain).name
 
 
 def test_an_unknown_method_names_every_method():

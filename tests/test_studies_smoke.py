@@ -184,8 +184,8 @@ def test_pareto_summary_says_when_a_baseline_is_not_compared_as_an_equal(tmp_pat
     moving.write_text(text.replace("start_velocity = 0.0", "start_velocity = 0.3"))
     real = pareto_study.baselines
 
-    def infeasible_stops(task, durations_s):
-        bases = real(task, durations_s)
+    def infeasible_stops(task, durations_s, model="torque_squared"):
+        bases = real(task, durations_s, model)
         bases["stop_and_go"] = dataclasses.replace(bases["stop_and_go"], worst_limit_ratio=1.18)
         return bases
 
