@@ -461,14 +461,20 @@ def test_stop_and_go_says_which_line_the_robot_cannot_follow():
     assert stops.worst_limit_ratio == stops.segments[0].worst_limit_ratio
 
 
-@pytest.mark.skipif(not can_fork(), reason="no fork here: workers > 1 runs serially")
-def test_stop_and_go_lines_on_two_workers_are_the_same_bits():
+def _three_lines():
+    """(robot, points, rotations, q0) of a three-line polyline, tool down."""
     robot = kinematics.load_robot("rb08a3")
     points = np.array([[0.80, -0.25, 1.00], [0.95, -0.25, 1.00], [0.95, -0.12, 1.02],
                        [0.85, -0.12, 1.02]])  # fmt: skip
     rotations = np.repeat(DOWN[None], len(points), axis=0)
     q0 = robot.ik_nearest(np.block([[DOWN, points[0][:, None]], [0, 0, 0, 1]]),
                           robot.configurations["ready"])  # fmt: skip
+    return robot, points, rotations, q0
+
+
+@pytest.mark.skipif(not can_fork(), reason="no fork here: workers > 1 runs serially")
+def test_stop_and_go_lines_on_two_workers_are_the_same_bits():
+    robot, points, rotations, q0 = _three_lines()
     serial = stop_and_go(robot, points, rotations, q0, 1, grid_points=12)
     forked = stop_and_go(robot, points, rotations, q0, 1, 2, grid_points=12)
     assert serial.success and len(serial.segments) == 3 and serial.grid_refinements == (1,) * 3
@@ -485,12 +491,7 @@ def test_stop_and_go_lines_on_two_workers_are_the_same_bits():
 
 @pytest.mark.parametrize("workers", [1, 2])
 def test_stop_and_go_ends_at_its_first_failed_line(monkeypatch, workers):
-    robot = kinematics.load_robot("rb08a3")
-    points = np.array([[0.80, -0.25, 1.00], [0.95, -0.25, 1.00], [0.95, -0.12, 1.02],
-                       [0.85, -0.12, 1.02]])  # fmt: skip
-    rotations = np.repeat(DOWN[None], len(points), axis=0)
-    q0 = robot.ik_nearest(np.block([[DOWN, points[0][:, None]], [0, 0, 0, 1]]),
-                          robot.configurations["ready"])  # fmt: skip
+    robot, points, rotations, q0 = _three_lines()
     inner = cartesian.refined_min_time
 
     def second_fails(problem, rounds):  # a stand-in failure of the second line
