@@ -211,7 +211,7 @@ def _figure_title(task: Task, problem, front: pd.DataFrame) -> str:
     ok = front[front["success"].astype(bool)]
     peak = float(ok["peak_torque_ratio"].max()) if len(ok) else float("nan")
     model = problem.energy_model
-    minimised = "" if model == "torque_squared" else f"; minimised {model}, E drawn is ∫Στ²"
+    minimised = "" if model == "torque_squared" else f"; minimised and drawn: {model} [J]"
     return (
         f"{task.name} ({task.robot.name}, {task.limits_note})\n"
         f"{_torque_note(problem)}; peak τ/τ_max over the front {peak:.3f}{minimised}"
@@ -371,17 +371,18 @@ def _local_note(spread: float) -> str:
 def _judged_on(model: str) -> str:
     """What the summary's energies are: the picks follow the minimised model's energy."""
     if model == "torque_squared":
-        return (
-            "(front, knee and E below are ∫Στ²; front.csv has every model's exact value per point)."
-        )
+        return ("(front, knee and E below are ∫Στ²; W_abs = ∫Σ abs(τ·q̇) dt, the absolute "
+                "mechanical work; front.csv has every model's exact value per point).")  # fmt: skip
     return (f"(the front's dominance, its knee and energy-optimal point judged on that model's "
-            f"exact energy, front.csv's {energy_column(model)}, as the headline energies; "
-            "E in the table is ∫Στ², W the mechanical work; front.csv has every model's "
-            "exact value per point).")  # fmt: skip
+            f"exact energy, front.csv's {energy_column(model)}, its column in the table, as the "
+            "headline energies; E in the table is ∫Στ², W_abs = ∫Σ abs(τ·q̇) dt the absolute "
+            "mechanical work; front.csv has every model's exact value per point).")  # fmt: skip
 
 
 def _summary(task, problem, front, picks, bases, timings, points, methods) -> dict:
     sel = {label: front.loc[i] for label, i in picks.items()}
+    model = problem.energy_model
+    own = "" if model == "torque_squared" else f" {model} [J] |"  # the minimised energy
     t_min = sel["time_optimal"]["total_time_s"]
     sg, cubic = bases["stop_and_go"], bases["cubic"]
 
@@ -398,20 +399,23 @@ def _summary(task, problem, front, picks, bases, timings, points, methods) -> di
         f"{points} points per method ({', '.join(methods)}); energy model minimised: "
         f"{problem.energy_model} {_judged_on(problem.energy_model)}",
         "",
-        "| trajectory | T [s] | E [(N·m)²·s] | W [J] | worst limit ratio | peak τ/τ_max |",
-        "|---|---:|---:|---:|---:|---:|",
+        f"| trajectory | T [s] | E [(N·m)²·s] |{own} W_abs [J] | worst limit ratio "
+        "| peak τ/τ_max |",
+        f"|---|---:|---:|{'---:|' if own else ''}---:|---:|---:|",
     ]
     for label, row in sel.items():
+        minimised = f" {row[energy_column(model)]:.6g} |" if own else ""
         lines.append(
             f"| 5-3-5 {label.replace('_', '-')} | {row['total_time_s']:.4f} | "
-            f"{row['energy_N2m2s']:.6g} | {row['mechanical_work_J']:.6g} | "
+            f"{row['energy_N2m2s']:.6g} |{minimised} {row['mechanical_work_J']:.6g} | "
             f"{row['worst_limit_ratio']:.6f} | {row['peak_torque_ratio']:.6f} |"
         )
     for base in (cubic, sg):
         note = _figures.violation_note(base.worst_limit_ratio)
+        minimised = f" {base.objective_energy:.6g} |" if own else ""
         lines.append(
             f"| {base.name}{f' — **{note}**' if note else ''} | {base.total_time_s:.4f} | "
-            f"{base.energy_N2m2s:.6g} | "
+            f"{base.energy_N2m2s:.6g} |{minimised} "
             f"{base.mechanical_work_J:.6g} | {base.worst_limit_ratio:.6f} | "
             f"{base.peak_torque_ratio:.6f} |"
         )
@@ -527,9 +531,13 @@ def main(argv: list[str] | None = None) -> int:
     task = load_task_or_exit(parser, args.task, args.robot)
     if args.energy is not None:
         try:
-            task = dataclasses.replace(task, energy=check_energy_model(task.robot, args.energy))
+            energy = check_energy_model(task.robot, args.energy)
         except ValueError as exc:  # e.g. an electrical model on a robot without drives
             parser.error(" ".join(str(exc).split()))
+        if energy != task.energy:  # its description speaks of its own model's trade-off
+            task = dataclasses.replace(task, energy=energy, description=(
+                f"{task.description.strip()}\n\n(The task file's description, written for its "
+                f"energy model {task.energy}; this run minimises {energy}.)"))  # fmt: skip
     out = args.out or Path("results/pareto") / run_tag(task, args.robot)
     methods = ("weighted", "epsilon") if args.method == "both" else (args.method,)
     print(f"{task.name}: {args.points} points × {len(methods)} method(s), writing to {out}/ "

@@ -9,7 +9,8 @@ from dh_reference import naive_fk, naive_frames
 import kinematics
 import planning
 from studies import _figures
-from studies.pareto import _pick
+from studies.pareto import _figure_title, _pick
+from studies.pareto import main as pareto_main
 from studies.tasks import load_task
 
 
@@ -219,6 +220,37 @@ def test_the_picks_and_the_front_figure_follow_the_minimised_model(tmp_path, fig
     drawn = {line.get_label(): line.get_ydata() for line in ax.get_lines()}
     assert drawn["knee"][0] == front.loc[picks["knee"], "energy_copper_loss_J"]
     assert any(len(y) == 1 and y[0] == 900.0 for y in drawn.values())  # the stop-and-go's J
+
+
+def test_a_study_of_another_model_names_it_in_its_titles_table_and_description(tmp_path):
+    # the figure titles said "E drawn is ∫Στ²" where the front drawn is the minimised
+    # model's; the table had no column of that model and "W [J]" (∫Σ|τq̇| dt, twice the
+    # positive work) undefined; the task file's "narrow trade-off" was printed unqualified
+    out = tmp_path / "mpw"
+    pareto_main(["--task", "pick_and_place", "--points", "3", "--energy",
+                 "mechanical_positive_work", "--out", str(out), "--no-figures"])  # fmt: skip
+    summary = (out / "summary.md").read_text()
+    assert ("(The task file's description, written for its energy model torque_squared; this "
+            "run minimises mechanical_positive_work.)") in summary  # fmt: skip
+    header = next(line for line in summary.splitlines() if line.startswith("| trajectory |"))
+    assert header.split(" | ")[1:5] == ["T [s]", "E [(N·m)²·s]", "mechanical_positive_work [J]",
+                                        "W_abs [J]"]  # fmt: skip
+    assert "W_abs = ∫Σ abs(τ·q̇) dt the absolute mechanical work" in summary
+    front = pd.read_csv(out / "front.csv")
+    lowest = front["energy_mechanical_positive_work_J"].min()
+    assert f"| {lowest:.6g} |" in summary  # the energy-optimal row shows the minimised energy
+    task, problem = load_task("pick_and_place"), _Titled("mechanical_positive_work")
+    title = _figure_title(task, problem, front)
+    assert title.endswith("; minimised and drawn: mechanical_positive_work [J]")
+    assert "∫Στ²" not in title
+
+
+@dataclass
+class _Titled:
+    """What ``studies.pareto._figure_title`` reads of a problem."""
+
+    energy_model: str
+    torque_limits: bool = True
 
 
 def test_the_note_of_an_infeasible_slowest_baseline_stays_inside_its_panel(tmp_path, figures):
