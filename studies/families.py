@@ -389,9 +389,11 @@ def _summary(task, torque, table, results, reference, wall, points) -> str:
         f"((T_hybrid − T_best) / (T_hybrid − bound)). Wall time {wall:.1f} s.",
         "",
         "Worst limit ratio: the largest peak/limit over position, velocity, acceleration, "
-        "jerk and torque (torque reported whether enforced or not); a baseline above 1 "
-        "violates a limit. Jerk jump: the largest |Δq⃛| across an interior knot of the "
-        "time-optimal trajectory over the jerk limit (exact, from the piece coefficients).",
+        "jerk and torque (torque reported whether enforced or not), but for the reference "
+        "transcription's: over velocity, acceleration and jerk, the limits it enforces; a "
+        "baseline above 1 violates a limit. Jerk jump: the largest |Δq⃛| across an interior "
+        "knot of the time-optimal trajectory over the jerk limit (exact, from the piece "
+        "coefficients).",
         "",
     ]
     notes = [r.restart_note for r in results.values() if r.restart_note]

@@ -42,6 +42,9 @@ def test_study_writes_its_files_and_says_which_limits_held(study_out):
     summary = (out / "summary.md").read_text()
     assert "torque limits NOT enforced" in summary
     assert "lower bound" in summary and "reference transcription" in summary
+    # the reference's worst ratio is over the limits it enforces, and the note says so
+    assert ("but for the reference transcription's: over velocity, acceleration and jerk, "
+            "the limits it enforces") in " ".join(summary.split())  # fmt: skip
     assert "stop at every waypoint" in summary and "cubic B-spline" in summary
     # a row above its limits says so in the table itself, not only in the legend below it
     table = pd.read_csv(out / "families.csv")
