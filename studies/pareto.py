@@ -453,6 +453,9 @@ def _summary(task, problem, front, picks, bases, timings, points, methods) -> di
     spreads = front.get("energy_spread", pd.Series(dtype=float)).dropna()
     numbers["energy_starts_spread"] = float(spreads.max()) if len(spreads) else float("nan")
 
+    def took(row, base: Baseline) -> str:  # an energy compared across different times
+        return f"{row['total_time_s']:.4g} s against {base.total_time_s:.4g} s"
+
     def vs(base: Baseline, *facts: str) -> str:  # every caveat of a comparison, or ""
         notes = [*facts, *base.caveats()]
         return f" ({'; '.join(notes)})" if notes else ""
@@ -463,11 +466,12 @@ def _summary(task, problem, front, picks, bases, timings, points, methods) -> di
         "|---|---:|",
         f"| time of the time-optimal 5-3-5 vs stop-and-go{vs(sg)} | "
         f"{saving_or_cost(numbers['time_saved_vs_stop_and_go_pct'])} |",
-        f"| energy of the knee vs stop-and-go{vs(sg)} | "
+        f"| energy of the knee vs stop-and-go{vs(sg, took(sel['knee'], sg))} | "
         f"{saving_or_cost(numbers['energy_saved_knee_vs_stop_and_go_pct'])} |",
         f"| energy of the time-optimal 5-3-5 vs the cubic B-spline{vs(cubic, 'same durations')} | "
         f"{saving_or_cost(numbers['energy_saved_time_optimal_vs_cubic_pct'])} |",
-        f"| energy of the min-energy 5-3-5 vs the cubic B-spline{vs(cubic)} | "
+        f"| energy of the min-energy 5-3-5 vs the cubic B-spline"
+        f"{vs(cubic, took(sel['energy_optimal'], cubic))} | "
         f"{saving_or_cost(numbers['energy_saved_min_energy_vs_cubic_pct'])} |",
         f"| front span: energy / time | {numbers['front_energy_range_pct']:.1f} % / "
         f"{numbers['front_time_range_pct']:.1f} % |",

@@ -239,6 +239,11 @@ def test_a_study_of_another_model_names_it_in_its_titles_table_and_description(t
     front = pd.read_csv(out / "front.csv")
     lowest = front["energy_mechanical_positive_work_J"].min()
     assert f"| {lowest:.6g} |" in summary  # the energy-optimal row shows the minimised energy
+    # an energy compared across times says both (13.57 s against the cubic's 3.375 s)
+    slow = front.loc[front["energy_mechanical_positive_work_J"].idxmin(), "total_time_s"]
+    fast = front["total_time_s"].min()
+    assert (f"| energy of the min-energy 5-3-5 vs the cubic B-spline ({slow:.4g} s against "
+            f"{fast:.4g} s; it violates limits") in summary  # fmt: skip
     task, problem = load_task("pick_and_place"), _Titled("mechanical_positive_work")
     title = _figure_title(task, problem, front)
     assert title.endswith("; minimised and drawn: mechanical_positive_work [J]")
