@@ -260,6 +260,12 @@ def _recorded_ratios(value, dof: int) -> dict[str, np.ndarray] | None:
     return ratios
 
 
+def _entry(definition: dict, extra: dict, note: str) -> dict:
+    """A trajectory's entry in ``trajectories.json``, with its ``limit_note`` when it
+    exceeds a limit (:func:`limit_note`)."""
+    return {**definition, **extra, **({"limit_note": note} if note else {})}
+
+
 def write_trajectories(
     out: Path,
     trajectories: dict,
@@ -311,6 +317,7 @@ def write_trajectories(
         entry = definition(trajectory)
         spline = planning.PiecewisePolynomial(entry["breakpoints_s"], entry["coefficients"])
         definitions[name] = {**entry, "limit_ratios": limit_ratios(spline, robot, limits)}
+    notes = {name: limit_note(definitions[name]["limit_ratios"]) for name in trajectories}
     document = {
         "schema": _SCHEMA,
         "units": {"time": "s", "position": "rad", "coefficients": "rad/s^k of (t - t_i)^k"},
@@ -324,13 +331,14 @@ def write_trajectories(
             },
             "torque_Nm": None if limits.torque is None else limits.torque.tolist(),
         },
+        # one outside its limits says so here too, as its samples' file does
         "trajectories": {
-            name: {**definitions[name], **extra.get(name, {})} for name in trajectories
+            name: _entry(definitions[name], extra.get(name, {}), notes[name])
+            for name in trajectories
         },
     }
     write_atomic(out / DEFINITIONS_FILE, json.dumps(document, indent=1))
     frames = {name: trajectory_frame(t, robot) for name, t in trajectories.items()}
-    notes = {name: limit_note(definitions[name]["limit_ratios"]) for name in trajectories}
     if fmt == "csv":
         files = {name: out / "trajectories" / marked_name(name, notes[name], "csv")
                  for name in frames}  # fmt: skip

@@ -265,6 +265,10 @@ def test_a_study_marks_its_infeasible_samples_as_the_export_does(study, tmp_path
         note = pd.read_parquet(out / "trajectories.INFEASIBLE.parquet")["limit_note"].iloc[0]
         assert (marked["limit_note"] == note).all() and note.startswith("INFEASIBLE: exceeds")
         assert "limit_note" not in pd.read_parquet(files["slow"])
+    # the definitions say it too, beside their limit ratios (none on the feasible one)
+    entries = json.loads((tmp_path / "s" / "trajectories.json").read_text())["trajectories"]
+    assert entries["fast"]["limit_note"].startswith("INFEASIBLE: exceeds its ")
+    assert "limit_note" not in entries["slow"]
 
 
 @pytest.mark.parametrize("fmt", ["ros2", "csv", "parquet"])
