@@ -387,9 +387,10 @@ def _write_figures(task, shape: str, path, problem, solution, out: Path) -> None
             ("|q⃛|/limit", m.qddd_rad_s3, lim.jerk), ("|τ|/limit", tau, lim.torque)]  # fmt: skip
     fig, axes = plt.subplots(len(rows), 1, figsize=(8, 9), sharex=True)
     for ax, (label, x, limit) in zip(axes, rows, strict=True):
-        ax.plot(t, np.abs(x) / limit, lw=0.8)
+        ax.plot(t, np.abs(x) / limit, lw=0.8, label=[f"J{j + 1}" for j in range(x.shape[1])])
         ax.axhline(1.0, color="k", lw=0.8)
         ax.set_ylabel(label)
+    axes[0].legend(ncols=x.shape[1], fontsize=7, loc="center")  # the joints' colours
     axes[-1].set_xlabel("t (s)")
     axes[0].set_title(f"{name}: joint profiles against their limits (1 = limit)")
     fig.savefig(out / "joints.png", dpi=120)
