@@ -23,7 +23,10 @@ the RB08A3 velocity/acceleration limits (ratios are printed).
 segment durations, hence the same T, under the same (nominal) limits. It is not a
 comparison of two feasible trajectories: the classical cubic starts and stops with a step
 in acceleration (from 0 at rest), an unbounded jerk, so it violates every jerk limit
-(``feasible`` False, ``end_acceleration_step`` > 0), whatever its durations. The table's
+(``feasible`` False, ``end_acceleration_step`` True, ``max_jerk_ratio`` inf; its
+``peak_jerk_*`` are its pieces' own, between the steps), whatever its durations.
+``feasible`` covers position, velocity, acceleration, jerk (exact, joints 1-3; 4-6 are
+held) and torque (every 2 ms, all joints). The table's
 ``energy_vs_cubic_pct`` is each trajectory's ∫Στ² against the cubic's at that same T
 (positive: it costs more).
 
@@ -88,15 +91,23 @@ def table(trajectories, robot) -> pd.DataFrame:
             row[f"peak_acc_j{j + 1}_deg_s2"] = np.degrees(ext.acceleration_rad_s2[j])
         for j in range(3):
             row[f"peak_jerk_j{j + 1}_deg_s3"] = np.degrees(ext.jerk_rad_s3[j])
+        low, high = traj.value_range(0)
+        middle, half = lim.position.mean(axis=1), np.diff(lim.position, axis=1).ravel() / 2
+        row["max_position_ratio"] = float(np.max(np.maximum(high - middle, middle - low) / half))
         row["max_vel_ratio"] = float(np.max(ext.velocity_rad_s[:3] / lim.velocity[:3]))
         row["max_acc_ratio"] = float(np.max(ext.acceleration_rad_s2[:3] / lim.acceleration[:3]))
-        row["max_jerk_ratio"] = float(np.max(ext.jerk_rad_s3[:3] / lim.jerk[:3]))
-        row["torque_squared_N2m2s"] = kinematics.energy_metrics(traj, robot).torque_squared_N2m2s
         step = bool(np.any(np.abs(ends) > 1e-9))  # an acceleration step at a rest end
+        # the step is an unbounded jerk: peak_jerk_* are the pieces' own, between the ends
+        row["max_jerk_ratio"] = (np.inf if step else
+                                 float(np.max(ext.jerk_rad_s3[:3] / lim.jerk[:3])))  # fmt: skip
+        t = np.append(np.arange(0.0, traj.duration, 2e-3), traj.duration)  # the 2 ms period
+        tau = robot.rne(*(traj.evaluate(t, k) for k in range(3)))
+        row["max_torque_ratio"] = float(np.max(np.abs(tau) / lim.torque))
+        row["torque_squared_N2m2s"] = kinematics.energy_metrics(traj, robot).torque_squared_N2m2s
         row["end_acceleration_step"] = step
-        row["feasible"] = (not step) and max(
-            row["max_vel_ratio"], row["max_acc_ratio"], row["max_jerk_ratio"]
-        ) <= 1.0 + 1e-9
+        ratios = ("max_position_ratio", "max_vel_ratio", "max_acc_ratio", "max_jerk_ratio",
+                  "max_torque_ratio")  # fmt: skip
+        row["feasible"] = max(row[r] for r in ratios) <= 1.0 + 1e-9
         rows.append(row)
     df = pd.DataFrame(rows).set_index("trajectory")
     cubic = df.loc["cubic B-spline", "torque_squared_N2m2s"]

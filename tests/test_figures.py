@@ -360,6 +360,13 @@ def test_hybrid_vs_cubic_is_at_equal_time_and_says_the_cubic_is_infeasible(tmp_p
     assert np.ptp(df["duration_s"].to_numpy()) == 0.0  # equal time
     assert bool(df.loc["hybrid 5-3-5 (C3 joins)", "feasible"])
     assert not bool(df.loc["cubic B-spline", "feasible"])  # acceleration step at rest
+    # its jerk ratio is the step's unbounded one (it read 0.083, its pieces' own), and the
+    # feasibility covers every limit (it left out position and torque)
+    assert df.loc["cubic B-spline", "max_jerk_ratio"] == np.inf
+    ratios = ["max_position_ratio", "max_vel_ratio", "max_acc_ratio", "max_jerk_ratio",
+              "max_torque_ratio"]  # fmt: skip
+    assert (df["feasible"] == (df[ratios].max(axis=1) <= 1 + 1e-9)).all()
+    assert (df[["max_position_ratio", "max_torque_ratio"]] > 0.1).all().all()
     e = df["torque_squared_N2m2s"]
     expected = 100 * (e["hybrid 5-3-5 (C3 joins)"] / e["cubic B-spline"] - 1)
     assert df.loc["hybrid 5-3-5 (C3 joins)", "energy_vs_cubic_pct"] == pytest.approx(expected)
