@@ -75,6 +75,13 @@ def _plot(blended, stop, out):
     ax2.set_xlabel("t (s)")
     ax2.set_ylabel("path speed (mm/s)")
     ax2.legend()
+    fig.suptitle(
+        f"The paper's arc blend (radius {RADIUS / MM:g} mm, corner deviation up to "
+        f"{np.max(blended.corner_deviation_m) / MM:.1f} mm) against stop-and-go\ntool limits "
+        f"{V_MAX / MM:g} mm/s, {A_MAX / MM:g} mm/s², {J_MAX / MM:g} mm/s³; path length "
+        f"{blended.length_m / MM:.1f} mm blended, {stop.length_m / MM:.1f} mm through the corners",
+        fontsize=9,
+    )
     fig.tight_layout()
     fig.savefig(out / "blend.png", dpi=110)
     plt.close(fig)
