@@ -12,7 +12,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from planning import JointPath, TimedJointPath, chain_rule, joint_path
+from planning import JointPath, TimedJointPath, chain_rule, intervals_per_piece, joint_path
 
 from ._verify import LIMIT_TOLERANCE
 from .options import ProblemOptions
@@ -320,8 +320,7 @@ def fine_samples(joints: JointPath, limits, knots_m, check_period_s: float, tool
                          f"2 ms, or a shorter path)")  # fmt: skip
     s = np.union1d(np.interp(np.linspace(0.0, cum[-1], m), cum, g.s_m), knots_m)
     ends = np.asarray(getattr(joints.path, "boundaries_m", [0.0, joints.length_m]), float)
-    short = np.bincount(np.searchsorted(ends, s, side="right") - 1,
-                        minlength=ends.size)[:-1] < MIN_PIECE_INTERVALS  # fmt: skip
+    short = intervals_per_piece(s, ends)[1][1:-1] < MIN_PIECE_INTERVALS
     if np.any(short):  # those pieces, evenly divided too
         u = np.arange(1, MIN_PIECE_INTERVALS) / MIN_PIECE_INTERVALS
         s = np.union1d(s, (ends[:-1][short, None] + np.diff(ends)[short, None] * u).ravel())

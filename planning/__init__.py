@@ -20,6 +20,7 @@ from .corners import SmoothPath as SmoothPath
 from .corners import smooth_corners as smooth_corners
 from .dense_joint_path import DenseJointPath as DenseJointPath
 from .dense_joint_path import dense_joint_path as dense_joint_path
+from .dense_joint_path import intervals_per_piece as intervals_per_piece
 from .geometry import CircularArc as CircularArc
 from .geometry import LineSegment as LineSegment
 from .geometry import PosePath as PosePath

@@ -37,7 +37,7 @@ import numpy as np
 
 from .joint_path import JointPath, JointPathSample
 
-__all__ = ["DenseJointPath", "dense_joint_path"]
+__all__ = ["DenseJointPath", "dense_joint_path", "intervals_per_piece"]
 
 #: where the error is measured in each sampled interval, and the safety factor on it
 _U_STAR = 0.25
@@ -164,14 +164,21 @@ def _coefficients(right: JointPathSample, left: JointPathSample) -> tuple:
 DENSE_PROBE_STRIDES = 8
 
 
+def intervals_per_piece(s, boundaries) -> tuple[np.ndarray, np.ndarray]:
+    """(piece, counts) of the intervals [s_i, s_{i+1}) of increasing path parameters ``s``
+    among the pose path's pieces, m: ``piece[i]`` = k + 1 for the interval starting in
+    piece k, [b_k, b_{k+1}) of ``boundaries`` b (0 before b_0), and ``counts`` (b.size + 1,)
+    the intervals in each, so that ``counts[1:-1]`` are those of the pieces in order."""
+    piece = np.searchsorted(boundaries, np.asarray(s)[:-1], side="right")
+    return piece, np.bincount(piece, minlength=np.size(boundaries) + 1)
+
+
 def _probed_intervals(s: np.ndarray, boundaries: np.ndarray, stride: int) -> np.ndarray:
     """Every ``stride``-th interval of the nodes ``s``, and every interval of the pose
     path's pieces (between ``boundaries``) that have fewer than
     :data:`DENSE_PROBE_STRIDES` · ``stride`` of them."""
-    intervals = np.arange(s.size - 1)
-    piece = np.searchsorted(boundaries, s[:-1], side="right")  # of each interval
-    counts = np.bincount(piece, minlength=boundaries.size + 1)
-    return np.flatnonzero((intervals % stride == 0)
+    piece, counts = intervals_per_piece(s, boundaries)
+    return np.flatnonzero((np.arange(piece.size) % stride == 0)
                           | (counts[piece] < DENSE_PROBE_STRIDES * stride))  # fmt: skip
 
 
